@@ -1,0 +1,244 @@
+//! Open-water curves K_T(J), K_Q(J) (MODEL.md §5.2).
+//!
+//! The Wageningen B-series polynomials (Oosterveld & van Oossanen 1975, Rn = 2·10⁶; tables in
+//! DATA.md §4) are collapsed once, when the ship is loaded, into cubics in J for the fixed
+//! propeller, so a force evaluation costs two Horner evaluations.
+
+/// An open-water curve of a fixed propeller.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OpenWater {
+    /// K_T and K_Q as polynomials in J, lowest power first (B-series collapsed, or MMG quadratic).
+    Polynomial { kt: Vec<f64>, kq: Option<Vec<f64>> },
+    /// A table of (J, K_T, K_Q), J increasing, interpolated monotonically (Fritsch–Carlson).
+    Table { j: Vec<f64>, kt: Vec<f64>, kq: Option<Vec<f64>>, kt_slopes: Vec<f64>, kq_slopes: Option<Vec<f64>> },
+}
+
+impl OpenWater {
+    /// The B-series curve collapsed for blade number `z`, pitch ratio `pd`, area ratio `ae`.
+    pub fn b_series(z: f64, pd: f64, ae: f64) -> Self {
+        OpenWater::Polynomial { kt: collapse(&KT_TERMS, z, pd, ae), kq: Some(collapse(&KQ_TERMS, z, pd, ae)) }
+    }
+
+    /// A tabulated curve; slopes for monotone cubic Hermite interpolation computed once.
+    pub fn table(j: Vec<f64>, kt: Vec<f64>, kq: Option<Vec<f64>>) -> Self {
+        let kt_slopes = monotone_slopes(&j, &kt);
+        let kq_slopes = kq.as_ref().map(|q| monotone_slopes(&j, q));
+        OpenWater::Table { j, kt, kq, kt_slopes, kq_slopes }
+    }
+
+    /// Thrust coefficient K_T at advance ratio J.
+    #[inline]
+    pub fn kt(&self, j: f64) -> f64 {
+        match self {
+            OpenWater::Polynomial { kt, .. } => horner(kt, j),
+            OpenWater::Table { j: js, kt, kt_slopes, .. } => hermite(js, kt, kt_slopes, j),
+        }
+    }
+
+    /// Torque coefficient K_Q at J, if the curve has one.
+    #[inline]
+    pub fn kq(&self, j: f64) -> Option<f64> {
+        match self {
+            OpenWater::Polynomial { kq, .. } => kq.as_ref().map(|c| horner(c, j)),
+            OpenWater::Table { j: js, kq, kq_slopes, .. } => match (kq, kq_slopes) {
+                (Some(q), Some(s)) => Some(hermite(js, q, s, j)),
+                _ => None,
+            },
+        }
+    }
+
+    pub fn has_torque(&self) -> bool {
+        match self {
+            OpenWater::Polynomial { kq, .. } => kq.is_some(),
+            OpenWater::Table { kq, .. } => kq.is_some(),
+        }
+    }
+}
+
+/// Σ C J^s (P/D)^t (A_E/A_0)^u Z^v as a polynomial in J (coefficients of J⁰..J³).
+fn collapse(terms: &[(f64, i32, i32, i32, i32)], z: f64, pd: f64, ae: f64) -> Vec<f64> {
+    let mut c = vec![0.0; 4];
+    for &(coef, s, t, u, v) in terms {
+        c[s as usize] += coef * pd.powi(t) * ae.powi(u) * z.powi(v);
+    }
+    c
+}
+
+#[inline]
+fn horner(c: &[f64], x: f64) -> f64 {
+    c.iter().rev().fold(0.0, |acc, &a| acc * x + a)
+}
+
+/// Fritsch–Carlson slopes: the interpolant keeps the data's monotonicity (no overshoot of K_T).
+fn monotone_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    if n < 2 {
+        return vec![0.0; n];
+    }
+    let d: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / (x[i + 1] - x[i])).collect();
+    let mut m = vec![0.0; n];
+    m[0] = d[0];
+    m[n - 1] = d[n - 2];
+    for i in 1..n - 1 {
+        m[i] = if d[i - 1] * d[i] <= 0.0 { 0.0 } else { (d[i - 1] + d[i]) / 2.0 };
+    }
+    for i in 0..n - 1 {
+        if d[i] == 0.0 {
+            m[i] = 0.0;
+            m[i + 1] = 0.0;
+            continue;
+        }
+        let a = m[i] / d[i];
+        let b = m[i + 1] / d[i];
+        let h = a * a + b * b;
+        if h > 9.0 {
+            let tau = 3.0 / h.sqrt();
+            m[i] = tau * a * d[i];
+            m[i + 1] = tau * b * d[i];
+        }
+    }
+    m
+}
+
+/// Cubic Hermite interpolation; linear extrapolation with the end slopes outside the table.
+fn hermite(x: &[f64], y: &[f64], m: &[f64], xq: f64) -> f64 {
+    let n = x.len();
+    if xq <= x[0] {
+        return y[0] + m[0] * (xq - x[0]);
+    }
+    if xq >= x[n - 1] {
+        return y[n - 1] + m[n - 1] * (xq - x[n - 1]);
+    }
+    let i = x.partition_point(|&xi| xi <= xq) - 1;
+    let h = x[i + 1] - x[i];
+    let t = (xq - x[i]) / h;
+    let (t2, t3) = (t * t, t * t * t);
+    (2.0 * t3 - 3.0 * t2 + 1.0) * y[i] + (t3 - 2.0 * t2 + t) * h * m[i] + (-2.0 * t3 + 3.0 * t2) * y[i + 1] + (t3 - t2) * h * m[i + 1]
+}
+
+/// KT: (C, s, t, u, v) — K = Σ C·J^s·(P/D)^t·(A_E/A_0)^u·Z^v (39 terms).
+pub(crate) const KT_TERMS: [(f64, i32, i32, i32, i32); 39] = [
+    (0.00880496, 0, 0, 0, 0),
+    (-0.204554, 1, 0, 0, 0),
+    (0.166351, 0, 1, 0, 0),
+    (0.158114, 0, 2, 0, 0),
+    (-0.147581, 2, 0, 1, 0),
+    (-0.481497, 1, 1, 1, 0),
+    (0.415437, 0, 2, 1, 0),
+    (0.0144043, 0, 0, 0, 1),
+    (-0.0530054, 2, 0, 0, 1),
+    (0.0143481, 0, 1, 0, 1),
+    (0.0606826, 1, 1, 0, 1),
+    (-0.0125894, 0, 0, 1, 1),
+    (0.0109689, 1, 0, 1, 1),
+    (-0.133698, 0, 3, 0, 0),
+    (0.00638407, 0, 6, 0, 0),
+    (-0.00132718, 2, 6, 0, 0),
+    (0.168496, 3, 0, 1, 0),
+    (-0.0507214, 0, 0, 2, 0),
+    (0.0854559, 2, 0, 2, 0),
+    (-0.0504475, 3, 0, 2, 0),
+    (0.010465, 1, 6, 2, 0),
+    (-0.00648272, 2, 6, 2, 0),
+    (-0.00841728, 0, 3, 0, 1),
+    (0.0168424, 1, 3, 0, 1),
+    (-0.00102296, 3, 3, 0, 1),
+    (-0.0317791, 0, 3, 1, 1),
+    (0.018604, 1, 0, 2, 1),
+    (-0.00410798, 0, 2, 2, 1),
+    (-0.000606848, 0, 0, 0, 2),
+    (-0.0049819, 1, 0, 0, 2),
+    (0.0025983, 2, 0, 0, 2),
+    (-0.000560528, 3, 0, 0, 2),
+    (-0.00163652, 1, 2, 0, 2),
+    (-0.000328787, 1, 6, 0, 2),
+    (0.000116502, 2, 6, 0, 2),
+    (0.000690904, 0, 0, 1, 2),
+    (0.00421749, 0, 3, 1, 2),
+    (5.65229e-05, 3, 6, 1, 2),
+    (-0.00146564, 0, 3, 2, 2),
+];
+
+/// KQ: (C, s, t, u, v) — K = Σ C·J^s·(P/D)^t·(A_E/A_0)^u·Z^v (47 terms).
+pub(crate) const KQ_TERMS: [(f64, i32, i32, i32, i32); 47] = [
+    (0.00379368, 0, 0, 0, 0),
+    (0.00886523, 2, 0, 0, 0),
+    (-0.032241, 1, 1, 0, 0),
+    (0.00344778, 0, 2, 0, 0),
+    (-0.0408811, 0, 1, 1, 0),
+    (-0.108009, 1, 1, 1, 0),
+    (-0.0885381, 2, 1, 1, 0),
+    (0.188561, 0, 2, 1, 0),
+    (-0.00370871, 1, 0, 0, 1),
+    (0.00513696, 0, 1, 0, 1),
+    (0.0209449, 1, 1, 0, 1),
+    (0.00474319, 2, 1, 0, 1),
+    (-0.00723408, 2, 0, 1, 1),
+    (0.00438388, 1, 1, 1, 1),
+    (-0.0269403, 0, 2, 1, 1),
+    (0.0558082, 3, 0, 1, 0),
+    (0.0161886, 0, 3, 1, 0),
+    (0.00318086, 1, 3, 1, 0),
+    (0.015896, 0, 0, 2, 0),
+    (0.0471729, 1, 0, 2, 0),
+    (0.0196283, 3, 0, 2, 0),
+    (-0.0502782, 0, 1, 2, 0),
+    (-0.030055, 3, 1, 2, 0),
+    (0.0417122, 2, 2, 2, 0),
+    (-0.0397722, 0, 3, 2, 0),
+    (-0.00350024, 0, 6, 2, 0),
+    (-0.0106854, 3, 0, 0, 1),
+    (0.00110903, 3, 3, 0, 1),
+    (-0.000313912, 0, 6, 0, 1),
+    (0.0035985, 3, 0, 1, 1),
+    (-0.00142121, 0, 6, 1, 1),
+    (-0.00383637, 1, 0, 2, 1),
+    (0.0126803, 0, 2, 2, 1),
+    (-0.00318278, 2, 3, 2, 1),
+    (0.00334268, 0, 6, 2, 1),
+    (-0.00183491, 1, 1, 0, 2),
+    (0.000112451, 3, 2, 0, 2),
+    (-2.97228e-05, 3, 6, 0, 2),
+    (0.000269551, 1, 0, 1, 2),
+    (0.00083265, 2, 0, 1, 2),
+    (0.00155334, 0, 2, 1, 2),
+    (0.000302683, 0, 6, 1, 2),
+    (-0.0001843, 0, 0, 2, 2),
+    (-0.000425399, 0, 3, 2, 2),
+    (8.69243e-05, 3, 3, 2, 2),
+    (-0.0004659, 0, 6, 2, 2),
+    (5.54194e-05, 1, 6, 2, 2),
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// DATA.md §4 check values (Oosterveld & van Oossanen 1975).
+    #[test]
+    fn b_series_check_values() {
+        let b4 = OpenWater::b_series(4.0, 1.0, 0.70);
+        assert!((b4.kt(0.5) - 0.27103).abs() < 5e-6, "B4-70 K_T {}", b4.kt(0.5));
+        assert!((b4.kq(0.5).unwrap() - 0.043433).abs() < 5e-7, "B4-70 K_Q {}", b4.kq(0.5).unwrap());
+        let b5 = OpenWater::b_series(5.0, 1.2, 0.75);
+        assert!((b5.kt(0.7) - 0.29615).abs() < 5e-6, "B5-75 K_T {}", b5.kt(0.7));
+        assert!((b5.kq(0.7).unwrap() - 0.056537).abs() < 5e-7, "B5-75 K_Q {}", b5.kq(0.7).unwrap());
+    }
+
+    #[test]
+    fn table_interpolation_is_exact_at_nodes_and_monotone_between() {
+        let j = vec![0.0, 0.3, 0.6, 0.9];
+        let kt = vec![0.32, 0.245, 0.137, 0.006];
+        let ow = OpenWater::table(j.clone(), kt.clone(), None);
+        for (a, b) in j.iter().zip(&kt) {
+            assert!((ow.kt(*a) - b).abs() < 1e-12);
+        }
+        let mut last = f64::INFINITY;
+        for i in 0..=90 {
+            let v = ow.kt(i as f64 * 0.01);
+            assert!(v <= last + 1e-15, "not monotone at J = {}", i as f64 * 0.01);
+            last = v;
+        }
+        assert!(ow.kq(0.1).is_none());
+    }
+}

@@ -1,0 +1,215 @@
+//! Rudder forces: the thesis' Kijima-type rudder (MODEL.md §6; Kijima et al. 1990) and the MMG
+//! rudder (§9; Yasukawa & Yoshimura 2015).
+
+use super::forces::Forces;
+
+/// Normal-force model of the rudder.
+#[derive(Debug, Clone)]
+pub enum RudderModel {
+    /// Fujii: C_N = 6.13 Λ/(Λ + 2.25) sin α_R; `slope` = 6.13 Λ/(Λ + 2.25).
+    Fujii { slope: f64 },
+    /// C_N = C_L cos α_R + C_D sin α_R from a table in α ≥ 0 (antisymmetric C_L, even C_D).
+    Flap { alpha_rad: Vec<f64>, c_l: Vec<f64>, c_d: Vec<f64>, cl_scale: f64 },
+    /// MMG: F_N = ½ρ A_R U_R² f_α sin α_R.
+    Mmg(MmgRudder),
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct MmgRudder {
+    /// ε = (1 − w_R)/(1 − w_P).
+    pub epsilon: f64,
+    pub kappa: f64,
+    pub l_r_prime: f64,
+    pub gamma_r_plus: f64,
+    pub gamma_r_minus: f64,
+    pub f_alpha: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Rudder {
+    pub model: RudderModel,
+    /// Area A_R [m²].
+    pub area_m2: f64,
+    /// Height (span) h_R [m].
+    pub height_m: f64,
+    /// |δ| ≤ δ_max [rad].
+    pub max_rad: f64,
+    /// Steering gear rate δ̇_max [rad/s].
+    pub rate_radps: f64,
+    /// Steering gear time constant T_δ [s] (0 = rate-limited ramp).
+    pub time_constant_s: f64,
+    pub a_h: f64,
+    pub x_h_prime: f64,
+    pub x_r_prime: f64,
+    /// 1 − t_R.
+    pub one_minus_t_r: f64,
+    /// Thesis flow straightening γ.
+    pub gamma: f64,
+    /// Thesis k_x (slipstream contraction).
+    pub k_x: f64,
+    /// Thesis wake at the rudder in straight motion w_R0.
+    pub w_r0: f64,
+    /// Propeller-rotation asymmetry a in C_R = 1 − a tanh(δ/1°).
+    pub c_r_asymmetry: f64,
+}
+
+/// Inflow the rudder sees, from the hull motion and the propeller.
+#[derive(Debug, Clone, Copy)]
+pub struct RudderInflow {
+    /// Total speed U [m/s].
+    pub u_total: f64,
+    /// Surge speed u [m/s].
+    pub u: f64,
+    /// Drift angle β [rad].
+    pub beta: f64,
+    /// r' = rL/U.
+    pub r_prime: f64,
+    /// Propeller speed [rev/s], diameter [m], pitch [m].
+    pub n_rps: f64,
+    pub prop_diameter_m: f64,
+    pub pitch_m: f64,
+    /// Propeller's effective wake w_P and straight-ahead w_P0.
+    pub w_p: f64,
+    pub w_p0: f64,
+    /// Propeller J_P and K_T (MMG slipstream).
+    pub j_p: f64,
+    pub k_t: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RudderOutput {
+    /// Effective inflow angle α_R [rad].
+    pub alpha_r: f64,
+    /// Normal force F_N [N].
+    pub f_n: f64,
+    /// (U_R/U)², the inflow-speed factor the fin shares.
+    pub u_r2_ratio: f64,
+    /// Whether the thesis slip ratio was clamped to [0, 0.95] (§6 guard).
+    pub slip_clamped: bool,
+}
+
+/// C_R = 1 − a tanh(δ/1°): 0.935 to starboard, 1.065 to port, continuous (MODEL.md §6).
+#[inline]
+pub fn propeller_rotation_factor(a: f64, delta_rad: f64) -> f64 {
+    1.0 - a * (delta_rad / 1f64.to_radians()).tanh()
+}
+
+/// Thesis slipstream factor g(s) = η κ [2 − (2 − κ)s] s/(1 − s)² (MODEL.md §6).
+#[inline]
+pub fn slipstream_g(eta: f64, kappa: f64, s: f64) -> f64 {
+    eta * kappa * (2.0 - (2.0 - kappa) * s) * s / ((1.0 - s) * (1.0 - s))
+}
+
+/// Normal-force coefficient C_N(α_R) of the thesis rudders.
+#[inline]
+pub fn normal_force_coefficient(model: &RudderModel, alpha: f64) -> f64 {
+    match model {
+        RudderModel::Fujii { slope } => slope * alpha.sin(),
+        RudderModel::Flap { alpha_rad, c_l, c_d, cl_scale } => {
+            let a = alpha.abs();
+            let cl = cl_scale * interp(alpha_rad, c_l, a) * alpha.signum();
+            let cd = interp(alpha_rad, c_d, a);
+            cl * alpha.cos() + cd * alpha.sin()
+        }
+        RudderModel::Mmg(m) => m.f_alpha * alpha.sin(),
+    }
+}
+
+/// Rudder force (X_R, Y_R, N_R about midship) at hydrodynamic rudder angle `delta` [rad].
+/// `lift_scale` is the `rudder_lift` effect (MODEL.md §10); `rho`, `l` water density and L.
+#[inline]
+pub fn rudder_force(rd: &Rudder, flow: &RudderInflow, delta: f64, lift_scale: f64, rho: f64, l: f64) -> (Forces, RudderOutput) {
+    let (f_n, out) = match &rd.model {
+        RudderModel::Mmg(m) => mmg_normal_force(rd, m, flow, delta, rho, l),
+        model => thesis_normal_force(rd, model, flow, delta, rho),
+    };
+    let f_n = f_n * lift_scale;
+    let (s, c) = delta.sin_cos();
+    let forces = Forces {
+        x: -rd.one_minus_t_r * f_n * s,
+        y: -(1.0 + rd.a_h) * f_n * c,
+        n: -(rd.x_r_prime + rd.a_h * rd.x_h_prime) * l * f_n * c,
+        k: 0.0,
+    };
+    (forces, RudderOutput { f_n, ..out })
+}
+
+/// F_N = ½ ρ A_R U² C_N(α_R) U'_R² (MODEL.md §6).
+fn thesis_normal_force(rd: &Rudder, model: &RudderModel, f: &RudderInflow, delta: f64, rho: f64) -> (f64, RudderOutput) {
+    let beta_r = f.beta - 2.0 * rd.x_r_prime * f.r_prime;
+    let alpha_r = delta - rd.gamma * beta_r;
+    let w_r = if f.w_p0 > 0.0 { rd.w_r0 * f.w_p / f.w_p0 } else { rd.w_r0 };
+    let (s, slip_clamped) = if f.n_rps > 1e-9 {
+        let s_raw = 1.0 - (1.0 - f.w_p) * f.u / (f.n_rps * f.pitch_m);
+        (s_raw.clamp(0.0, 0.95), !(0.0..=0.95).contains(&s_raw))
+    } else {
+        (0.0, false)
+    };
+    let eta = f.prop_diameter_m / rd.height_m;
+    let kappa = rd.k_x * (1.0 - f.w_p) / (1.0 - w_r);
+    let c_r = propeller_rotation_factor(rd.c_r_asymmetry, delta);
+    let u_r2_ratio = (1.0 - w_r).powi(2) * (1.0 + c_r * slipstream_g(eta, kappa, s));
+    let f_n = 0.5 * rho * rd.area_m2 * f.u_total * f.u_total * normal_force_coefficient(model, alpha_r) * u_r2_ratio;
+    (f_n, RudderOutput { alpha_r, f_n, u_r2_ratio, slip_clamped })
+}
+
+/// MMG rudder normal force (MODEL.md §9).
+fn mmg_normal_force(rd: &Rudder, m: &MmgRudder, f: &RudderInflow, delta: f64, rho: f64, _l: f64) -> (f64, RudderOutput) {
+    let eta = f.prop_diameter_m / rd.height_m;
+    let slip = if f.j_p > 1e-9 {
+        let root = (1.0 + 8.0 * f.k_t / (std::f64::consts::PI * f.j_p * f.j_p)).sqrt();
+        eta * (1.0 + m.kappa * (root - 1.0)).powi(2) + (1.0 - eta)
+    } else {
+        1.0
+    };
+    let u_r = m.epsilon * f.u * (1.0 - f.w_p) * slip.max(0.0).sqrt();
+    let beta_r = f.beta - m.l_r_prime * f.r_prime;
+    let gamma_r = if beta_r < 0.0 { m.gamma_r_minus } else { m.gamma_r_plus };
+    let v_r = f.u_total * gamma_r * beta_r;
+    let u_r2 = u_r * u_r + v_r * v_r;
+    let alpha_r = delta - v_r.atan2(u_r);
+    let f_n = 0.5 * rho * rd.area_m2 * u_r2 * m.f_alpha * alpha_r.sin();
+    let u_r2_ratio = if f.u_total > 0.0 { u_r2 / (f.u_total * f.u_total) } else { 0.0 };
+    (f_n, RudderOutput { alpha_r, f_n, u_r2_ratio, slip_clamped: false })
+}
+
+/// Linear interpolation, held at the end values outside the table.
+fn interp(x: &[f64], y: &[f64], xq: f64) -> f64 {
+    let n = x.len();
+    if xq <= x[0] {
+        return y[0];
+    }
+    if xq >= x[n - 1] {
+        return y[n - 1];
+    }
+    let i = x.partition_point(|&v| v <= xq) - 1;
+    y[i] + (y[i + 1] - y[i]) * (xq - x[i]) / (x[i + 1] - x[i])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotation_factor_matches_model_md() {
+        assert!((propeller_rotation_factor(0.065, 10f64.to_radians()) - 0.935).abs() < 1e-6);
+        assert!((propeller_rotation_factor(0.065, -10f64.to_radians()) - 1.065).abs() < 1e-6);
+        assert_eq!(propeller_rotation_factor(0.065, 0.0), 1.0);
+    }
+
+    #[test]
+    fn flap_coefficient_is_odd_in_alpha() {
+        let deg: Vec<f64> = (0..10).map(|i| (5 * i) as f64).collect();
+        let m = RudderModel::Flap {
+            alpha_rad: deg.iter().map(|d| d.to_radians()).collect(),
+            c_l: vec![0.0, 0.33, 0.66, 0.97, 1.26, 1.52, 1.74, 1.90, 1.95, 1.75],
+            c_d: vec![0.012, 0.03, 0.08, 0.16, 0.27, 0.41, 0.57, 0.75, 0.95, 1.15],
+            cl_scale: 1.0,
+        };
+        for a in [3.0f64, 12.0, 27.0, 44.0] {
+            let (p, n) = (normal_force_coefficient(&m, a.to_radians()), normal_force_coefficient(&m, -a.to_radians()));
+            assert!((p + n).abs() < 1e-12, "C_N not odd at {a}°");
+            assert!(p > 0.0);
+        }
+    }
+}

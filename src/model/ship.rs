@@ -1,0 +1,867 @@
+//! The validated ship: a ship file turned into the model, derived quantities computed once.
+//!
+//! Loading follows ripgrep's "raw, then validated" shape: TOML text → [`ShipFile`] (serde, unknown
+//! fields rejected) → optional `--set` overrides → [`Ship`] with every check of the data done
+//! here, each error naming the file, line and field.
+
+use super::effects::{Effects, Windage};
+use super::engine::Engine;
+use super::file::*;
+use super::fin::Fin;
+use super::hull::{kijima_estimate, lee_estimate, HullDerivatives, HullForm, DERIVATIVE_NAMES};
+use super::mass;
+use super::open_water::OpenWater;
+use super::propeller::{Propeller, WakeModel};
+use super::roll::Roll;
+use super::rudder::{MmgRudder, Rudder, RudderModel};
+use crate::units::{kn_to_mps, rad, rpm_to_rps, G_MPS2};
+use std::fmt;
+use std::path::Path;
+
+/// A ship-file problem, located in the file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShipError {
+    /// File name as given (or `<memory>`).
+    pub file: String,
+    /// 1-based line and column, when the field could be found in the text.
+    pub line: Option<usize>,
+    pub column: Option<usize>,
+    /// Dotted field path, e.g. `hull.beam_m`.
+    pub field: String,
+    pub message: String,
+}
+
+impl fmt::Display for ShipError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match (self.line, self.column) {
+            (Some(l), Some(c)) => write!(f, "{}:{}:{}: ", self.file, l, c)?,
+            (Some(l), None) => write!(f, "{}:{}: ", self.file, l)?,
+            _ => write!(f, "{}: ", self.file)?,
+        }
+        if self.field.is_empty() {
+            write!(f, "{}", self.message)
+        } else {
+            write!(f, "field `{}`: {}", self.field, self.message)
+        }
+    }
+}
+
+impl std::error::Error for ShipError {}
+
+/// Where a hull derivative in use came from.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DerivativeInfo {
+    pub name: &'static str,
+    /// "explicit", "lee", "kijima", or "zero (thesis eq. 12)".
+    pub source: &'static str,
+    /// The value before correction.
+    pub estimate: f64,
+    /// The correction factor applied (1 = none).
+    pub correction: f64,
+    /// The value in use = estimate × correction.
+    pub value: f64,
+}
+
+/// Straight-ahead resistance X'_0 (thesis C_T S/(L d), or MMG R'_0).
+#[derive(Debug, Clone)]
+pub enum Resistance {
+    /// X'_0 constant.
+    Constant(f64),
+    /// C_T(U) tabulated against speed [m/s], times S/(L d).
+    Table { speed_mps: Vec<f64>, c_t: Vec<f64>, s_over_ld: f64 },
+}
+
+impl Resistance {
+    /// X'_0 at speed U [m/s].
+    #[inline]
+    pub fn x0_prime(&self, u_total: f64) -> f64 {
+        match self {
+            Resistance::Constant(x0) => *x0,
+            Resistance::Table { speed_mps, c_t, s_over_ld } => {
+                let n = speed_mps.len();
+                let ct = if u_total <= speed_mps[0] {
+                    c_t[0]
+                } else if u_total >= speed_mps[n - 1] {
+                    c_t[n - 1]
+                } else {
+                    let i = speed_mps.partition_point(|&s| s <= u_total) - 1;
+                    c_t[i] + (c_t[i + 1] - c_t[i]) * (u_total - speed_mps[i]) / (speed_mps[i + 1] - speed_mps[i])
+                };
+                ct * s_over_ld
+            }
+        }
+    }
+}
+
+/// The approach condition of the ship file (MODEL.md §8).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ApproachSpec {
+    /// Default approach speed U0 [m/s].
+    pub speed_mps: f64,
+    /// Propeller speed given for U0 [rev/s].
+    pub rps: Option<f64>,
+    pub solve: ApproachSolve,
+}
+
+/// The validated ship model, SI throughout.
+#[derive(Debug, Clone)]
+pub struct Ship {
+    pub name: String,
+    pub condition: String,
+    pub form: Formulation,
+    /// Model scale λ (1 = full scale).
+    pub scale: f64,
+    /// Water density ρ [kg/m³].
+    pub rho: f64,
+    /// Length between perpendiculars L [m].
+    pub l: f64,
+    pub b: f64,
+    /// Mean draft d [m].
+    pub d: f64,
+    pub d_fore: f64,
+    pub d_aft: f64,
+    pub loa: Option<f64>,
+    pub depth: Option<f64>,
+    /// Displaced volume ∇ [m³] and mass m = ρ∇ [kg].
+    pub volume_m3: f64,
+    pub mass_kg: f64,
+    /// Block coefficient from the displacement at the mean draft.
+    pub c_b: f64,
+    /// x_G [m], + forward of midship.
+    pub x_g: f64,
+    /// Surge and sway added masses m_x, m_y [kg].
+    pub m_x: f64,
+    pub m_y: f64,
+    /// Yaw moment of inertia about G, I_zz = m (k_zz L)² [kg m²], and the added i_zz (J_z).
+    pub i_zz: f64,
+    pub j_z: f64,
+    /// Derivatives in use (after corrections) and their provenance.
+    pub derivatives: HullDerivatives,
+    pub derivative_info: Vec<DerivativeInfo>,
+    pub resistance: Resistance,
+    /// Wetted surface S [m²] when C_T is used.
+    pub wetted_surface_m2: Option<f64>,
+    pub propeller: Propeller,
+    /// Torque factor C_Q if set explicitly (default: C_tP).
+    pub torque_factor: Option<f64>,
+    pub engine: Option<Engine>,
+    pub rudder: Rudder,
+    pub fin: Option<Fin>,
+    /// Roll model; `None` = roll off.
+    pub roll: Option<Roll>,
+    pub kg_m: Option<f64>,
+    pub gm_m: Option<f64>,
+    pub windage: Option<Windage>,
+    pub effects: Effects,
+    pub approach: ApproachSpec,
+    /// Explicit C_tP for `solve = "rpm"`.
+    pub thrust_factor: Option<f64>,
+    /// Step overrides [s].
+    pub dt_s: Option<f64>,
+    pub control_dt_s: Option<f64>,
+    /// The (possibly overridden) file, kept so a modified ship can be written back.
+    pub file: ShipFile,
+}
+
+impl Ship {
+    /// ½ρLd, the scale of X' and Y' per U².
+    #[inline]
+    pub fn half_rho_l_d(&self) -> f64 {
+        0.5 * self.rho * self.l * self.d
+    }
+
+    /// Non-dimensional mass m' = m/(½ρL²d).
+    pub fn m_prime(&self) -> f64 {
+        self.mass_kg / (self.half_rho_l_d() * self.l)
+    }
+
+    /// Loads a ship file from disk, with `--set KEY=VALUE` overrides.
+    pub fn load(path: &Path, overrides: &[(String, String)]) -> Result<Ship, ShipError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ShipError {
+            file: name.clone(),
+            line: None,
+            column: None,
+            field: String::new(),
+            message: format!("cannot read the ship file: {e}"),
+        })?;
+        Ship::from_toml(&name, &text, overrides)
+    }
+
+    /// Parses and validates ship-file text; `file` names it in errors.
+    pub fn from_toml(file: &str, text: &str, overrides: &[(String, String)]) -> Result<Ship, ShipError> {
+        let located = Locator { file, text, overrides };
+        // Syntax and schema errors carry toml's own position.
+        let parsed: ShipFile = toml::from_str(text).map_err(|e| located.toml_error(&e))?;
+        let raw = if overrides.is_empty() {
+            parsed
+        } else {
+            let mut table: toml::Table = toml::from_str(text).map_err(|e| located.toml_error(&e))?;
+            for (key, value) in overrides {
+                apply_override(&mut table, key, value).map_err(|m| located.at(key, m))?;
+            }
+            ShipFile::deserialize_table(table).map_err(|e| ShipError {
+                file: file.to_string(),
+                line: None,
+                column: None,
+                field: String::new(),
+                message: format!("after --set: {}", e.message().trim()),
+            })?
+        };
+        build(raw, &located)
+    }
+}
+
+impl ShipFile {
+    fn deserialize_table(table: toml::Table) -> Result<ShipFile, toml::de::Error> {
+        let text = toml::to_string(&table).expect("a TOML table serialises");
+        toml::from_str(&text)
+    }
+}
+
+/// Sets a dotted key in a TOML table, creating tables on the way. The value is parsed as TOML
+/// (number, boolean, string, array); anything that does not parse is taken as a bare string.
+pub fn apply_override(table: &mut toml::Table, key: &str, value: &str) -> Result<(), String> {
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(format!("--set {key}: empty key segment"));
+    }
+    let parsed: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+        Ok(mut t) => t.remove("v").expect("just parsed"),
+        Err(_) => toml::Value::String(value.to_string()),
+    };
+    let mut cur = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = cur.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = entry.as_table_mut().ok_or_else(|| format!("--set {key}: `{p}` is not a table"))?;
+    }
+    cur.insert(parts[parts.len() - 1].to_string(), parsed);
+    Ok(())
+}
+
+/// Finds fields in the ship-file text so that errors can name their line.
+struct Locator<'a> {
+    file: &'a str,
+    text: &'a str,
+    overrides: &'a [(String, String)],
+}
+
+impl Locator<'_> {
+    fn toml_error(&self, e: &toml::de::Error) -> ShipError {
+        let (line, column) = match e.span() {
+            Some(span) => {
+                let (l, c) = line_col(self.text, span.start);
+                (Some(l), Some(c))
+            }
+            None => (None, None),
+        };
+        let field = e
+            .span()
+            .and_then(|s| self.text.get(s.clone()))
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty() && s.len() < 60 && !s.contains('\n'))
+            .unwrap_or_default();
+        let message = e.message().trim().to_string();
+        let message = if field.is_empty() { message } else { format!("{message} (at `{field}`)") };
+        ShipError { file: self.file.to_string(), line, column, field: String::new(), message }
+    }
+
+    /// An error about dotted field `field`.
+    fn at(&self, field: &str, message: impl Into<String>) -> ShipError {
+        let mut message = message.into();
+        let (line, column) = if let Some((_, v)) = self.overrides.iter().rev().find(|(k, _)| k == field || field.starts_with(&format!("{k}."))) {
+            message.push_str(&format!(" (set by --set {field}={v})"));
+            (None, None)
+        } else {
+            match find_key(self.text, field) {
+                Some((l, c)) => (Some(l), Some(c)),
+                None => (None, None),
+            }
+        };
+        ShipError { file: self.file.to_string(), line, column, field: field.to_string(), message }
+    }
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map_or(before.len(), |i| before.len() - i - 1) + 1;
+    (line, col)
+}
+
+/// Line and column of a dotted key: a `key = …` line under its `[table]` header, or the header
+/// itself for a table path. Good enough for ship files, which use plain keys and headers.
+fn find_key(text: &str, dotted: &str) -> Option<(usize, usize)> {
+    let mut table: Vec<String> = Vec::new();
+    let mut best_table_line = None;
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.split('#').next().unwrap_or("").trim();
+        if line.starts_with('[') {
+            let name = line.trim_matches(|c| c == '[' || c == ']').trim();
+            table = name.split('.').map(|s| s.trim().to_string()).collect();
+            if table.join(".") == dotted {
+                return Some((i + 1, raw.find('[').unwrap_or(0) + 1));
+            }
+            if dotted.starts_with(&format!("{}.", table.join("."))) {
+                best_table_line = Some((i + 1, 1));
+            }
+            continue;
+        }
+        if let Some((key, _)) = line.split_once('=') {
+            let mut path = table.clone();
+            path.extend(key.trim().split('.').map(|s| s.trim().trim_matches('"').to_string()));
+            if path.join(".") == dotted {
+                let col = raw.find(key.trim()).unwrap_or(0) + 1;
+                return Some((i + 1, col));
+            }
+        }
+    }
+    best_table_line
+}
+
+fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
+    let positive = |field: &str, v: f64| -> Result<f64, ShipError> {
+        if v.is_finite() && v > 0.0 { Ok(v) } else { Err(at.at(field, format!("must be a positive number, got {v}"))) }
+    };
+    let in_range = |field: &str, v: f64, lo: f64, hi: f64| -> Result<f64, ShipError> {
+        if v.is_finite() && v >= lo && v <= hi {
+            Ok(v)
+        } else {
+            Err(at.at(field, format!("must lie in [{lo}, {hi}], got {v}")))
+        }
+    };
+
+    let s = &f.ship;
+    let scale = positive("ship.scale", s.scale)?;
+    let rho = positive("ship.rho_kgpm3", s.rho_kgpm3)?;
+    let h = &f.hull;
+    let l = positive("hull.lpp_m", h.lpp_m)?;
+    let b = positive("hull.beam_m", h.beam_m)?;
+    let d_fore = positive("hull.draft_fore_m", h.draft_fore_m)?;
+    let d_aft = positive("hull.draft_aft_m", h.draft_aft_m)?;
+    let d = 0.5 * (d_fore + d_aft);
+    if let Some(depth) = h.depth_m {
+        positive("hull.depth_m", depth)?;
+        if d_fore.max(d_aft) >= depth {
+            return Err(at.at("hull.depth_m", format!("the draft ({:.2} m) must be less than the depth ({depth} m)", d_fore.max(d_aft))));
+        }
+    }
+    if let Some(loa) = h.loa_m {
+        if positive("hull.loa_m", loa)? < l {
+            return Err(at.at("hull.loa_m", format!("length over all {loa} m is shorter than L = {l} m")));
+        }
+    }
+    if b >= l {
+        return Err(at.at("hull.beam_m", format!("beam {b} m is not less than the length {l} m")));
+    }
+    let volume = match (h.displacement_t, h.volume_m3) {
+        (Some(t), None) => positive("hull.displacement_t", t)? * 1000.0 / rho,
+        (None, Some(v)) => positive("hull.volume_m3", v)?,
+        (Some(_), Some(_)) => return Err(at.at("hull.volume_m3", "give either displacement_t or volume_m3, not both")),
+        (None, None) => return Err(at.at("hull", "missing the displacement: give displacement_t or volume_m3")),
+    };
+    let c_b = volume / (l * b * d);
+    if !(0.3..=1.0).contains(&c_b) {
+        return Err(at.at(
+            if h.displacement_t.is_some() { "hull.displacement_t" } else { "hull.volume_m3" },
+            format!("gives a block coefficient C_B = {c_b:.4} (∇/(L B d)); it must lie in [0.3, 1]"),
+        ));
+    }
+    let x_g = h.lcg_m;
+    if !x_g.is_finite() || x_g.abs() > 0.2 * l {
+        return Err(at.at("hull.lcg_m", format!("x_G = {x_g} m lies more than 0.2 L from midship")));
+    }
+    let k_zz = in_range("hull.k_zz", h.k_zz, 0.1, 0.5)?;
+    let mass_kg = rho * volume;
+    let half_rho_l_d = 0.5 * rho * l * d;
+    let am = h.added_mass.clone().unwrap_or_default();
+    let m_x = match am.m_x_prime {
+        Some(v) => in_range("hull.added_mass.m_x_prime", v, 0.0, 1.0)? * half_rho_l_d * l,
+        None => mass::surge_added_mass_soding(rho, volume, l),
+    };
+    let m_y = match am.m_y_prime {
+        Some(v) => in_range("hull.added_mass.m_y_prime", v, 0.0, 2.0)? * half_rho_l_d * l,
+        None => mass::sway_added_mass_clarke(rho, l, b, d, c_b),
+    };
+    let j_z = match am.j_z_prime {
+        Some(v) => in_range("hull.added_mass.j_z_prime", v, 0.0, 1.0)? * half_rho_l_d * l.powi(3),
+        None => mass::yaw_added_inertia_clarke(rho, l, b, d, c_b),
+    };
+    let i_zz = mass_kg * (k_zz * l).powi(2);
+
+    let form = HullForm {
+        c_b,
+        d_over_l: d / l,
+        b_over_l: b / l,
+        d_over_b: d / b,
+        trim_prime: (d_aft - d_fore) / d,
+        m_prime: mass_kg / (half_rho_l_d * l),
+        m_y_prime: m_y / (half_rho_l_d * l),
+    };
+    let (derivatives, derivative_info) = derivatives(&f, &form, at)?;
+
+    // Resistance.
+    let r = &f.resistance;
+    let wetted = r.wetted_surface_m2.map(|sv| positive("resistance.wetted_surface_m2", sv)).transpose()?;
+    let s_area = wetted.unwrap_or(1.7 * l * d + volume / d);
+    let resistance = match (r.c_t, &r.c_t_table, r.r0_prime) {
+        (Some(ct), None, None) => Resistance::Constant(positive("resistance.c_t", ct)? * s_area / (l * d)),
+        (None, Some(t), None) => {
+            if t.speed_kn.is_empty() || t.speed_kn.len() != t.c_t.len() {
+                return Err(at.at("resistance.c_t_table", "speed_kn and c_t must be non-empty and of equal length"));
+            }
+            if t.speed_kn.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(at.at("resistance.c_t_table", "speed_kn must increase"));
+            }
+            for &c in &t.c_t {
+                positive("resistance.c_t_table", c)?;
+            }
+            Resistance::Table { speed_mps: t.speed_kn.iter().map(|&k| kn_to_mps(k)).collect(), c_t: t.c_t.clone(), s_over_ld: s_area / (l * d) }
+        }
+        (None, None, Some(r0)) => Resistance::Constant(positive("resistance.r0_prime", r0)?),
+        _ => return Err(at.at("resistance", "give exactly one of c_t, c_t_table and r0_prime")),
+    };
+
+    let propeller = propeller(&f, c_b, at)?;
+    let torque_factor = f.propeller.torque_factor.map(|v| positive("propeller.torque_factor", v)).transpose()?;
+    let engine = match &f.engine {
+        None => None,
+        Some(e) => {
+            if let Some(points) = &e.load_limit {
+                if points.len() < 2 || points.windows(2).any(|w| w[1][0] <= w[0][0]) || points.iter().any(|p| !(p[1] > 0.0)) {
+                    return Err(at.at("engine.load_limit", "needs at least two [ν, P/P_MCR] points with ν increasing and P > 0"));
+                }
+            }
+            Some(Engine {
+                mcr_w: positive("engine.mcr_kw", e.mcr_kw)? * 1000.0,
+                mcr_rps: rpm_to_rps(positive("engine.mcr_rpm", e.mcr_rpm)?),
+                load_limit: e.load_limit.clone(),
+                governor_time_s: positive("engine.governor_time_s", e.governor_time_s)?,
+                max_rate_rps2: rpm_to_rps(positive("engine.max_rate_rpmps", e.max_rate_rpmps)?),
+            })
+        }
+    };
+    if engine.is_some() && !propeller.open_water.has_torque() {
+        return Err(at.at("propeller.open_water", "an engine load limit needs K_Q: give kq_coeffs or table.kq"));
+    }
+    let rudder = rudder(&f, c_b, b / l, &propeller, at)?;
+    let fin = match &f.fin {
+        None => None,
+        Some(fin) => {
+            let area = positive("fin.area_m2", fin.area_m2)?;
+            let span = positive("fin.span_m", fin.span_m)?;
+            Some(Fin {
+                area_m2: area,
+                x_prime: in_range("fin.x_prime", fin.x_prime, -0.6, 0.6)?,
+                aspect_ratio: 2.0 * span * span / area,
+                efficiency: in_range("fin.efficiency", fin.efficiency, 0.1, 1.0)?,
+                friction_sides: in_range("fin.friction_sides", fin.friction_sides, 1.0, 2.0)?,
+            })
+        }
+    };
+
+    let (roll, kg_m, gm_m) = match &f.roll {
+        None => (None, None, None),
+        Some(rs) => {
+            let kg = positive("roll.kg_m", rs.kg_m)?;
+            if !(rs.gm_m.is_finite() && rs.gm_m > 0.0) {
+                return Err(at.at("roll.gm_m", format!("GM must be positive (an unstable ship cannot be simulated upright), got {}", rs.gm_m)));
+            }
+            let c44 = mass_kg * G_MPS2 * rs.gm_m;
+            let k_xx = in_range("roll.k_xx", rs.k_xx, 0.2, 0.6)?;
+            let i44 = mass_kg * (k_xx * b).powi(2);
+            let inertia = match rs.period_s {
+                Some(t) => c44 * (positive("roll.period_s", t)? / (2.0 * std::f64::consts::PI)).powi(2),
+                None => i44 * (1.0 + in_range("roll.a44_ratio", rs.a44_ratio, 0.0, 2.0)?),
+            };
+            let zeta = in_range("roll.damping_ratio", rs.damping_ratio, 0.0, 1.0)?;
+            let capsize = in_range("roll.capsize_deg", rs.capsize_deg, 1.0, 90.0)?;
+            let roll = Roll { z_h_m: kg - d / 2.0, c44, b44: 2.0 * zeta * (c44 * inertia).sqrt(), inertia, capsize_rad: rad(capsize) };
+            (Some(roll), Some(kg), Some(rs.gm_m))
+        }
+    };
+
+    let windage = match &f.windage {
+        None => None,
+        Some(w) => Some(Windage {
+            lateral_area_m2: positive("windage.lateral_area_m2", w.lateral_area_m2)?,
+            frontal_area_m2: positive("windage.frontal_area_m2", w.frontal_area_m2)?,
+            centroid_x_m: w.centroid_x_m,
+            centroid_height_m: w.centroid_height_m,
+            loa_m: h.loa_m.ok_or_else(|| at.at("hull.loa_m", "the wind model needs the length over all"))?,
+            c_dt: positive("windage.c_dt", w.c_dt)?,
+            c_dl_af_bow: positive("windage.c_dl_af_bow", w.c_dl_af_bow)?,
+            c_dl_af_stern: positive("windage.c_dl_af_stern", w.c_dl_af_stern)?,
+            delta_b: in_range("windage.delta_b", w.delta_b, 0.0, 1.0)?,
+            kappa: positive("windage.kappa", w.kappa)?,
+        }),
+    };
+    let effects = effects(&f, windage.is_some(), roll.is_some(), engine.is_some(), at)?;
+
+    let a = &f.approach;
+    let speed_mps = kn_to_mps(positive("approach.speed_kn", a.speed_kn)?);
+    let rps = a.rpm.map(|v| positive("approach.rpm", v).map(rpm_to_rps)).transpose()?;
+    let solve = match (a.solve, rps) {
+        (Some(ApproachSolve::ThrustFactor | ApproachSolve::None), None) => {
+            return Err(at.at("approach.solve", "needs approach.rpm, the propeller speed at the approach speed"));
+        }
+        (Some(sv), _) => sv,
+        (None, Some(_)) => ApproachSolve::ThrustFactor,
+        (None, None) => ApproachSolve::Rpm,
+    };
+    let thrust_factor = a.thrust_factor.map(|v| positive("approach.thrust_factor", v)).transpose()?;
+    let n = &f.numerics;
+    let dt_s = n.dt_s.map(|v| positive("numerics.dt_s", v)).transpose()?;
+    let control_dt_s = n.control_dt_s.map(|v| positive("numerics.control_dt_s", v)).transpose()?;
+    if let (Some(dt), Some(cdt)) = (dt_s, control_dt_s) {
+        if cdt < dt * (1.0 - 1e-9) {
+            return Err(at.at("numerics.control_dt_s", format!("control step {cdt} s is shorter than the integration step {dt} s")));
+        }
+    }
+
+    Ok(Ship {
+        name: f.ship.name.clone(),
+        condition: f.ship.condition.clone(),
+        form: f.ship.form,
+        scale,
+        rho,
+        l,
+        b,
+        d,
+        d_fore,
+        d_aft,
+        loa: h.loa_m,
+        depth: h.depth_m,
+        volume_m3: volume,
+        mass_kg,
+        c_b,
+        x_g,
+        m_x,
+        m_y,
+        i_zz,
+        j_z,
+        derivatives,
+        derivative_info,
+        resistance,
+        wetted_surface_m2: matches!(f.resistance.r0_prime, None).then_some(s_area),
+        propeller,
+        torque_factor,
+        engine,
+        rudder,
+        fin,
+        roll,
+        kg_m,
+        gm_m,
+        windage,
+        effects,
+        approach: ApproachSpec { speed_mps, rps, solve },
+        thrust_factor,
+        dt_s,
+        control_dt_s,
+        file: f,
+    })
+}
+
+fn derivatives(f: &ShipFile, form: &HullForm, at: &Locator) -> Result<(HullDerivatives, Vec<DerivativeInfo>), ShipError> {
+    let ds = &f.hull.derivatives;
+    let cs = &f.hull.corrections;
+    let specs = [
+        ds.x_vv, ds.x_vr, ds.x_rr, ds.x_vvvv, ds.y_v, ds.y_r, ds.y_vvv, ds.y_vvr, ds.y_vrr, ds.y_rrr, ds.n_v, ds.n_r, ds.n_vvv,
+        ds.n_vvr, ds.n_vrr, ds.n_rrr,
+    ];
+    let corrections = [
+        cs.x_vv, cs.x_vr, cs.x_rr, cs.x_vvvv, cs.y_v, cs.y_r, cs.y_vvv, cs.y_vvr, cs.y_vrr, cs.y_rrr, cs.n_v, cs.n_r, cs.n_vvv,
+        cs.n_vvr, cs.n_vrr, cs.n_rrr,
+    ];
+    let default = ds.source.unwrap_or(DerivativeSource::Explicit);
+    let mut values = [0.0; 16];
+    let mut info = Vec::with_capacity(16);
+    for (i, name) in DERIVATIVE_NAMES.iter().enumerate() {
+        let field = format!("hull.derivatives.{name}");
+        let spec = specs[i].unwrap_or(DerivativeSpec::Source(default));
+        let (source, estimate): (&'static str, f64) = match spec {
+            DerivativeSpec::Value(v) => {
+                if !v.is_finite() {
+                    return Err(at.at(&field, "must be a finite number"));
+                }
+                ("explicit", v)
+            }
+            DerivativeSpec::Source(DerivativeSource::Explicit) => {
+                return Err(at.at(&field, "missing: give a value, or a source (\"lee\", \"kijima\") here or in hull.derivatives.source"));
+            }
+            DerivativeSpec::Source(src) if f.ship.form == Formulation::Mmg => {
+                return Err(at.at(&field, format!("the MMG form needs explicit pure derivatives; the {src:?} estimate is of the thesis form (MODEL.md §9)")));
+            }
+            DerivativeSpec::Source(DerivativeSource::Lee) => {
+                let ratio = ds.x_vr_over_my.unwrap_or(-0.40);
+                match lee_estimate(name, form, ds.stern_shape_sr, ratio) {
+                    Some(v) if matches!(*name, "x_vv" | "x_rr" | "x_vvvv") => ("zero (thesis eq. 12)", v),
+                    Some(v) => ("lee", v),
+                    None => {
+                        return Err(at.at(&field, format!("Lee et al. 2003 give no recoverable formula for {name} (MODEL.md §7): use \"kijima\" or a value")));
+                    }
+                }
+            }
+            DerivativeSpec::Source(DerivativeSource::Kijima) => match kijima_estimate(name, form) {
+                Some(v) => ("kijima", v),
+                None => {
+                    return Err(at.at(&field, format!("Kijima et al. 1990 give {name} only in β|β| form, which must not be mapped onto the cubic terms (MODEL.md §7)")));
+                }
+            },
+        };
+        let correction = corrections[i].unwrap_or(1.0);
+        if !correction.is_finite() || correction.abs() > 10.0 {
+            return Err(at.at(&format!("hull.corrections.{name}"), format!("a correction factor must be finite and within ±10, got {correction}")));
+        }
+        values[i] = estimate * correction;
+        info.push(DerivativeInfo { name, source, estimate, correction, value: values[i] });
+    }
+    Ok((HullDerivatives::from_array(values), info))
+}
+
+fn propeller(f: &ShipFile, c_b: f64, at: &Locator) -> Result<Propeller, ShipError> {
+    let p = &f.propeller;
+    let dia = p.diameter_m;
+    if !(dia.is_finite() && dia > 0.0) {
+        return Err(at.at("propeller.diameter_m", format!("must be a positive number, got {dia}")));
+    }
+    if !(p.pitch_ratio.is_finite() && p.pitch_ratio > 0.0) {
+        return Err(at.at("propeller.pitch_ratio", format!("must be a positive number, got {}", p.pitch_ratio)));
+    }
+    let open_water = match p.open_water {
+        OpenWaterKind::BSeries => {
+            let z = p.blades.ok_or_else(|| at.at("propeller.blades", "the B-series needs the number of blades"))?;
+            let ae = p.area_ratio.ok_or_else(|| at.at("propeller.area_ratio", "the B-series needs the blade area ratio A_E/A_0"))?;
+            if !(2..=7).contains(&z) {
+                return Err(at.at("propeller.blades", format!("the B-series is valid for 2 to 7 blades, got {z}")));
+            }
+            if !(0.30..=1.05).contains(&ae) {
+                return Err(at.at("propeller.area_ratio", format!("the B-series is valid for 0.30 ≤ A_E/A_0 ≤ 1.05, got {ae}")));
+            }
+            if !(0.5..=1.4).contains(&p.pitch_ratio) {
+                return Err(at.at("propeller.pitch_ratio", format!("the B-series is valid for 0.5 ≤ P/D ≤ 1.4, got {}", p.pitch_ratio)));
+            }
+            OpenWater::b_series(z as f64, p.pitch_ratio, ae)
+        }
+        OpenWaterKind::Quadratic => {
+            let kt = p.kt_coeffs.ok_or_else(|| at.at("propeller.kt_coeffs", "a quadratic curve needs kt_coeffs = [k0, k1, k2]"))?;
+            if !(kt[0] > 0.0) {
+                return Err(at.at("propeller.kt_coeffs", format!("K_T(0) = k0 must be positive, got {}", kt[0])));
+            }
+            OpenWater::Polynomial { kt: kt.to_vec(), kq: p.kq_coeffs.map(|c| c.to_vec()) }
+        }
+        OpenWaterKind::Table => {
+            let t = p.table.as_ref().ok_or_else(|| at.at("propeller.table", "a tabulated curve needs table = { j = [...], kt = [...] }"))?;
+            if t.j.len() < 2 || t.j.len() != t.kt.len() || t.kq.as_ref().is_some_and(|q| q.len() != t.j.len()) {
+                return Err(at.at("propeller.table", "j, kt (and kq) must have equal lengths of at least 2"));
+            }
+            if t.j.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(at.at("propeller.table", "j must increase"));
+            }
+            OpenWater::table(t.j.clone(), t.kt.clone(), t.kq.clone())
+        }
+    };
+    let w_p0 = p.wake_fraction.unwrap_or(0.5 * c_b - 0.05);
+    if !(0.0..0.8).contains(&w_p0) {
+        return Err(at.at("propeller.wake_fraction", format!("w_P0 must lie in [0, 0.8), got {w_p0}")));
+    }
+    let t_p0 = p.thrust_deduction.unwrap_or(0.6 * w_p0);
+    if !(0.0..0.6).contains(&t_p0) {
+        return Err(at.at("propeller.thrust_deduction", format!("t_P0 must lie in [0, 0.6), got {t_p0}")));
+    }
+    let wake = match &p.mmg_wake {
+        Some(m) => WakeModel::Mmg { c1: m.c1, c2_plus: m.c2_plus, c2_minus: m.c2_minus },
+        None => WakeModel::Thesis { decay: p.wake_decay },
+    };
+    Ok(Propeller { diameter_m: dia, pitch_m: p.pitch_ratio * dia, open_water, w_p0, t_p0, x_p_prime: p.x_p_prime, wake })
+}
+
+fn rudder(f: &ShipFile, c_b: f64, b_over_l: f64, prop: &Propeller, at: &Locator) -> Result<Rudder, ShipError> {
+    let r = &f.rudder;
+    let area = r.area_m2;
+    if !(area.is_finite() && area > 0.0) {
+        return Err(at.at("rudder.area_m2", format!("must be a positive number, got {area}")));
+    }
+    if !(r.height_m.is_finite() && r.height_m > 0.0) {
+        return Err(at.at("rudder.height_m", format!("must be a positive number, got {}", r.height_m)));
+    }
+    if !(r.max_deg > 0.0 && r.max_deg <= 90.0) {
+        return Err(at.at("rudder.max_deg", format!("must lie in (0, 90], got {}", r.max_deg)));
+    }
+    if !(r.rate_degps > 0.0 && r.rate_degps.is_finite()) {
+        return Err(at.at("rudder.rate_degps", format!("must be a positive number, got {}", r.rate_degps)));
+    }
+    if !(r.time_constant_s >= 0.0) {
+        return Err(at.at("rudder.time_constant_s", "must be zero or positive"));
+    }
+    let x = c_b * b_over_l;
+    let model = match r.kind {
+        RudderKind::Conventional => {
+            let lambda = r.height_m * r.height_m / area;
+            RudderModel::Fujii { slope: 6.13 * lambda / (lambda + 2.25) }
+        }
+        RudderKind::Flap => {
+            let (alpha, c_l, c_d) = match &r.lift_table {
+                Some(t) => (t.alpha_deg.clone(), t.c_l.clone(), t.c_d.clone()),
+                // DATA.md §6 default (assumption): 1.65 × Fujii slope to the stall.
+                None => (
+                    (0..10).map(|i| (5 * i) as f64).collect(),
+                    vec![0.0, 0.33, 0.66, 0.97, 1.26, 1.52, 1.74, 1.90, 1.95, 1.75],
+                    vec![0.012, 0.03, 0.08, 0.16, 0.27, 0.41, 0.57, 0.75, 0.95, 1.15],
+                ),
+            };
+            if alpha.is_empty() {
+                return Err(at.at("rudder.lift_table", "is empty: give alpha_deg, c_l and c_d from 0° past the stall"));
+            }
+            if alpha.len() != c_l.len() || alpha.len() != c_d.len() {
+                return Err(at.at("rudder.lift_table", format!("alpha_deg, c_l and c_d must have equal lengths ({}, {}, {})", alpha.len(), c_l.len(), c_d.len())));
+            }
+            if alpha[0] != 0.0 || alpha.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(at.at("rudder.lift_table", "alpha_deg must start at 0 and increase (the table is mirrored for negative angles)"));
+            }
+            if alpha.last().copied().unwrap_or(0.0) < r.max_deg {
+                return Err(at.at("rudder.lift_table", format!("alpha_deg must reach at least the maximum rudder angle {}°", r.max_deg)));
+            }
+            RudderModel::Flap { alpha_rad: alpha.iter().map(|a| rad(*a)).collect(), c_l, c_d, cl_scale: r.cl_scale }
+        }
+        RudderKind::Mmg => {
+            let m = r.mmg.as_ref().ok_or_else(|| at.at("rudder.mmg", "kind = \"mmg\" needs a [rudder.mmg] table (epsilon, kappa, l_r_prime, gamma_r_plus, gamma_r_minus, f_alpha)"))?;
+            RudderModel::Mmg(MmgRudder {
+                epsilon: m.epsilon,
+                kappa: m.kappa,
+                l_r_prime: m.l_r_prime,
+                gamma_r_plus: m.gamma_r_plus,
+                gamma_r_minus: m.gamma_r_minus,
+                f_alpha: m.f_alpha,
+            })
+        }
+    };
+    if (r.kind == RudderKind::Mmg) != (f.ship.form == Formulation::Mmg) {
+        return Err(at.at("rudder.kind", "the MMG rudder goes with form = \"mmg\", and only with it"));
+    }
+    let a_h = r.a_h.unwrap_or((2.2835 * c_b * c_b - 0.833 * c_b).min(0.82));
+    let x_h_prime = r.x_h_prime.unwrap_or((9.72289 * c_b * c_b - 8.243538 * c_b - 0.00498539).min(-0.45));
+    // (1 − w_R0)/(1 − w_P0) = −156.2 x² + 41.6 x − 1.76 (MODEL.md §6).
+    let w_r0 = 1.0 - (1.0 - prop.w_p0) * (-156.2 * x * x + 41.6 * x - 1.76);
+    let t_r = r.t_r.unwrap_or(1.0 - (0.28 * c_b + 0.55));
+    Ok(Rudder {
+        model,
+        area_m2: area,
+        height_m: r.height_m,
+        max_rad: rad(r.max_deg),
+        rate_radps: rad(r.rate_degps),
+        time_constant_s: r.time_constant_s,
+        a_h,
+        x_h_prime,
+        x_r_prime: r.x_r_prime,
+        one_minus_t_r: 1.0 - t_r,
+        gamma: r.gamma.unwrap_or(-22.2 * x * x + 0.02 * x + 0.68),
+        k_x: r.k_x,
+        w_r0,
+        c_r_asymmetry: r.c_r_asymmetry,
+    })
+}
+
+fn effects(f: &ShipFile, has_windage: bool, has_roll: bool, has_engine: bool, at: &Locator) -> Result<Effects, ShipError> {
+    let e = &f.effects;
+    let mut out = Effects::none();
+    if let Some(w) = &e.wind {
+        if !has_windage {
+            return Err(at.at("effects.wind", "the wind effect needs the ship's [windage] data"));
+        }
+        if !(w.speed_mps >= 0.0 && w.speed_mps < 80.0) {
+            return Err(at.at("effects.wind.speed_mps", format!("must lie in [0, 80) m/s, got {}", w.speed_mps)));
+        }
+        out.wind = Some((w.speed_mps, rad(w.from_deg)));
+        out.active.push("wind");
+    }
+    if let Some(c) = &e.current {
+        if !(c.speed_mps >= 0.0 && c.speed_mps < 5.0) {
+            return Err(at.at("effects.current.speed_mps", format!("must lie in [0, 5) m/s, got {}", c.speed_mps)));
+        }
+        let to = rad(c.towards_deg);
+        out.current_ne_mps = (c.speed_mps * to.cos(), c.speed_mps * to.sin());
+        out.active.push("current");
+    }
+    if let Some(c) = &e.roll_coupling {
+        if !has_roll {
+            return Err(at.at("effects.roll_coupling", "needs the [roll] section (KG, GM)"));
+        }
+        out.roll_coupling = Some((c.y_phi, c.n_phi));
+        out.active.push("roll_coupling");
+    }
+    let scale = |field: &str, v: f64| -> Result<f64, ShipError> {
+        if v.is_finite() && v > 0.0 && v <= 10.0 { Ok(v) } else { Err(at.at(field, format!("a scale must lie in (0, 10], got {v}"))) }
+    };
+    if let Some(s) = &e.rudder_lift {
+        out.rudder_lift_scale = scale("effects.rudder_lift.scale", s.scale)?;
+        out.active.push("rudder_lift");
+    }
+    if let Some(o) = &e.rudder_offset {
+        if !(o.deg.abs() <= 10.0) {
+            return Err(at.at("effects.rudder_offset.deg", format!("must lie within ±10°, got {}", o.deg)));
+        }
+        out.rudder_offset_rad = rad(o.deg);
+        out.active.push("rudder_offset");
+    }
+    if let Some(s) = &e.steering_delay {
+        if !(s.s >= 0.0 && s.s <= 60.0) {
+            return Err(at.at("effects.steering_delay.s", format!("must lie in [0, 60] s, got {}", s.s)));
+        }
+        out.steering_delay_s = s.s;
+        out.active.push("steering_delay");
+    }
+    if let Some(y) = &e.yaw_moment {
+        if !y.n0.is_finite() {
+            return Err(at.at("effects.yaw_moment.n0", "must be finite"));
+        }
+        out.yaw_moment_n0 = y.n0;
+        out.active.push("yaw_moment");
+    }
+    if let Some(s) = &e.roll_lever {
+        out.roll_lever_scale = scale("effects.roll_lever.scale", s.scale)?;
+        out.active.push("roll_lever");
+    }
+    if let Some(s) = &e.roll_damping {
+        out.roll_damping_scale = scale("effects.roll_damping.scale", s.scale)?;
+        out.active.push("roll_damping");
+    }
+    if let Some(s) = &e.power_limit {
+        if !has_engine {
+            return Err(at.at("effects.power_limit", "needs the [engine] section"));
+        }
+        out.power_limit_scale = scale("effects.power_limit.scale", s.scale)?;
+        out.active.push("power_limit");
+    }
+    if let Some(t) = &e.test_roll_rate_yaw {
+        if !has_roll {
+            return Err(at.at("effects.test_roll_rate_yaw", "needs the [roll] section"));
+        }
+        out.test_roll_rate_yaw_np = t.n_p;
+        out.active.push("test_roll_rate_yaw");
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn find_key_locates_fields_under_headers() {
+        let text = "[ship]\nname = \"x\"\n\n[hull]\nlpp_m = 1 # c\nbeam_m = 2\n[hull.corrections]\nn_v = 1.2\n";
+        assert_eq!(find_key(text, "hull.beam_m"), Some((6, 1)));
+        assert_eq!(find_key(text, "hull.corrections.n_v"), Some((8, 1)));
+        assert_eq!(find_key(text, "hull"), Some((4, 1)));
+        assert_eq!(find_key(text, "hull.corrections.y_v"), Some((7, 1)));
+    }
+
+    #[test]
+    fn override_creates_tables_and_parses_values() {
+        let mut t: toml::Table = toml::from_str("[a]\nb = 1\n").unwrap();
+        apply_override(&mut t, "effects.wind.speed_mps", "7").unwrap();
+        apply_override(&mut t, "a.name", "starboard").unwrap();
+        assert_eq!(t["effects"]["wind"]["speed_mps"].as_integer(), Some(7));
+        assert_eq!(t["a"]["name"].as_str(), Some("starboard"));
+    }
+}

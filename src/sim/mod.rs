@@ -1,0 +1,542 @@
+//! The simulation loop: a [`Helmsman`] gives orders every control step, the orders are held while
+//! fixed-step RK4 integrates the equations of motion (MODEL.md §12), and every output sample goes
+//! into a [`Record`].
+
+pub mod actuator;
+pub mod record;
+
+use crate::model::approach::{solve_approach, Approach, ApproachError};
+use crate::model::dynamics::{forces, state_derivative, Controls, ForceBreakdown, MassMatrix, State};
+use crate::model::ship::Ship;
+use crate::model::file::Formulation;
+use actuator::Actuator;
+pub use record::{End, EndReason, Event, Record, Sample};
+
+/// What the helmsman sees at one control step, SI. Positions are of the midship point, relative
+/// to its position at the start.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Snapshot {
+    pub t: f64,
+    pub x: f64,
+    pub y: f64,
+    /// Heading [rad], unwrapped; and its change since the start.
+    pub psi: f64,
+    pub heading_change: f64,
+    pub u: f64,
+    pub v: f64,
+    pub r: f64,
+    pub p: f64,
+    pub phi: f64,
+    pub speed: f64,
+    pub beta: f64,
+    pub delta: f64,
+    pub delta_c: f64,
+    pub n: f64,
+    pub n_c: f64,
+    pub power: f64,
+}
+
+/// The current snapshot and the one a control step earlier (for crossing times).
+#[derive(Debug, Clone, Copy)]
+pub struct Observation {
+    pub now: Snapshot,
+    pub prev: Option<Snapshot>,
+}
+
+/// Constant facts of a run a helmsman may use.
+#[derive(Debug, Clone, Copy)]
+pub struct Context<'a> {
+    pub ship: &'a Ship,
+    pub approach: &'a Approach,
+    pub dt_s: f64,
+    pub control_dt_s: f64,
+}
+
+/// Orders for the coming control step.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Orders {
+    /// Ordered rudder angle δ_c [rad] (+ starboard); clamped to ±δ_max by the steering gear.
+    pub rudder_rad: f64,
+    /// Ordered propeller speed n_c [rev/s]; `None` keeps the current order.
+    pub n_rps: Option<f64>,
+    /// Apply from this instant [s] instead of now. An instant inside the last control step
+    /// re-integrates that step, so executes do not depend on the control step.
+    pub at_s: Option<f64>,
+    /// End the run (`script_stop`) with this reason.
+    pub stop: Option<String>,
+}
+
+/// Marks and log lines a helmsman emits.
+#[derive(Debug, Clone, Default)]
+pub struct Events {
+    pub marks: Vec<Event>,
+    pub logs: Vec<Event>,
+}
+
+/// A control law failure: the run ends with `script_error` and this message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HelmError(pub String);
+
+/// The control law called every control step.
+pub trait Helmsman {
+    /// Called once before the first step.
+    fn init(&mut self, _ctx: &Context, _obs: &Observation, _events: &mut Events) -> Result<(), HelmError> {
+        Ok(())
+    }
+    /// Orders for the control step starting at `obs.now.t`.
+    fn step(&mut self, ctx: &Context, obs: &Observation, events: &mut Events) -> Result<Orders, HelmError>;
+}
+
+/// A fixed rudder order from t = 0 (a turning circle without pull-out), for tests and benches.
+#[derive(Debug, Clone, Copy)]
+pub struct FixedRudder(pub f64);
+
+impl Helmsman for FixedRudder {
+    fn step(&mut self, _ctx: &Context, _obs: &Observation, _ev: &mut Events) -> Result<Orders, HelmError> {
+        Ok(Orders { rudder_rad: self.0, ..Orders::default() })
+    }
+}
+
+/// Run settings; `None` takes the ship file's or MODEL.md §12's default.
+#[derive(Debug, Clone, Default)]
+pub struct RunConfig {
+    pub duration_s: f64,
+    pub dt_s: Option<f64>,
+    pub control_dt_s: Option<f64>,
+    /// Approach speed [m/s].
+    pub speed_mps: Option<f64>,
+    /// Initial propeller order [rev/s] (default: the approach value).
+    pub rps: Option<f64>,
+    /// Record every k-th control step (default 1).
+    pub sample_every: Option<usize>,
+    /// Initial state override (replays start from measured values).
+    pub initial: Option<InitialState>,
+}
+
+/// Initial velocities and heading of a run that does not start at the approach condition.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct InitialState {
+    pub u: f64,
+    pub v: f64,
+    pub r: f64,
+    pub p: f64,
+    pub phi: f64,
+    pub psi: f64,
+    pub delta: f64,
+}
+
+/// Default integration step ≈ 0.005 L/U0 rounded to one significant digit (MODEL.md §12):
+/// 0.1 s for the Otello at 17 kn, 0.03 s for the 7 m KVLCC2 model.
+pub fn default_step_s(l: f64, u0: f64) -> f64 {
+    let raw = 0.005 * l / u0;
+    let mag = 10f64.powf(raw.log10().floor());
+    ((raw / mag).round() * mag).max(1e-4)
+}
+
+/// Runs a manoeuvre. Fails only when there is no approach condition.
+pub fn run(ship: &Ship, helm: &mut dyn Helmsman, cfg: &RunConfig) -> Result<Record, ApproachError> {
+    let approach = solve_approach(ship, cfg.speed_mps)?;
+    Ok(Simulation::new(ship, approach, cfg).run(helm))
+}
+
+/// State of a running simulation. Public so that a UI can drive it one control step at a time.
+pub struct Simulation<'a> {
+    ship: &'a Ship,
+    approach: Approach,
+    mass: MassMatrix,
+    dt: f64,
+    control_dt: f64,
+    substeps: usize,
+    duration: f64,
+    sample_every: usize,
+    t: f64,
+    state: State,
+    rudder: Actuator,
+    rpm: Actuator,
+    n_c: f64,
+    psi0: f64,
+    /// Forces at (t, state): the first RK4 stage of the next step and the sample's forces.
+    current: (ForceBreakdown, State),
+    /// (t, state, forces, record length) at the start of the last control step, for `at`.
+    last_start: Option<(f64, State, (ForceBreakdown, State), usize)>,
+    prev_obs: Option<Snapshot>,
+    steps: usize,
+    record: Record,
+    ended: bool,
+}
+
+impl<'a> Simulation<'a> {
+    pub fn new(ship: &'a Ship, approach: Approach, cfg: &RunConfig) -> Self {
+        let default_dt = default_step_s(ship.l, approach.speed_mps);
+        let dt_req = cfg.dt_s.or(ship.dt_s).unwrap_or(default_dt);
+        let control_dt = cfg.control_dt_s.or(ship.control_dt_s).unwrap_or(dt_req).max(dt_req);
+        let substeps = ((control_dt / dt_req).round() as usize).max(1);
+        let dt = control_dt / substeps as f64;
+        let init = cfg.initial.unwrap_or(InitialState { u: approach.speed_mps, ..Default::default() });
+        let origin_offset = match ship.form {
+            Formulation::Thesis => ship.x_g,
+            Formulation::Mmg => 0.0,
+        };
+        let state = State {
+            u: init.u,
+            v: init.v,
+            r: init.r,
+            p: init.p,
+            phi: init.phi,
+            psi: init.psi,
+            x0: origin_offset * init.psi.cos(),
+            y0: origin_offset * init.psi.sin(),
+        };
+        let rudder = Actuator::new(init.delta, ship.rudder.time_constant_s, ship.rudder.rate_radps);
+        let rpm = match &ship.engine {
+            Some(e) => Actuator::new(approach.n_rps, e.governor_time_s, e.max_rate_rps2),
+            None => Actuator::new(approach.n_rps, 0.0, f64::INFINITY),
+        };
+        let n_c = cfg.rps.unwrap_or(approach.n_rps);
+        let record = Record {
+            ship: ship.name.clone(),
+            lpp_m: ship.l,
+            approach_speed_mps: approach.speed_mps,
+            approach_rps: approach.n_rps,
+            scale: ship.scale,
+            dt_s: dt,
+            control_dt_s: control_dt,
+            samples: Vec::with_capacity((cfg.duration_s / control_dt) as usize + 2),
+            marks: Vec::new(),
+            logs: Vec::new(),
+            end: End { reason: EndReason::Duration, t_s: 0.0, message: String::new() },
+            slip_clamped: false,
+        };
+        let mut sim = Simulation {
+            ship,
+            approach,
+            mass: MassMatrix::new(ship),
+            dt,
+            control_dt,
+            substeps,
+            duration: cfg.duration_s,
+            sample_every: cfg.sample_every.unwrap_or(1).max(1),
+            t: 0.0,
+            state,
+            rudder,
+            rpm,
+            n_c,
+            psi0: init.psi,
+            current: (ForceBreakdown::default(), State::default()),
+            last_start: None,
+            prev_obs: None,
+            steps: 0,
+            record,
+            ended: false,
+        };
+        sim.current = sim.evaluate(0.0, &state);
+        sim.push_sample();
+        sim
+    }
+
+    pub fn context(&self) -> Context<'_> {
+        Context { ship: self.ship, approach: &self.approach, dt_s: self.dt, control_dt_s: self.control_dt }
+    }
+
+    pub fn record(&self) -> &Record {
+        &self.record
+    }
+
+    pub fn is_ended(&self) -> bool {
+        self.ended
+    }
+
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// Runs to the end and returns the record.
+    pub fn run(mut self, helm: &mut dyn Helmsman) -> Record {
+        if self.init(helm) {
+            while self.control_step(helm) {}
+        }
+        self.finish()
+    }
+
+    /// Calls the helmsman's `init`; false if the run ended.
+    pub fn init(&mut self, helm: &mut dyn Helmsman) -> bool {
+        let obs = self.observation();
+        let mut events = Events::default();
+        let ctx = Context { ship: self.ship, approach: &self.approach, dt_s: self.dt, control_dt_s: self.control_dt };
+        let result = helm.init(&ctx, &obs, &mut events);
+        self.take_events(events);
+        if let Err(HelmError(m)) = result {
+            self.end(EndReason::ScriptError, m);
+        }
+        !self.ended
+    }
+
+    /// Takes the record, closing it at the current time if it has not ended.
+    pub fn finish(mut self) -> Record {
+        if !self.ended {
+            self.end(EndReason::Duration, String::new());
+        }
+        self.record
+    }
+
+    /// One control step: ask the helmsman, apply the orders, integrate. False once ended.
+    pub fn control_step(&mut self, helm: &mut dyn Helmsman) -> bool {
+        if self.ended {
+            return false;
+        }
+        if self.t >= self.duration - 1e-9 * self.control_dt {
+            self.end(EndReason::Duration, String::new());
+            return false;
+        }
+        let obs = self.observation();
+        let mut events = Events::default();
+        let ctx = Context { ship: self.ship, approach: &self.approach, dt_s: self.dt, control_dt_s: self.control_dt };
+        let result = helm.step(&ctx, &obs, &mut events);
+        self.take_events(events);
+        let orders = match result {
+            Ok(o) => o,
+            Err(HelmError(m)) => {
+                self.end(EndReason::ScriptError, m);
+                return false;
+            }
+        };
+        if !orders.rudder_rad.is_finite() {
+            self.end(EndReason::ScriptError, format!("the rudder order is not a finite number ({})", orders.rudder_rad));
+            return false;
+        }
+        if let Some(n) = orders.n_rps {
+            if !(n.is_finite() && n >= 0.0) {
+                self.end(EndReason::ScriptError, format!("the rpm order must be a finite, non-negative number ({})", n * 60.0));
+                return false;
+            }
+        }
+        if let Some(reason) = orders.stop.clone() {
+            self.end(EndReason::ScriptStop, reason);
+            return false;
+        }
+        self.prev_obs = Some(obs.now);
+        let t_now = self.t;
+        let at = orders.at_s.filter(|a| a.is_finite()).map(|a| {
+            let earliest = self.last_start.as_ref().map_or(t_now, |s| s.0);
+            a.clamp(earliest, t_now + self.control_dt)
+        });
+        match at {
+            Some(a) if a < t_now => {
+                // Re-integrate the last control step from its start with the order applied at `a`.
+                let (t0, s0, f0, len) = self.last_start.take().expect("clamped to the last start");
+                self.t = t0;
+                self.state = s0;
+                self.current = f0;
+                self.record.samples.truncate(len);
+                self.rudder.truncate_after(t0);
+                self.rpm.truncate_after(t0);
+                if !self.integrate_to(a) {
+                    return false;
+                }
+                self.apply_orders(&orders, a);
+                if !self.integrate_to(t_now) {
+                    return false;
+                }
+                self.sample_if_due();
+            }
+            Some(a) if a > t_now => {
+                self.last_start = Some((self.t, self.state, self.current, self.record.samples.len()));
+                if !self.integrate_to(a) {
+                    return false;
+                }
+                self.apply_orders(&orders, a);
+            }
+            _ => {
+                self.last_start = Some((self.t, self.state, self.current, self.record.samples.len()));
+                self.apply_orders(&orders, t_now);
+            }
+        }
+        self.governor_update();
+        let t_end = (t_now + self.control_dt).min(self.duration.max(t_now));
+        let t_end = if (self.duration - t_end).abs() < 1e-9 * self.control_dt { self.duration } else { t_end };
+        if !self.integrate_to(t_end) {
+            return false;
+        }
+        self.steps += 1;
+        self.sample_if_due();
+        true
+    }
+
+    fn sample_if_due(&mut self) {
+        if self.steps % self.sample_every == 0 {
+            self.push_sample();
+        }
+    }
+
+    fn apply_orders(&mut self, o: &Orders, t: f64) {
+        let max = self.ship.rudder.max_rad;
+        self.rudder.order(t, o.rudder_rad.clamp(-max, max));
+        if let Some(n) = o.n_rps {
+            self.n_c = match &self.ship.engine {
+                Some(e) => n.min(e.max_rps()),
+                None => n,
+            };
+            if self.ship.engine.is_none() {
+                self.rpm.order(t, self.n_c);
+            }
+        }
+    }
+
+    /// The governor's target, once per control step (MODEL.md §5.3).
+    fn governor_update(&mut self) {
+        let Some(engine) = &self.ship.engine else { return };
+        let delta = self.rudder.at(self.t - self.ship.effects.steering_delay_s) + self.ship.effects.rudder_offset_rad;
+        let (ship, state, c_tp, c_q) = (self.ship, self.state, self.approach.c_tp, self.approach.c_q);
+        let power = |n: f64| forces(ship, &state, &Controls { delta_rad: delta, n_rps: n, c_tp, c_q }).power_w;
+        let target = engine.governor_target(self.n_c, ship.effects.power_limit_scale, power);
+        self.rpm.order(self.t, target);
+    }
+
+    /// Integrates from `self.t` to `t_end` in RK4 steps of at most `dt`. False if the run ended.
+    fn integrate_to(&mut self, t_end: f64) -> bool {
+        while self.t < t_end - 1e-12 * self.control_dt.max(1.0) {
+            let h = (t_end - self.t).min(self.dt);
+            let h = if t_end - (self.t + h) < 1e-9 * self.dt { t_end - self.t } else { h };
+            self.rk4_step(h);
+            if let Some((reason, msg)) = self.range_check() {
+                self.push_sample();
+                self.end(reason, msg);
+                return false;
+            }
+        }
+        self.t = t_end;
+        true
+    }
+
+    fn rk4_step(&mut self, h: f64) {
+        let t = self.t;
+        let y = self.state.to_array();
+        let k1 = self.current.1.to_array();
+        let s2 = State::from_array(axpy(&y, 0.5 * h, &k1));
+        let k2 = self.evaluate(t + 0.5 * h, &s2).1.to_array();
+        let s3 = State::from_array(axpy(&y, 0.5 * h, &k2));
+        let k3 = self.evaluate(t + 0.5 * h, &s3).1.to_array();
+        let s4 = State::from_array(axpy(&y, h, &k3));
+        let k4 = self.evaluate(t + h, &s4).1.to_array();
+        let mut next = [0.0; State::LEN];
+        for i in 0..State::LEN {
+            next[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        self.state = State::from_array(next);
+        self.t = t + h;
+        self.current = self.evaluate(self.t, &self.state);
+    }
+
+    /// Forces and state derivative at time `t`: the actuators are exact functions of time.
+    #[inline]
+    fn evaluate(&self, t: f64, s: &State) -> (ForceBreakdown, State) {
+        let eff = &self.ship.effects;
+        let delta = self.rudder.at(t - eff.steering_delay_s) + eff.rudder_offset_rad;
+        let c = Controls { delta_rad: delta, n_rps: self.rpm.at(t), c_tp: self.approach.c_tp, c_q: self.approach.c_q };
+        let f = forces(self.ship, s, &c);
+        let d = state_derivative(self.ship, &self.mass, s, &f.total());
+        (f, d)
+    }
+
+    fn range_check(&self) -> Option<(EndReason, String)> {
+        let s = &self.state;
+        if !s.is_finite() || !self.current.1.is_finite() {
+            return Some((EndReason::NonFinite, format!("the state is no longer finite at t = {:.2} s", self.t)));
+        }
+        let u0 = self.approach.speed_mps;
+        if s.speed() < 0.2 * u0 {
+            return Some((EndReason::LowSpeed, format!("U = {:.2} m/s fell below 0.2 U0 (a forward-speed model)", s.speed())));
+        }
+        let beta = s.drift();
+        if beta.abs() > 45f64.to_radians() {
+            return Some((EndReason::DriftOutOfRange, format!("drift angle {:.1}° is beyond the hull model's ±45°", beta.to_degrees())));
+        }
+        if let Some(r) = &self.ship.roll {
+            if s.phi.abs() > r.capsize_rad {
+                return Some((EndReason::Capsize, format!("heel {:.1}° exceeds the capsize angle {:.1}°", s.phi.to_degrees(), r.capsize_rad.to_degrees())));
+            }
+        }
+        None
+    }
+
+    fn midship(&self, s: &State) -> (f64, f64) {
+        match self.ship.form {
+            Formulation::Thesis => (s.x0 - self.ship.x_g * s.psi.cos(), s.y0 - self.ship.x_g * s.psi.sin()),
+            Formulation::Mmg => (s.x0, s.y0),
+        }
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        let s = &self.state;
+        let (x, y) = self.midship(s);
+        let f = &self.current.0;
+        Snapshot {
+            t: self.t,
+            x,
+            y,
+            psi: s.psi,
+            heading_change: s.psi - self.psi0,
+            u: s.u,
+            v: s.v,
+            r: s.r,
+            p: s.p,
+            phi: s.phi,
+            speed: s.speed(),
+            beta: s.drift(),
+            delta: self.rudder.at(self.t),
+            delta_c: self.rudder.target(),
+            n: self.rpm.at(self.t),
+            n_c: self.n_c,
+            power: f.power_w,
+        }
+    }
+
+    pub fn observation(&self) -> Observation {
+        Observation { now: self.snapshot(), prev: self.prev_obs }
+    }
+
+    fn push_sample(&mut self) {
+        let sn = self.snapshot();
+        let f = self.current.0;
+        self.record.slip_clamped |= f.slip_clamped;
+        self.record.samples.push(Sample {
+            t: sn.t,
+            x: sn.x,
+            y: sn.y,
+            psi: sn.psi,
+            u: sn.u,
+            v: sn.v,
+            r: sn.r,
+            p: sn.p,
+            phi: sn.phi,
+            speed: sn.speed,
+            beta: sn.beta,
+            delta: sn.delta,
+            delta_c: sn.delta_c,
+            n: sn.n,
+            n_c: sn.n_c,
+            thrust: f.thrust_n,
+            power: f.power_w,
+            forces: f,
+        });
+    }
+
+    fn take_events(&mut self, ev: Events) {
+        self.record.marks.extend(ev.marks);
+        self.record.logs.extend(ev.logs);
+    }
+
+    fn end(&mut self, reason: EndReason, message: String) {
+        self.ended = true;
+        self.record.end = End { reason, t_s: self.t, message };
+    }
+}
+
+#[inline]
+fn axpy(y: &[f64; State::LEN], a: f64, k: &[f64; State::LEN]) -> [f64; State::LEN] {
+    let mut out = [0.0; State::LEN];
+    for i in 0..State::LEN {
+        out[i] = y[i] + a * k[i];
+    }
+    out
+}

@@ -1,0 +1,109 @@
+//! The record of a run: one sample per output interval, the events and the end reason.
+
+use crate::model::dynamics::ForceBreakdown;
+use serde::Serialize;
+
+/// Why a run ended (MODEL.md §12; the strings are a contract).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    Duration,
+    ScriptStop,
+    LowSpeed,
+    DriftOutOfRange,
+    Capsize,
+    NonFinite,
+    ScriptError,
+}
+
+impl EndReason {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            EndReason::Duration => "duration",
+            EndReason::ScriptStop => "script_stop",
+            EndReason::LowSpeed => "low_speed",
+            EndReason::DriftOutOfRange => "drift_out_of_range",
+            EndReason::Capsize => "capsize",
+            EndReason::NonFinite => "non_finite",
+            EndReason::ScriptError => "script_error",
+        }
+    }
+}
+
+impl std::fmt::Display for EndReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// How and when a run ended.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct End {
+    pub reason: EndReason,
+    pub t_s: f64,
+    /// Human explanation (the script's stop reason, the error, the range left).
+    pub message: String,
+}
+
+/// An event in the record: a script's `mark`, or a `log` line.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Event {
+    pub t_s: f64,
+    pub label: String,
+}
+
+/// One output sample, SI. Positions are of the midship point (MODEL.md §2).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Sample {
+    pub t: f64,
+    /// Midship point, north and east of the start [m].
+    pub x: f64,
+    pub y: f64,
+    /// Heading ψ [rad], unwrapped.
+    pub psi: f64,
+    /// Velocities through the water at the body origin [m/s], rates [rad/s].
+    pub u: f64,
+    pub v: f64,
+    pub r: f64,
+    pub p: f64,
+    pub phi: f64,
+    /// Total speed U [m/s] and drift β [rad].
+    pub speed: f64,
+    pub beta: f64,
+    /// Actual and ordered rudder angle [rad].
+    pub delta: f64,
+    pub delta_c: f64,
+    /// Actual and ordered propeller speed [rev/s].
+    pub n: f64,
+    pub n_c: f64,
+    /// Propeller thrust [N] and delivered power [W].
+    pub thrust: f64,
+    pub power: f64,
+    /// Force components at this sample.
+    pub forces: ForceBreakdown,
+}
+
+/// The whole run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Record {
+    pub ship: String,
+    /// L [m], approach speed U0 [m/s] and propeller speed [rev/s], model scale λ.
+    pub lpp_m: f64,
+    pub approach_speed_mps: f64,
+    pub approach_rps: f64,
+    pub scale: f64,
+    pub dt_s: f64,
+    pub control_dt_s: f64,
+    pub samples: Vec<Sample>,
+    pub marks: Vec<Event>,
+    pub logs: Vec<Event>,
+    pub end: End,
+    /// The thesis slip clamp s ∈ [0, 0.95] was active at some sample (MODEL.md §6 guard).
+    pub slip_clamped: bool,
+}
+
+impl Record {
+    pub fn last(&self) -> Option<&Sample> {
+        self.samples.last()
+    }
+}
