@@ -68,6 +68,9 @@ impl Engine {
 /// Linear interpolation in `[[x, y], ...]` (x increasing), held constant outside.
 fn interpolate_points(points: &[[f64; 2]], x: f64) -> f64 {
     let n = points.len();
+    if x.is_nan() {
+        return f64::NAN;
+    }
     if x <= points[0][0] {
         return points[0][1];
     }

@@ -103,6 +103,9 @@ fn monotone_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
 /// Cubic Hermite interpolation; linear extrapolation with the end slopes outside the table.
 fn hermite(x: &[f64], y: &[f64], m: &[f64], xq: f64) -> f64 {
     let n = x.len();
+    if xq.is_nan() {
+        return f64::NAN;
+    }
     if xq <= x[0] {
         return y[0] + m[0] * (xq - x[0]);
     }

@@ -176,6 +176,9 @@ fn mmg_normal_force(rd: &Rudder, m: &MmgRudder, f: &RudderInflow, delta: f64, rh
 /// Linear interpolation, held at the end values outside the table.
 fn interp(x: &[f64], y: &[f64], xq: f64) -> f64 {
     let n = x.len();
+    if xq.is_nan() {
+        return f64::NAN;
+    }
     if xq <= x[0] {
         return y[0];
     }

@@ -79,7 +79,9 @@ impl Resistance {
             Resistance::Constant(x0) => *x0,
             Resistance::Table { speed_mps, c_t, s_over_ld } => {
                 let n = speed_mps.len();
-                let ct = if u_total <= speed_mps[0] {
+                let ct = if u_total.is_nan() {
+                    f64::NAN
+                } else if u_total <= speed_mps[0] {
                     c_t[0]
                 } else if u_total >= speed_mps[n - 1] {
                     c_t[n - 1]

@@ -1,0 +1,220 @@
+//! Spiral measures (MODEL.md §11; IMO MSC/Circ.1053 §3.4 and Annex 5): the steady rate of turn
+//! against the rudder angle, and the width and height of the instability loop.
+//!
+//! The direct (Dieudonné) spiral holds each rudder order until the rate of turn is steady: its
+//! points come from the constant-order segments of the record ([`spiral_points`]). The reverse
+//! (Bech) spiral holds a rate of turn and measures the mean rudder: a script marks the start of
+//! each steady attempt, and [`spiral_points_between_marks`] averages between the marks.
+
+use super::{mean, tail};
+use crate::sim::record::{Record, Sample};
+use serde::Serialize;
+
+/// The last fraction of each segment averaged as "steady" (the brief's 20 %).
+const STEADY_FRACTION: f64 = 0.2;
+/// Orders closer than this [rad] are the same order (scripted orders are exact values).
+const SAME_ORDER_RAD: f64 = 1e-6;
+/// A segment needs at least this many samples to give a point.
+const MIN_SEGMENT_SAMPLES: usize = 2;
+
+/// One steady point of a spiral.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SpiralPoint {
+    /// Rudder angle [deg] (δ > 0 starboard): the order (direct spiral) or the mean actual rudder
+    /// (reverse spiral).
+    pub rudder_deg: f64,
+    /// Mean rate of turn over the last 20 % of the segment [deg/s] (r > 0 to starboard).
+    pub rate_degps: f64,
+    /// Record times of the segment's first and last samples [s].
+    pub t_start_s: f64,
+    pub t_end_s: f64,
+}
+
+/// The instability loop of a spiral curve.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Loop {
+    /// Rudder range over which both a starboard-turning and a port-turning steady state exist
+    /// [deg].
+    pub width_deg: f64,
+    /// Rate jump between the two branches at the loop's centre [deg/s].
+    pub height_degps: f64,
+    /// Rudder angle at the loop's centre [deg] (0 for a symmetric ship).
+    pub centre_deg: f64,
+}
+
+/// Direct spiral points: for each segment of constant rudder order, the order and the mean rate
+/// of turn over the last 20 % of the segment's samples. The approach (a first segment at zero
+/// order from the start of the record) is not a spiral point and is left out.
+pub fn spiral_points(rec: &Record) -> Vec<SpiralPoint> {
+    let s = rec.samples.as_slice();
+    let mut out = Vec::new();
+    let mut start = 0;
+    while start < s.len() {
+        let order = s[start].delta_c;
+        let end = (start..s.len()).find(|&i| (s[i].delta_c - order).abs() > SAME_ORDER_RAD).unwrap_or(s.len());
+        let approach = start == 0 && order.abs() <= SAME_ORDER_RAD;
+        if !approach {
+            out.extend(point(&s[start..end], |_| order));
+        }
+        start = end;
+    }
+    out
+}
+
+/// Reverse spiral points: for each interval from one mark to the next (the last to the end of
+/// the record), the mean actual rudder angle and the mean rate of turn over its last 20 %.
+pub fn spiral_points_between_marks(rec: &Record) -> Vec<SpiralPoint> {
+    let s = rec.samples.as_slice();
+    let starts: Vec<usize> = rec.marks.iter().map(|m| s.iter().position(|p| p.t >= m.t_s).unwrap_or(s.len())).collect();
+    starts
+        .iter()
+        .enumerate()
+        .filter_map(|(k, &a)| {
+            let b = starts.get(k + 1).copied().unwrap_or(s.len()).max(a);
+            let seg = &s[a..b];
+            point(seg, |steady| mean(steady.iter().map(|p| p.delta)).unwrap_or(f64::NAN))
+        })
+        .filter(|p| p.rudder_deg.is_finite())
+        .collect()
+}
+
+/// The steady point of one segment, with the rudder angle [rad] taken from its steady tail.
+fn point(seg: &[Sample], rudder: impl Fn(&[Sample]) -> f64) -> Option<SpiralPoint> {
+    if seg.len() < MIN_SEGMENT_SAMPLES {
+        return None;
+    }
+    let steady = tail(seg, STEADY_FRACTION);
+    let rate = mean(steady.iter().map(|p| p.r))?;
+    Some(SpiralPoint {
+        rudder_deg: rudder(steady).to_degrees(),
+        rate_degps: rate.to_degrees(),
+        t_start_s: seg[0].t,
+        t_end_s: seg[seg.len() - 1].t,
+    })
+}
+
+/// The instability loop of a set of spiral points; `None` for a stable ship (no rudder angle
+/// with steady turns to both sides) or too few points.
+///
+/// Width: from the smallest rudder angle with a starboard-turning steady state (r > 0) to the
+/// largest with a port-turning one (r < 0). Height: the difference of the two branches, each
+/// interpolated linearly in the rudder angle, at the loop's centre (at zero rudder for a
+/// symmetric ship, the usual "loop height").
+pub fn spiral_loop(points: &[SpiralPoint]) -> Option<Loop> {
+    let finite = points.iter().filter(|p| p.rudder_deg.is_finite() && p.rate_degps.is_finite());
+    let (mut stbd, mut port): (Vec<SpiralPoint>, Vec<SpiralPoint>) =
+        finite.filter(|p| p.rate_degps != 0.0).partition(|p| p.rate_degps > 0.0);
+    let lo = stbd.iter().map(|p| p.rudder_deg).reduce(f64::min)?;
+    let hi = port.iter().map(|p| p.rudder_deg).reduce(f64::max)?;
+    let width = hi - lo;
+    if !(width > 0.0) {
+        return None;
+    }
+    let centre = 0.5 * (lo + hi);
+    stbd.sort_by(|a, b| a.rudder_deg.total_cmp(&b.rudder_deg));
+    port.sort_by(|a, b| a.rudder_deg.total_cmp(&b.rudder_deg));
+    let height = branch_at(&stbd, centre)? - branch_at(&port, centre)?;
+    Some(Loop { width_deg: width, height_degps: height, centre_deg: centre })
+}
+
+/// A branch (sorted by rudder angle) interpolated linearly at `rudder_deg`, held constant
+/// beyond its ends; between two points at the same angle, their mean.
+fn branch_at(branch: &[SpiralPoint], rudder_deg: f64) -> Option<f64> {
+    let first = branch.first()?;
+    let last = branch.last()?;
+    if rudder_deg <= first.rudder_deg {
+        return Some(first.rate_degps);
+    }
+    if rudder_deg >= last.rudder_deg {
+        return Some(last.rate_degps);
+    }
+    branch.windows(2).find_map(|w| {
+        let (a, b) = (&w[0], &w[1]);
+        (rudder_deg >= a.rudder_deg && rudder_deg <= b.rudder_deg).then(|| {
+            let span = b.rudder_deg - a.rudder_deg;
+            if span > 0.0 {
+                a.rate_degps + (rudder_deg - a.rudder_deg) / span * (b.rate_degps - a.rate_degps)
+            } else {
+                0.5 * (a.rate_degps + b.rate_degps)
+            }
+        })
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::testing::{record, sample};
+    use super::*;
+    use crate::sim::record::Event;
+
+    fn pt(rudder_deg: f64, rate_degps: f64) -> SpiralPoint {
+        SpiralPoint { rudder_deg, rate_degps, t_start_s: 0.0, t_end_s: 0.0 }
+    }
+
+    /// Steady curve δ = r³ − 3r (deg, deg/s): unstable, with turning points at r = ±1, δ = ∓2.
+    fn cubic(r: f64) -> SpiralPoint {
+        pt(r * r * r - 3.0 * r, r)
+    }
+
+    #[test]
+    fn loop_of_cubic_curve() {
+        let rates = [-2.5, -2.0, -3f64.sqrt(), -1.0, 1.0, 3f64.sqrt(), 2.0, 2.5];
+        let pts: Vec<SpiralPoint> = rates.iter().map(|&r| cubic(r)).collect();
+        let l = spiral_loop(&pts).expect("a loop");
+        assert!((l.width_deg - 4.0).abs() < 1e-12, "{l:?}");
+        assert!(l.centre_deg.abs() < 1e-12);
+        assert!((l.height_degps - 2.0 * 3f64.sqrt()).abs() < 1e-12, "{l:?}");
+    }
+
+    #[test]
+    fn stable_curve_has_no_loop() {
+        let pts: Vec<SpiralPoint> =
+            [-10.0, -5.0, -1.0, 0.0, 1.0, 5.0, 10.0].iter().map(|&d| pt(d, 0.05 * d + 0.01)).collect();
+        assert!(spiral_loop(&pts).is_none());
+        assert!(spiral_loop(&[]).is_none());
+    }
+
+    /// Orders held 100 s each; the rate approaches its steady value k·δ exponentially (τ = 10 s).
+    #[test]
+    fn points_from_constant_order_segments() {
+        let orders = [0.0, 10.0, 5.0, 0.0, -5.0];
+        let k = 0.1;
+        let dt = 0.5;
+        let mut samples = Vec::new();
+        let mut r = 0.0;
+        for (j, &d) in orders.iter().enumerate() {
+            for i in 0..200 {
+                let t = (j * 200 + i) as f64 * dt;
+                r += (k * d - r) * (1.0 - (-dt / 10.0f64).exp());
+                samples.push(sample(t, 0.0, 0.0, 0.0, 5.0, r.to_radians(), d.to_radians()));
+            }
+        }
+        let pts = spiral_points(&record(samples, 100.0, 5.0));
+        let rudders: Vec<f64> = pts.iter().map(|p| p.rudder_deg).collect();
+        assert_eq!(rudders.len(), 4, "approach left out: {rudders:?}");
+        for (p, d) in pts.iter().zip(&orders[1..]) {
+            assert!((p.rudder_deg - d).abs() < 1e-9);
+            // After 80 s of 100 s the transient is below e^{-8} of the step.
+            assert!((p.rate_degps - k * d).abs() < 2e-3, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn points_between_marks_use_mean_actual_rudder() {
+        let mut samples = Vec::new();
+        for i in 0..400 {
+            let t = i as f64;
+            let (d, r) = if t < 200.0 { (3.0, 0.4) } else { (-1.0, -0.2) };
+            let mut s = sample(t, 0.0, 0.0, 0.0, 5.0, f64::to_radians(r), 0.0);
+            s.delta = f64::to_radians(d);
+            samples.push(s);
+        }
+        let mut rec = record(samples, 100.0, 5.0);
+        rec.marks = vec![Event { t_s: 0.0, label: "a".into() }, Event { t_s: 200.0, label: "b".into() }];
+        let pts = spiral_points_between_marks(&rec);
+        assert_eq!(pts.len(), 2);
+        assert!((pts[0].rudder_deg - 3.0).abs() < 1e-9 && (pts[0].rate_degps - 0.4).abs() < 1e-9);
+        assert!((pts[1].rudder_deg + 1.0).abs() < 1e-9 && (pts[1].rate_degps + 0.2).abs() < 1e-9);
+        assert!(spiral_points(&record(Vec::new(), 100.0, 5.0)).is_empty());
+    }
+}

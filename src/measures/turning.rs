@@ -1,0 +1,426 @@
+//! Turning circle and pull-out measures (MODEL.md §11; IMO MSC.137(76), MSC/Circ.1053 §4.2).
+//!
+//! Advance and transfer at 90° heading change and the tactical diameter at 180°, of the midship
+//! point from the rudder execute, in the axes of the approach heading (the heading at the
+//! execute); the steady turn from a circle fit of the midship track; heel; and the residual rate
+//! of turn after the rudder is returned to midship (pull-out).
+
+use super::{Side, first_crossing, mean, order_sign, order_tolerance, per_l, tail};
+use crate::sim::record::{Record, Sample};
+use serde::Serialize;
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
+
+/// The turning measures of a record (MODEL.md §11). Lengths from the execute position of the
+/// midship point; times from the execute. `None` where the record does not reach the point.
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TurningMeasures {
+    /// Side of the turn, from the sign of the rudder order at the execute.
+    pub side: Side,
+    /// Rudder order at the execute [deg], signed (δ > 0 starboard).
+    pub rudder_deg: f64,
+    /// Record time of the execute [s].
+    pub execute_time_s: f64,
+    /// Advance: distance along the approach heading at 90° heading change [m] and [L].
+    pub advance_m: Option<f64>,
+    pub advance_L: Option<f64>,
+    /// Transfer: distance across the approach heading, toward the turn, at 90° [m] and [L].
+    pub transfer_m: Option<f64>,
+    pub transfer_L: Option<f64>,
+    /// Tactical diameter: distance across the approach heading at 180° [m] and [L].
+    pub tactical_diameter_m: Option<f64>,
+    pub tactical_diameter_L: Option<f64>,
+    /// Times from the execute to 90° and 180° heading change [s].
+    pub time_90_s: Option<f64>,
+    pub time_180_s: Option<f64>,
+    /// Steady turning diameter from a least-squares circle fit of the steady track [m] and [L].
+    pub steady_diameter_m: Option<f64>,
+    pub steady_diameter_L: Option<f64>,
+    /// Mean speed in the steady turn [m/s] and its ratio to the approach speed V/V0.
+    pub steady_speed_mps: Option<f64>,
+    pub steady_speed_ratio: Option<f64>,
+    /// Mean drift angle in the steady turn, in the sense of the turn (positive: bow inside) [deg].
+    pub steady_drift_deg: Option<f64>,
+    /// Mean rate of turn in the steady turn, in the sense of the turn [deg/s].
+    pub steady_rate_degps: Option<f64>,
+    /// First peak of inward heel (toward the turn side), before 90° heading change [deg], > 0.
+    pub first_inward_heel_deg: Option<f64>,
+    /// Mean outward heel in the steady turn (positive: heeled away from the turn) [deg].
+    pub steady_heel_deg: Option<f64>,
+    /// Largest |heel| from the execute to the end of the record (a pull-out included) [deg].
+    pub max_heel_deg: Option<f64>,
+}
+
+/// The pull-out after one turn (MODEL.md §11): the rudder order returned to midship.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PulloutMeasures {
+    /// Side of the turn before the return.
+    pub side: Side,
+    /// Record time at which the order returned to midship [s].
+    pub return_time_s: f64,
+    /// Length of the pull-out segment analysed (to the next order or the end) [s].
+    pub duration_s: f64,
+    /// Rate of turn at the return [deg/s], signed (r > 0 to starboard).
+    pub rate_at_return_degps: f64,
+    /// Residual rate of turn: mean over the last 10 % of the pull-out segment [deg/s], signed.
+    /// Not decaying to zero means the ship is dynamically (straight-line) unstable.
+    pub residual_rate_degps: f64,
+    /// The residual rate in the sense of the preceding turn [deg/s] (positive: still turning
+    /// the same way).
+    pub residual_rate_in_turn_sense_degps: f64,
+}
+
+/// Index of the rudder execute (MODEL.md §11): the first sample whose order departs from the
+/// initial one, or sample 0 if the order at t = 0 is already non-zero (the KVLCC2 reference
+/// runs, DATA.md §3, measure from t = 0 with the rudder ordered at t = 0).
+pub fn execute_index(samples: &[Sample]) -> Option<usize> {
+    let first = samples.first()?;
+    let tol = order_tolerance(samples);
+    if order_sign(first.delta_c, tol) != 0 {
+        return Some(0);
+    }
+    samples.iter().position(|s| (s.delta_c - first.delta_c).abs() > tol)
+}
+
+/// End (exclusive) of the hold that starts at `exec`: the first later sample whose order is no
+/// longer on the turn side (returned to midship or reversed).
+fn hold_end(samples: &[Sample], exec: usize, side: Side, tol: f64) -> usize {
+    let s = side.sign() as i8;
+    (exec..samples.len()).find(|&i| order_sign(samples[i].delta_c, tol) != s).unwrap_or(samples.len())
+}
+
+/// The turning measures of a record (MODEL.md §11, IMO MSC.137(76) §5.3.1).
+///
+/// `None` if the record is empty or has no rudder execute. The steady turn is the part of the
+/// hold after 360° heading change, or the last 180° of the hold if it turns less than 360°; with
+/// less than 180° the steady values are `None`.
+pub fn turning(rec: &Record) -> Option<TurningMeasures> {
+    let s = rec.samples.as_slice();
+    let exec = execute_index(s)?;
+    let e = &s[exec];
+    let tol = order_tolerance(s);
+    let side = Side::of(f64::from(order_sign(e.delta_c, tol)))?;
+    let sign = side.sign();
+    let end = hold_end(s, exec, side, tol);
+    let hold = &s[exec..end];
+
+    let turned = |p: &Sample| sign * (p.psi - e.psi);
+    let (ch, sh) = (e.psi.cos(), e.psi.sin());
+    // Along and across (toward the turn) the approach heading, from the execute position.
+    let along = |x: f64, y: f64| (x - e.x) * ch + (y - e.y) * sh;
+    let across = |x: f64, y: f64| sign * (-(x - e.x) * sh + (y - e.y) * ch);
+
+    let c90 = first_crossing(hold, 0, hold.len(), FRAC_PI_2, turned);
+    let c180 = first_crossing(hold, 0, hold.len(), PI, turned);
+    let advance_m = c90.map(|c| along(c.x, c.y));
+    let transfer_m = c90.map(|c| across(c.x, c.y));
+    let tactical_m = c180.map(|c| across(c.x, c.y));
+
+    let steady = steady_part(hold, turned);
+    let steady_diameter_m = steady.and_then(circle_fit).map(|c| 2.0 * c.radius);
+    let steady_speed_mps = steady.and_then(|p| mean(p.iter().map(|q| q.speed)));
+    let v0 = if rec.approach_speed_mps > 0.0 { rec.approach_speed_mps } else { e.speed };
+    let heel_window = &hold[..c90.map_or(hold.len(), |c| c.index + 1)];
+
+    Some(TurningMeasures {
+        side,
+        rudder_deg: e.delta_c.to_degrees(),
+        execute_time_s: e.t,
+        advance_m,
+        advance_L: advance_m.and_then(|m| per_l(m, rec)),
+        transfer_m,
+        transfer_L: transfer_m.and_then(|m| per_l(m, rec)),
+        tactical_diameter_m: tactical_m,
+        tactical_diameter_L: tactical_m.and_then(|m| per_l(m, rec)),
+        time_90_s: c90.map(|c| c.t - e.t),
+        time_180_s: c180.map(|c| c.t - e.t),
+        steady_diameter_m,
+        steady_diameter_L: steady_diameter_m.and_then(|m| per_l(m, rec)),
+        steady_speed_mps,
+        steady_speed_ratio: steady_speed_mps.filter(|_| v0 > 0.0).map(|v| v / v0),
+        steady_drift_deg: steady.and_then(|p| mean(p.iter().map(|q| sign * q.beta))).map(f64::to_degrees),
+        steady_rate_degps: steady.and_then(|p| mean(p.iter().map(|q| sign * q.r))).map(f64::to_degrees),
+        first_inward_heel_deg: first_inward_heel(heel_window, sign).map(f64::to_degrees),
+        steady_heel_deg: steady.and_then(|p| mean(p.iter().map(|q| -sign * q.phi))).map(f64::to_degrees),
+        max_heel_deg: s[exec..]
+            .iter()
+            .map(|q| q.phi.abs())
+            .filter(|a| a.is_finite())
+            .reduce(f64::max)
+            .map(f64::to_degrees),
+    })
+}
+
+/// The steady part of a held turn: after 360° heading change, or the last 180° of the turn if it
+/// turns less than 360°; `None` under 180° or with fewer than three samples.
+fn steady_part(hold: &[Sample], turned: impl Fn(&Sample) -> f64 + Copy) -> Option<&[Sample]> {
+    const MIN_SAMPLES: usize = 3;
+    let last = turned(hold.last()?);
+    let start = if last >= TAU {
+        first_crossing(hold, 0, hold.len(), TAU, turned)?.index
+    } else if last >= PI {
+        first_crossing(hold, 0, hold.len(), last - PI, turned)?.index
+    } else {
+        return None;
+    };
+    let part = &hold[start..];
+    (part.len() >= MIN_SAMPLES).then_some(part)
+}
+
+/// A fitted circle: centre (north, east) and radius [m].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Circle {
+    pub x: f64,
+    pub y: f64,
+    pub radius: f64,
+}
+
+/// Least-squares circle through the midship track (Kåsa 1976): minimises Σ (x² + y² + D x + E y
+/// + F)², on coordinates centred on their mean for conditioning. `None` for fewer than three
+/// points or a (near) straight track.
+pub fn circle_fit(samples: &[Sample]) -> Option<Circle> {
+    let pts: Vec<(f64, f64)> =
+        samples.iter().filter(|s| s.x.is_finite() && s.y.is_finite()).map(|s| (s.x, s.y)).collect();
+    if pts.len() < 3 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    let (mut suu, mut svv, mut suv, mut suz, mut svz, mut sz) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for &(x, y) in &pts {
+        let (u, v) = (x - mx, y - my);
+        let z = u * u + v * v;
+        suu += u * u;
+        svv += v * v;
+        suv += u * v;
+        suz += u * z;
+        svz += v * z;
+        sz += z;
+    }
+    // With centred data Σu = Σv = 0: F = −Σz/n and a 2×2 system for D, E.
+    let det = suu * svv - suv * suv;
+    if !(det.abs() > 1e-12 * (suu * svv).max(f64::MIN_POSITIVE)) {
+        return None;
+    }
+    let d = (-suz * svv + svz * suv) / det;
+    let e = (-svz * suu + suz * suv) / det;
+    let f = -sz / n;
+    let r2 = 0.25 * (d * d + e * e) - f;
+    (r2 > 0.0 && r2.is_finite()).then(|| Circle { x: mx - 0.5 * d, y: my - 0.5 * e, radius: r2.sqrt() })
+}
+
+/// The first peak of inward heel (sign·φ > 0) in the window [rad]: its maximum, `None` if the
+/// ship never heels inward there.
+fn first_inward_heel(window: &[Sample], sign: f64) -> Option<f64> {
+    window.iter().map(|s| sign * s.phi).filter(|h| h.is_finite()).reduce(f64::max).filter(|&h| h > 0.0)
+}
+
+/// Every pull-out in the record (MODEL.md §11, "each side"): each segment where the rudder order
+/// is at midship after having been held to one side, up to the next order or the end.
+pub fn pullouts(rec: &Record) -> Vec<PulloutMeasures> {
+    const LAST_FRACTION: f64 = 0.1;
+    const MIN_SAMPLES: usize = 2;
+    let s = rec.samples.as_slice();
+    let tol = order_tolerance(s);
+    let mut out = Vec::new();
+    let mut i = 1;
+    while i < s.len() {
+        let before = order_sign(s[i - 1].delta_c, tol);
+        if before != 0 && order_sign(s[i].delta_c, tol) == 0 {
+            let end = (i..s.len()).find(|&j| order_sign(s[j].delta_c, tol) != 0).unwrap_or(s.len());
+            let seg = &s[i..end];
+            if let (Some(side), true) = (Side::of(f64::from(before)), seg.len() >= MIN_SAMPLES) {
+                if let Some(res) = mean(tail(seg, LAST_FRACTION).iter().map(|q| q.r)) {
+                    out.push(PulloutMeasures {
+                        side,
+                        return_time_s: seg[0].t,
+                        duration_s: seg[seg.len() - 1].t - seg[0].t,
+                        rate_at_return_degps: seg[0].r.to_degrees(),
+                        residual_rate_degps: res.to_degrees(),
+                        residual_rate_in_turn_sense_degps: (side.sign() * res).to_degrees(),
+                    });
+                }
+            }
+            i = end;
+        } else {
+            i += 1;
+        }
+    }
+    out
+}
+
+/// The first pull-out of the record (see [`pullouts`]); `None` if the rudder never returns to
+/// midship after a turn.
+pub fn pullout(rec: &Record) -> Option<PulloutMeasures> {
+    pullouts(rec).into_iter().next()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::testing::{record, sample};
+    use super::*;
+
+    const R: f64 = 500.0;
+    const U: f64 = 5.0;
+    const L: f64 = 100.0;
+
+    /// A straight run on heading `psi0` for `t0` seconds, then an exact circle of radius R to
+    /// `side` starting instantly at the execute, turning `turn` radians, at speed U. Drift β,
+    /// heel φ(t from execute) given.
+    fn circle_record(psi0: f64, side: f64, t0: f64, turn: f64, beta: f64, phi: impl Fn(f64) -> f64) -> Record {
+        let dt = 0.25;
+        let rate = U / R;
+        let n = ((t0 + turn / rate) / dt).round() as usize + 1;
+        let (x_e, y_e) = (U * t0 * psi0.cos(), U * t0 * psi0.sin());
+        let samples = (0..n)
+            .map(|i| {
+                let t = i as f64 * dt;
+                let mut s = if t < t0 {
+                    sample(t, U * t * psi0.cos(), U * t * psi0.sin(), psi0, U, 0.0, 0.0)
+                } else {
+                    let th = rate * (t - t0);
+                    // Along a, across c (toward the turn), rotated into north/east.
+                    let (a, c) = (R * th.sin(), side * R * (1.0 - th.cos()));
+                    let x = x_e + a * psi0.cos() - c * psi0.sin();
+                    let y = y_e + a * psi0.sin() + c * psi0.cos();
+                    let mut s = sample(t, x, y, psi0 + side * th, U, side * rate, side * 35f64.to_radians());
+                    s.beta = side * beta;
+                    s.phi = side * phi(t - t0);
+                    s
+                };
+                if t < t0 {
+                    s.delta_c = 0.0;
+                }
+                s
+            })
+            .collect();
+        record(samples, L, U)
+    }
+
+    /// Inward to 2° at 10 s, outward to −4° by 30 s, then −4° (in the sense of the turn).
+    fn heel(t: f64) -> f64 {
+        let d = if t < 10.0 {
+            0.2 * t
+        } else if t < 30.0 {
+            2.0 - 0.3 * (t - 10.0)
+        } else {
+            -4.0
+        };
+        d.to_radians()
+    }
+
+    fn close(a: Option<f64>, b: f64, tol: f64) -> bool {
+        a.is_some_and(|a| (a - b).abs() <= tol)
+    }
+
+    #[test]
+    fn exact_circle_gives_advance_transfer_tactical_of_radius() {
+        for (psi0, side) in [(0.0, 1.0), (0.0, -1.0), (30f64.to_radians(), -1.0), (-2.0, 1.0)] {
+            let rec = circle_record(psi0, side, 20.0, 3.0 * TAU, 0.1, heel);
+            let m = turning(&rec).expect("a turn");
+            assert_eq!(m.side, if side > 0.0 { Side::Starboard } else { Side::Port });
+            assert!((m.execute_time_s - 20.0).abs() < 1e-9, "execute {}", m.execute_time_s);
+            // Linear interpolation of a chord: error ≤ R (1 − cos(dθ/2)) ≈ R dθ²/8 ≈ 4e-4 m.
+            let tol = 1e-3;
+            assert!(close(m.advance_m, R, tol), "{psi0} {side} advance {:?}", m.advance_m);
+            assert!(close(m.transfer_m, R, tol), "transfer {:?}", m.transfer_m);
+            assert!(close(m.tactical_diameter_m, 2.0 * R, tol), "tactical {:?}", m.tactical_diameter_m);
+            assert!(close(m.advance_L, R / L, 1e-5) && close(m.tactical_diameter_L, 2.0 * R / L, 1e-5));
+            let quarter = FRAC_PI_2 * R / U;
+            assert!(close(m.time_90_s, quarter, 1e-6) && close(m.time_180_s, 2.0 * quarter, 1e-6));
+            assert!(close(m.steady_diameter_m, 2.0 * R, 1e-6), "steady {:?}", m.steady_diameter_m);
+            assert!(close(m.steady_speed_ratio, 1.0, 1e-12));
+            assert!(close(m.steady_drift_deg, 0.1f64.to_degrees(), 1e-9));
+            assert!(close(m.steady_rate_degps, (U / R).to_degrees(), 1e-9));
+            assert!(close(m.first_inward_heel_deg, 2.0, 1e-9), "inward {:?}", m.first_inward_heel_deg);
+            assert!(close(m.steady_heel_deg, 4.0, 1e-9), "steady heel {:?}", m.steady_heel_deg);
+            assert!(close(m.max_heel_deg, 4.0, 1e-9));
+        }
+    }
+
+    #[test]
+    fn order_at_t0_executes_at_t0_and_partial_turn_has_no_tactical() {
+        // Turn only 120°: advance and transfer exist, tactical diameter and steady values do not.
+        let rec = circle_record(0.0, 1.0, 0.0, 120f64.to_radians(), 0.0, |_| 0.0);
+        let m = turning(&rec).expect("a turn");
+        assert_eq!(m.execute_time_s, 0.0);
+        assert!(close(m.advance_m, R, 1e-3));
+        assert_eq!(m.tactical_diameter_m, None);
+        assert_eq!(m.steady_diameter_m, None);
+        assert_eq!(m.first_inward_heel_deg, None);
+    }
+
+    #[test]
+    fn steady_part_uses_last_half_turn_below_360() {
+        // Turn 300°: the steady part is 120°..300°, still the exact circle.
+        let rec = circle_record(0.0, -1.0, 5.0, 300f64.to_radians(), 0.0, |_| 0.0);
+        let m = turning(&rec).expect("a turn");
+        assert!(close(m.steady_diameter_m, 2.0 * R, 1e-6));
+    }
+
+    #[test]
+    fn circle_fit_recovers_offset_circle() {
+        let pts: Vec<Sample> = (0..50)
+            .map(|i| {
+                let a = 0.05 * i as f64;
+                sample(0.0, 1000.0 + 30.0 * a.cos(), -400.0 + 30.0 * a.sin(), 0.0, 0.0, 0.0, 0.0)
+            })
+            .collect();
+        let c = circle_fit(&pts).expect("a circle");
+        assert!((c.x - 1000.0).abs() < 1e-6 && (c.y + 400.0).abs() < 1e-6 && (c.radius - 30.0).abs() < 1e-6);
+        let line: Vec<Sample> = (0..10).map(|i| sample(0.0, i as f64, 2.0 * i as f64, 0.0, 0.0, 0.0, 0.0)).collect();
+        assert!(circle_fit(&line).is_none());
+    }
+
+    #[test]
+    fn no_execute_or_empty_record_gives_none() {
+        assert!(turning(&record(Vec::new(), L, U)).is_none());
+        let straight: Vec<Sample> = (0..10).map(|i| sample(i as f64, U * i as f64, 0.0, 0.0, U, 0.0, 0.0)).collect();
+        assert!(turning(&record(straight, L, U)).is_none());
+        assert!(pullout(&record(Vec::new(), L, U)).is_none());
+    }
+
+    /// Turn held 100 s at rate r0, then rudder to midship: r decays to `residual` with τ = 30 s.
+    fn pullout_record(side: f64, residual: f64) -> Record {
+        let r0 = side * 0.01;
+        let samples = (0..4000)
+            .map(|i| {
+                let t = 0.1 * i as f64;
+                if t < 100.0 {
+                    sample(t, 0.0, 0.0, r0 * t, U, r0, side * 0.35)
+                } else {
+                    let r = residual + (r0 - residual) * (-(t - 100.0) / 30.0).exp();
+                    sample(t, 0.0, 0.0, 0.0, U, r, 0.0)
+                }
+            })
+            .collect();
+        record(samples, L, U)
+    }
+
+    #[test]
+    fn pullout_residual_rate_is_the_settled_rate() {
+        // Stable: decays to zero (e^{-9} of 0.57°/s left at the end ≈ 7e-5 °/s).
+        let stable = pullout(&pullout_record(1.0, 0.0)).expect("a pull-out");
+        assert_eq!(stable.side, Side::Starboard);
+        assert!((stable.return_time_s - 100.0).abs() < 1e-9);
+        assert!(stable.residual_rate_degps.abs() < 2e-4, "{}", stable.residual_rate_degps);
+        assert!((stable.rate_at_return_degps - 0.01f64.to_degrees()).abs() < 1e-3);
+        // Unstable to port: settles at −0.003 rad/s, still turning to port.
+        let unstable = pullout(&pullout_record(-1.0, -0.003)).expect("a pull-out");
+        assert_eq!(unstable.side, Side::Port);
+        assert!((unstable.residual_rate_degps - (-0.003f64).to_degrees()).abs() < 2e-3);
+        assert!(unstable.residual_rate_in_turn_sense_degps > 0.15);
+    }
+
+    #[test]
+    fn pullouts_found_on_each_side() {
+        let mut s = pullout_record(1.0, 0.0).samples;
+        let t_off = s.last().map_or(0.0, |q| q.t) + 0.1;
+        s.extend(pullout_record(-1.0, 0.0).samples.into_iter().map(|mut q| {
+            q.t += t_off;
+            q
+        }));
+        let all = pullouts(&record(s, L, U));
+        assert_eq!(all.iter().map(|p| p.side).collect::<Vec<_>>(), vec![Side::Starboard, Side::Port]);
+    }
+}

@@ -1,0 +1,216 @@
+//! The 4-DOF core against published numbers (DATA.md), symmetry, conservation, convergence and
+//! limiting cases. Expected values come from DATA.md and the literature, never from this code.
+
+use helmsman::measures::{turning, zigzag, TurningMeasures};
+use helmsman::model::Ship;
+use helmsman::sim::{run, Context, EndReason, Events, FixedRudder, HelmError, Helmsman, Observation, Orders, Record, RunConfig};
+use std::path::Path;
+
+fn ship(path: &str, sets: &[(&str, &str)]) -> Ship {
+    let sets: Vec<(String, String)> = sets.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+    Ship::load(Path::new(path), &sets).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn turn(ship: &Ship, rudder_deg: f64, cfg: RunConfig) -> (Record, TurningMeasures) {
+    let rec = run(ship, &mut FixedRudder(rudder_deg.to_radians()), &cfg).expect("approach");
+    let m = turning(&rec).expect("a turn");
+    (rec, m)
+}
+
+fn assert_rel(what: &str, got: f64, want: f64, tol: f64) {
+    assert!(((got - want) / want).abs() <= tol, "{what}: got {got:.5}, want {want} ± {:.2} %", tol * 100.0);
+}
+
+/// KVLCC2 model, MMG 2015 set, 35° at 15.8 °/s from t = 0, u0 = 1.179 m/s, 0.03 s (DATA.md §3).
+fn kvlcc2_turn(sets: &[(&str, &str)], rudder_deg: f64) -> TurningMeasures {
+    let s = ship("ships/kvlcc2_model.toml", sets);
+    let cfg = RunConfig { duration_s: 120.0, speed_mps: Some(1.179), dt_s: Some(0.03), ..Default::default() };
+    turn(&s, rudder_deg, cfg).1
+}
+
+const MARIN_RPM: [(&str, &str); 3] = [("approach.rpm", "618.66"), ("approach.solve", "none"), ("resistance.r0_prime", "0.01546")];
+
+#[test]
+fn kvlcc2_starboard_turn_at_marin_rpm_matches_reference() {
+    let m = kvlcc2_turn(&MARIN_RPM, 35.0);
+    assert_rel("advance", m.advance_L.unwrap(), 3.303, 0.01);
+    assert_rel("transfer", m.transfer_L.unwrap(), 1.446, 0.01);
+    assert_rel("tactical diameter", m.tactical_diameter_L.unwrap(), 3.342, 0.01);
+}
+
+#[test]
+fn kvlcc2_port_turn_at_marin_rpm_matches_reference() {
+    let m = kvlcc2_turn(&MARIN_RPM, -35.0);
+    assert_rel("advance", m.advance_L.unwrap(), 3.326, 0.01);
+    assert_rel("transfer", m.transfer_L.unwrap(), 1.453, 0.01);
+    assert_rel("tactical diameter", m.tactical_diameter_L.unwrap(), 3.341, 0.01);
+}
+
+#[test]
+fn kvlcc2_rpm_solved_for_captive_resistance_matches_reference() {
+    let s = ship("ships/kvlcc2_model.toml", &[]);
+    let a = helmsman::model::approach::solve_approach(&s, Some(1.179)).unwrap();
+    assert_rel("n", a.n_rps, 11.852, 0.001);
+    let m = kvlcc2_turn(&[], 35.0);
+    assert_rel("advance", m.advance_L.unwrap(), 3.079, 0.01);
+    assert_rel("transfer", m.transfer_L.unwrap(), 1.331, 0.01);
+    assert_rel("tactical diameter", m.tactical_diameter_L.unwrap(), 3.118, 0.01);
+}
+
+/// Lee et al. 2003 at C_B 0.8325, SR 0.2493 against the thesis' Esso Osaka estimate column
+/// (DATA.md §2): 0.2 % or half a unit of the last printed digit.
+#[test]
+fn lee_formulas_reproduce_the_thesis_esso_osaka_column() {
+    let want: [(&str, f64, f64); 11] = [
+        ("x_vr", 0.1874, 0.00005),
+        ("y_v", -0.3453, 0.00005),
+        ("y_vvv", 1.7446, 0.00005),
+        ("y_vvr", 0.2881, 0.00005),
+        ("y_vrr", 0.5047, 0.00005),
+        ("y_rrr", -9.3991e-4, 0.000000005),
+        ("n_v", -0.1247, 0.00005),
+        ("n_vvv", 0.0384, 0.00005),
+        ("n_vvr", -0.1919, 0.00005),
+        ("n_vrr", 0.0832, 0.00005),
+        ("n_rrr", -0.0015, 0.00005),
+    ];
+    let mut sets: Vec<(&str, &str)> = vec![("hull.derivatives.stern_shape_sr", "0.2493"), ("hull.derivatives.x_vr_over_my", "-0.25")];
+    let keys: Vec<String> = want.iter().map(|(n, _, _)| format!("hull.derivatives.{n}")).collect();
+    sets.extend(keys.iter().map(|k| (k.as_str(), "\"lee\"")));
+    let s = ship("ships/esso_osaka.toml", &sets);
+    assert_rel("C_B", s.c_b, 0.8325, 0.0002);
+    let m_y_prime = s.m_y / (s.half_rho_l_d() * s.l);
+    assert!((m_y_prime - 0.2498).abs() < 0.00005, "m'_y = {m_y_prime}");
+    for (name, value, half_unit) in want {
+        let info = s.derivative_info.iter().find(|d| d.name == name).unwrap();
+        assert_eq!(info.source, "lee", "{name}");
+        let tol = (0.002 * value.abs()).max(half_unit);
+        assert!((info.value - value).abs() <= tol, "{name}: {} vs {value}", info.value);
+    }
+}
+
+/// A thesis-form ship with C_R = 1 and no effects is symmetric: a port turn mirrors a starboard
+/// turn, measures equal and heel opposite.
+#[test]
+fn otello_port_turn_mirrors_starboard_turn() {
+    let s = ship("ships/otello_ballast.toml", &[("rudder.c_r_asymmetry", "0")]);
+    let cfg = RunConfig { duration_s: 400.0, ..Default::default() };
+    let (rs, ms) = turn(&s, 15.0, cfg.clone());
+    let (rp, mp) = turn(&s, -15.0, cfg);
+    for (what, a, b) in [
+        ("advance", ms.advance_m, mp.advance_m),
+        ("transfer", ms.transfer_m, mp.transfer_m),
+        ("tactical diameter", ms.tactical_diameter_m, mp.tactical_diameter_m),
+    ] {
+        let (a, b) = (a.unwrap(), b.unwrap());
+        assert!(((a - b) / a).abs() < 1e-9, "{what}: {a} vs {b}");
+    }
+    assert_eq!(rs.samples.len(), rp.samples.len());
+    for (a, b) in rs.samples.iter().zip(&rp.samples) {
+        let scale = 1e-9 * (1.0 + a.phi.abs().max(1e-3));
+        assert!((a.phi + b.phi).abs() <= scale, "heel not opposite at t = {}: {} vs {}", a.t, a.phi, b.phi);
+        assert!((a.y + b.y).abs() <= 1e-9 * (1.0 + a.y.abs()), "track not mirrored at t = {}", a.t);
+    }
+    // In a starboard turn the rudder force first heels the ship inwards (to starboard).
+    assert!(ms.first_inward_heel_deg.unwrap() > 0.0);
+}
+
+/// The approach condition is an equilibrium: a straight run holds its speed.
+#[test]
+fn straight_run_holds_the_approach_speed() {
+    for path in ["ships/otello_ballast.toml", "ships/esso_osaka.toml", "ships/kvlcc2_model.toml", "ships/faust.toml"] {
+        let s = ship(path, &[]);
+        let rec = run(&s, &mut FixedRudder(0.0), &RunConfig { duration_s: 600.0, ..Default::default() }).unwrap();
+        let u0 = rec.approach_speed_mps;
+        for smp in &rec.samples {
+            assert!(((smp.speed - u0) / u0).abs() < 1e-6, "{path}: U = {} at t = {}", smp.speed, smp.t);
+            assert!(smp.psi == 0.0 && smp.phi == 0.0);
+        }
+        assert_eq!(rec.end.reason, EndReason::Duration);
+    }
+}
+
+/// A plain Rust 10°/10° zig-zag for the convergence test (the Rhai one lives in scripts/).
+struct ZigZag {
+    rudder: f64,
+    side: f64,
+}
+
+impl Helmsman for ZigZag {
+    fn step(&mut self, _c: &Context, obs: &Observation, _e: &mut Events) -> Result<Orders, HelmError> {
+        let hc = obs.now.heading_change;
+        if self.side * hc >= self.rudder {
+            self.side = -self.side;
+        }
+        Ok(Orders { rudder_rad: self.side * self.rudder, ..Default::default() })
+    }
+}
+
+fn zigzag_measures(s: &Ship, dt: f64, control_dt: f64) -> (TurningMeasures, Vec<f64>) {
+    let cfg = RunConfig { duration_s: 400.0, dt_s: Some(dt), control_dt_s: Some(control_dt), ..Default::default() };
+    let (_, tm) = turn(s, 35.0, cfg.clone());
+    let rec = run(s, &mut ZigZag { rudder: 10f64.to_radians(), side: 1.0 }, &cfg).unwrap();
+    (tm, zigzag(&rec).unwrap().overshoots_deg)
+}
+
+/// MODEL.md §12: with the control step fixed, halving the integration step changes the measures by
+/// < 0.01 %; halving both by < 0.5 %.
+#[test]
+fn measures_converge_in_the_time_step() {
+    let s = ship("ships/otello_ballast.toml", &[]);
+    let (t1, z1) = zigzag_measures(&s, 0.1, 0.1);
+    let (t2, z2) = zigzag_measures(&s, 0.05, 0.1);
+    let (t3, z3) = zigzag_measures(&s, 0.05, 0.05);
+    let rel = |a: f64, b: f64| ((a - b) / a).abs();
+    for (a, b, c, what) in [
+        (t1.advance_m.unwrap(), t2.advance_m.unwrap(), t3.advance_m.unwrap(), "advance"),
+        (t1.tactical_diameter_m.unwrap(), t2.tactical_diameter_m.unwrap(), t3.tactical_diameter_m.unwrap(), "tactical diameter"),
+    ] {
+        assert!(rel(a, b) < 1e-4, "{what}: dt halved changes {a} → {b}");
+        assert!(rel(a, c) < 5e-3, "{what}: both halved changes {a} → {c}");
+    }
+    assert!(z1.len() >= 2 && z1.len() == z2.len());
+    for i in 0..2 {
+        assert!(rel(z1[i], z2[i]) < 1e-4, "overshoot {i}: {} → {}", z1[i], z2[i]);
+        assert!(rel(z1[i], z3[i]) < 5e-3, "overshoot {i}: {} → {}", z1[i], z3[i]);
+    }
+}
+
+/// Stops the propeller and holds hard rudder: the ship slows below 0.2 U0.
+struct StopEngine;
+
+impl Helmsman for StopEngine {
+    fn step(&mut self, _c: &Context, _o: &Observation, _e: &mut Events) -> Result<Orders, HelmError> {
+        Ok(Orders { rudder_rad: 35f64.to_radians(), n_rps: Some(0.0), ..Default::default() })
+    }
+}
+
+#[test]
+fn each_end_reason_triggers() {
+    let kv = ship("ships/kvlcc2_model.toml", &[]);
+    let rec = run(&kv, &mut StopEngine, &RunConfig { duration_s: 2000.0, ..Default::default() }).unwrap();
+    assert_eq!(rec.end.reason, EndReason::LowSpeed, "{}", rec.end.message);
+
+    let capsizing = ship("ships/otello_ballast.toml", &[("roll.capsize_deg", "1.0")]);
+    let rec = run(&capsizing, &mut FixedRudder(35f64.to_radians()), &RunConfig { duration_s: 600.0, ..Default::default() }).unwrap();
+    assert_eq!(rec.end.reason, EndReason::Capsize, "{}", rec.end.message);
+    assert!(rec.end.message.contains("capsize"));
+
+    let blowing_up = ship("ships/otello_ballast.toml", &[("hull.derivatives.n_r", "1e300")]);
+    let rec = run(&blowing_up, &mut FixedRudder(10f64.to_radians()), &RunConfig { duration_s: 600.0, ..Default::default() }).unwrap();
+    assert_eq!(rec.end.reason, EndReason::NonFinite, "{}", rec.end.message);
+
+    let rec = run(&kv, &mut FixedRudder(0.0), &RunConfig { duration_s: 5.0, ..Default::default() }).unwrap();
+    assert_eq!(rec.end.reason, EndReason::Duration);
+    assert!((rec.end.t_s - 5.0).abs() < 1e-9);
+}
+
+/// The unmodified PCTC (Lee's positive Y'_vvv kept) runs away in a 15° turn, as the thesis
+/// reports: the run must end with a clear reason, not a silent nonsense result.
+#[test]
+fn unmodified_pctc_turn_ends_with_a_clear_reason() {
+    let s = ship("ships/otello_ballast.toml", &[("hull.corrections.y_vvv", "1.0")]);
+    let rec = run(&s, &mut FixedRudder(15f64.to_radians()), &RunConfig { duration_s: 1500.0, ..Default::default() }).unwrap();
+    assert_eq!(rec.end.reason, EndReason::DriftOutOfRange, "ended {:?}: {}", rec.end.reason, rec.end.message);
+    assert!(rec.end.message.contains("drift"));
+}
