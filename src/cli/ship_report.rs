@@ -153,8 +153,8 @@ pub fn to_text(r: &ShipReport) -> String {
         Some(roll) => {
             let _ = writeln!(
                 s,
-                "roll: KG {:?} m  GM {:?} m  I_44+a_44 {:.4e} kg m²  c_44 {:.4e} N m/rad  b_44 {:.4e} N m s/rad  z_H {:.2} m  T_φ {:.1} s",
-                roll.kg_m, roll.gm_m, roll.inertia_kgm2, roll.c44_nmprad, roll.b44_nmsprad, roll.z_h_m, roll.natural_period_s
+                "roll: KG {} m  GM {} m  I_44+a_44 {:.4e} kg m²  c_44 {:.4e} N m/rad  b_44 {:.4e} N m s/rad  z_H {:.2} m  T_φ {:.1} s",
+                opt(roll.kg_m), opt(roll.gm_m), roll.inertia_kgm2, roll.c44_nmprad, roll.b44_nmsprad, roll.z_h_m, roll.natural_period_s
             );
         }
         None => {
@@ -166,7 +166,7 @@ pub fn to_text(r: &ShipReport) -> String {
         let corr = if d.correction == 1.0 { String::new() } else { format!("  × {} (correction) = {:.6}", d.correction, d.value) };
         let _ = writeln!(s, "  {:<7} {:>12.6}  {}{}", d.name, d.estimate, d.source, corr);
     }
-    let _ = writeln!(s, "X'_0 {:.6}  S {:?} m²", r.resistance_x0_prime, r.wetted_surface_m2.map(|v| (v * 10.0).round() / 10.0));
+    let _ = writeln!(s, "X'_0 {:.6}  S {} m²", r.resistance_x0_prime, opt(r.wetted_surface_m2));
     let _ = writeln!(s, "w_P0 {:.4}  t_P0 {:.4}  t_R {:.4}  γ {:.4}  (1−w_R0)/(1−w_P0) {:.4}  a_H {:.4}  x'_H {:.4}", r.w_p0, r.t_p0, r.t_r, r.gamma, r.wake_ratio, r.a_h, r.x_h_prime);
     let _ = writeln!(s, "stability index Y'_v N'_r − N'_v (Y'_r − m') = {:.5}", r.stability_index);
     let a = &r.approach;
@@ -194,4 +194,8 @@ pub fn to_text(r: &ShipReport) -> String {
         let _ = writeln!(s, "warning [{}]: {}", w.key, w.message);
     }
     s
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or_else(|| "—".to_string(), |x| format!("{x:.2}"))
 }

@@ -51,7 +51,8 @@ impl State {
 
     /// Total speed through the water U [m/s].
     pub fn speed(&self) -> f64 {
-        self.u.hypot(self.v)
+        // Plain sqrt: speeds never approach overflow, and hypot costs several times more.
+        (self.u * self.u + self.v * self.v).sqrt()
     }
 
     /// Drift angle β = atan2(−v, u) [rad] (= −asin(v/U) for u > 0).

@@ -114,7 +114,7 @@ pub enum DerivativeSource {
 
 /// One derivative entry: a number (explicit) or the name of an estimation source.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "a number, or one of \"lee\", \"kijima\", \"explicit\"")]
 pub enum DerivativeSpec {
     Value(f64),
     Source(DerivativeSource),

@@ -107,8 +107,9 @@ pub fn normal_force_coefficient(model: &RudderModel, alpha: f64) -> f64 {
         RudderModel::Fujii { slope } => slope * alpha.sin(),
         RudderModel::Flap { alpha_rad, c_l, c_d, cl_scale } => {
             let a = alpha.abs();
-            let cl = cl_scale * interp(alpha_rad, c_l, a) * alpha.signum();
-            let cd = interp(alpha_rad, c_d, a);
+            let (i, f) = bracket(alpha_rad, a);
+            let cl = cl_scale * lerp_at(c_l, i, f) * alpha.signum();
+            let cd = lerp_at(c_d, i, f);
             cl * alpha.cos() + cd * alpha.sin()
         }
         RudderModel::Mmg(m) => m.f_alpha * alpha.sin(),
@@ -173,20 +174,27 @@ fn mmg_normal_force(rd: &Rudder, m: &MmgRudder, f: &RudderInflow, delta: f64, rh
     (f_n, RudderOutput { alpha_r, f_n, u_r2_ratio, slip_clamped: false })
 }
 
-/// Linear interpolation, held at the end values outside the table.
-fn interp(x: &[f64], y: &[f64], xq: f64) -> f64 {
+/// Index i and fraction f of `xq` in the increasing table `x`, so that the value is
+/// y[i] + f (y[i+1] − y[i]); held at the ends (f = 0 at the last node). NaN gives f = NaN.
+#[inline]
+fn bracket(x: &[f64], xq: f64) -> (usize, f64) {
     let n = x.len();
     if xq.is_nan() {
-        return f64::NAN;
+        return (0, f64::NAN);
     }
-    if xq <= x[0] {
-        return y[0];
+    if n < 2 || xq <= x[0] {
+        return (0, 0.0);
     }
     if xq >= x[n - 1] {
-        return y[n - 1];
+        return (n - 1, 0.0);
     }
     let i = x.partition_point(|&v| v <= xq) - 1;
-    y[i] + (y[i + 1] - y[i]) * (xq - x[i]) / (x[i + 1] - x[i])
+    (i, (xq - x[i]) / (x[i + 1] - x[i]))
+}
+
+#[inline]
+fn lerp_at(y: &[f64], i: usize, f: f64) -> f64 {
+    if i + 1 >= y.len() { y[i] + 0.0 * f } else { y[i] + f * (y[i + 1] - y[i]) }
 }
 
 #[cfg(test)]

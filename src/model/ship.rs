@@ -194,13 +194,20 @@ impl Ship {
     pub fn from_toml(file: &str, text: &str, overrides: &[(String, String)]) -> Result<Ship, ShipError> {
         let located = Locator { file, text, overrides };
         // Syntax and schema errors carry toml's own position.
+        let table: toml::Table = toml::from_str(text).map_err(|e| located.toml_error(&e))?;
+        if let Some(path) = first_non_finite(&table, "") {
+            return Err(located.at(&path, "must be a finite number (TOML's nan and inf are not ship data)"));
+        }
         let parsed: ShipFile = toml::from_str(text).map_err(|e| located.toml_error(&e))?;
         let raw = if overrides.is_empty() {
             parsed
         } else {
-            let mut table: toml::Table = toml::from_str(text).map_err(|e| located.toml_error(&e))?;
+            let mut table = table;
             for (key, value) in overrides {
                 apply_override(&mut table, key, value).map_err(|m| located.at(key, m))?;
+            }
+            if let Some(path) = first_non_finite(&table, "") {
+                return Err(located.at(&path, "must be a finite number"));
             }
             ShipFile::deserialize_table(table).map_err(|e| ShipError {
                 file: file.to_string(),
@@ -239,6 +246,19 @@ pub fn apply_override(table: &mut toml::Table, key: &str, value: &str) -> Result
     }
     cur.insert(parts[parts.len() - 1].to_string(), parsed);
     Ok(())
+}
+
+/// Dotted path of the first NaN or infinite float in a TOML tree.
+fn first_non_finite(table: &toml::Table, prefix: &str) -> Option<String> {
+    fn walk(v: &toml::Value, path: String) -> Option<String> {
+        match v {
+            toml::Value::Float(f) if !f.is_finite() => Some(path),
+            toml::Value::Table(t) => first_non_finite(t, &path),
+            toml::Value::Array(a) => a.iter().find_map(|x| walk(x, path.clone())),
+            _ => None,
+        }
+    }
+    table.iter().find_map(|(k, v)| walk(v, if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") }))
 }
 
 /// Finds fields in the ship-file text so that errors can name their line.
@@ -296,8 +316,18 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 fn find_key(text: &str, dotted: &str) -> Option<(usize, usize)> {
     let mut table: Vec<String> = Vec::new();
     let mut best_table_line = None;
+    // Depth of an open multi-line array value: its lines are not table headers.
+    let mut depth: i32 = 0;
     for (i, raw) in text.lines().enumerate() {
         let line = raw.split('#').next().unwrap_or("").trim();
+        let opens = line.matches('[').count() as i32 - line.matches(']').count() as i32;
+        if depth > 0 {
+            depth += opens;
+            continue;
+        }
+        if !line.starts_with('[') && line.contains('=') {
+            depth = opens.max(0);
+        }
         if line.starts_with('[') {
             let name = line.trim_matches(|c| c == '[' || c == ']').trim();
             table = name.split('.').map(|s| s.trim().to_string()).collect();
@@ -430,7 +460,7 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
         None => None,
         Some(e) => {
             if let Some(points) = &e.load_limit {
-                if points.len() < 2 || points.windows(2).any(|w| w[1][0] <= w[0][0]) || points.iter().any(|p| !(p[1] > 0.0)) {
+                if points.len() < 2 || points.windows(2).any(|w| w[1][0] <= w[0][0]) || points.iter().any(|p| !(p[1] > 0.0 && p[0] > 0.0)) {
                     return Err(at.at("engine.load_limit", "needs at least two [ν, P/P_MCR] points with ν increasing and P > 0"));
                 }
             }
@@ -489,7 +519,12 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
             lateral_area_m2: positive("windage.lateral_area_m2", w.lateral_area_m2)?,
             frontal_area_m2: positive("windage.frontal_area_m2", w.frontal_area_m2)?,
             centroid_x_m: w.centroid_x_m,
-            centroid_height_m: w.centroid_height_m,
+            centroid_height_m: {
+                if !(w.centroid_height_m >= 0.0) {
+                    return Err(at.at("windage.centroid_height_m", "the centroid of the lateral area lies above the waterline: must not be negative"));
+                }
+                w.centroid_height_m
+            },
             loa_m: h.loa_m.ok_or_else(|| at.at("hull.loa_m", "the wind model needs the length over all"))?,
             c_dt: positive("windage.c_dt", w.c_dt)?,
             c_dl_af_bow: positive("windage.c_dl_af_bow", w.c_dl_af_bow)?,
@@ -671,6 +706,12 @@ fn propeller(f: &ShipFile, c_b: f64, at: &Locator) -> Result<Propeller, ShipErro
     if !(0.0..0.6).contains(&t_p0) {
         return Err(at.at("propeller.thrust_deduction", format!("t_P0 must lie in [0, 0.6), got {t_p0}")));
     }
+    if !(p.wake_decay >= 0.0) {
+        return Err(at.at("propeller.wake_decay", format!("must not be negative, got {}", p.wake_decay)));
+    }
+    if !(p.x_p_prime >= -0.6 && p.x_p_prime <= 0.0) {
+        return Err(at.at("propeller.x_p_prime", format!("the propeller lies aft: x'_P must lie in [-0.6, 0], got {}", p.x_p_prime)));
+    }
     let wake = match &p.mmg_wake {
         Some(m) => WakeModel::Mmg { c1: m.c1, c2_plus: m.c2_plus, c2_minus: m.c2_minus },
         None => WakeModel::Thesis { decay: p.wake_decay },
@@ -696,6 +737,28 @@ fn rudder(f: &ShipFile, c_b: f64, b_over_l: f64, prop: &Propeller, at: &Locator)
     if !(r.time_constant_s >= 0.0) {
         return Err(at.at("rudder.time_constant_s", "must be zero or positive"));
     }
+    for (field, v, lo, hi) in [
+        ("rudder.cl_scale", r.cl_scale, 0.1, 5.0),
+        ("rudder.c_r_asymmetry", r.c_r_asymmetry, 0.0, 0.5),
+        ("rudder.k_x", r.k_x, 0.0, 2.0),
+        ("rudder.x_r_prime", r.x_r_prime, -0.6, 0.0),
+    ] {
+        if !(v >= lo && v <= hi) {
+            return Err(at.at(field, format!("must lie in [{lo}, {hi}], got {v}")));
+        }
+    }
+    for (field, v, lo, hi) in [
+        ("rudder.a_h", r.a_h, 0.0, 2.0),
+        ("rudder.x_h_prime", r.x_h_prime, -3.0, 0.0),
+        ("rudder.t_r", r.t_r, 0.0, 0.99),
+        ("rudder.gamma", r.gamma, 0.0, 1.5),
+    ] {
+        if let Some(v) = v {
+            if !(v >= lo && v <= hi) {
+                return Err(at.at(field, format!("must lie in [{lo}, {hi}], got {v}")));
+            }
+        }
+    }
     let x = c_b * b_over_l;
     let model = match r.kind {
         RudderKind::Conventional => {
@@ -717,6 +780,9 @@ fn rudder(f: &ShipFile, c_b: f64, b_over_l: f64, prop: &Propeller, at: &Locator)
             }
             if alpha.len() != c_l.len() || alpha.len() != c_d.len() {
                 return Err(at.at("rudder.lift_table", format!("alpha_deg, c_l and c_d must have equal lengths ({}, {}, {})", alpha.len(), c_l.len(), c_d.len())));
+            }
+            if c_l.iter().chain(&c_d).any(|v| *v < 0.0) {
+                return Err(at.at("rudder.lift_table", "c_l and c_d must not be negative for α ≥ 0 (the table is mirrored for negative angles)"));
             }
             if alpha[0] != 0.0 || alpha.windows(2).any(|w| w[1] <= w[0]) {
                 return Err(at.at("rudder.lift_table", "alpha_deg must start at 0 and increase (the table is mirrored for negative angles)"));

@@ -159,6 +159,8 @@ pub struct Simulation<'a> {
     /// (t, state, forces, record length) at the start of the last control step, for `at`.
     last_start: Option<(f64, State, (ForceBreakdown, State), usize)>,
     prev_obs: Option<Snapshot>,
+    /// The snapshot at the current (t, state), computed once per control step.
+    snap: Snapshot,
     steps: usize,
     record: Record,
     ended: bool,
@@ -223,11 +225,13 @@ impl<'a> Simulation<'a> {
             current: (ForceBreakdown::default(), State::default()),
             last_start: None,
             prev_obs: None,
+            snap: Snapshot::default(),
             steps: 0,
             record,
             ended: false,
         };
         sim.current = sim.evaluate(0.0, &state);
+        sim.snap = sim.snapshot();
         sim.push_sample();
         sim
     }
@@ -385,7 +389,11 @@ impl<'a> Simulation<'a> {
         let Some(engine) = &self.ship.engine else { return };
         let delta = self.rudder.at(self.t - self.ship.effects.steering_delay_s) + self.ship.effects.rudder_offset_rad;
         let (ship, state, c_tp, c_q) = (self.ship, self.state, self.approach.c_tp, self.approach.c_q);
-        let power = |n: f64| forces(ship, &state, &Controls { delta_rad: delta, n_rps: n, c_tp, c_q }).power_w;
+        // At the current propeller speed the power is already known from the last evaluation.
+        let (n_now, p_now) = (self.rpm.at(self.t), self.current.0.power_w);
+        let power = |n: f64| {
+            if n == n_now { p_now } else { forces(ship, &state, &Controls { delta_rad: delta, n_rps: n, c_tp, c_q }).power_w }
+        };
         let target = engine.governor_target(self.n_c, ship.effects.power_limit_scale, power);
         self.rpm.order(self.t, target);
     }
@@ -397,12 +405,14 @@ impl<'a> Simulation<'a> {
             let h = if t_end - (self.t + h) < 1e-9 * self.dt { t_end - self.t } else { h };
             self.rk4_step(h);
             if let Some((reason, msg)) = self.range_check() {
+                self.snap = self.snapshot();
                 self.push_sample();
                 self.end(reason, msg);
                 return false;
             }
         }
         self.t = t_end;
+        self.snap = self.snapshot();
         true
     }
 
@@ -490,11 +500,11 @@ impl<'a> Simulation<'a> {
     }
 
     pub fn observation(&self) -> Observation {
-        Observation { now: self.snapshot(), prev: self.prev_obs }
+        Observation { now: self.snap, prev: self.prev_obs }
     }
 
     fn push_sample(&mut self) {
-        let sn = self.snapshot();
+        let sn = self.snap;
         let f = self.current.0;
         self.record.slip_clamped |= f.slip_clamped;
         self.record.samples.push(Sample {
