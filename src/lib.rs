@@ -9,5 +9,6 @@
 pub mod cli;
 pub mod measures;
 pub mod model;
+pub mod script;
 pub mod sim;
 pub mod units;

@@ -22,6 +22,7 @@ fn assert_rel(what: &str, got: f64, want: f64, tol: f64) {
 }
 
 /// KVLCC2 model, MMG 2015 set, 35° at 15.8 °/s from t = 0, u0 = 1.179 m/s, 0.03 s (DATA.md §3).
+/// The issue asks for 1 %; the tests hold 0.3 % so that a regression shows long before that.
 fn kvlcc2_turn(sets: &[(&str, &str)], rudder_deg: f64) -> TurningMeasures {
     let s = ship("ships/kvlcc2_model.toml", sets);
     let cfg = RunConfig { duration_s: 120.0, speed_mps: Some(1.179), dt_s: Some(0.03), ..Default::default() };
@@ -33,17 +34,17 @@ const MARIN_RPM: [(&str, &str); 3] = [("approach.rpm", "618.66"), ("approach.sol
 #[test]
 fn kvlcc2_starboard_turn_at_marin_rpm_matches_reference() {
     let m = kvlcc2_turn(&MARIN_RPM, 35.0);
-    assert_rel("advance", m.advance_L.unwrap(), 3.303, 0.01);
-    assert_rel("transfer", m.transfer_L.unwrap(), 1.446, 0.01);
-    assert_rel("tactical diameter", m.tactical_diameter_L.unwrap(), 3.342, 0.01);
+    assert_rel("advance", m.advance_L.unwrap(), 3.303, 0.003);
+    assert_rel("transfer", m.transfer_L.unwrap(), 1.446, 0.003);
+    assert_rel("tactical diameter", m.tactical_diameter_L.unwrap(), 3.342, 0.003);
 }
 
 #[test]
 fn kvlcc2_port_turn_at_marin_rpm_matches_reference() {
     let m = kvlcc2_turn(&MARIN_RPM, -35.0);
-    assert_rel("advance", m.advance_L.unwrap(), 3.326, 0.01);
-    assert_rel("transfer", m.transfer_L.unwrap(), 1.453, 0.01);
-    assert_rel("tactical diameter", m.tactical_diameter_L.unwrap(), 3.341, 0.01);
+    assert_rel("advance", m.advance_L.unwrap(), 3.326, 0.003);
+    assert_rel("transfer", m.transfer_L.unwrap(), 1.453, 0.003);
+    assert_rel("tactical diameter", m.tactical_diameter_L.unwrap(), 3.341, 0.003);
 }
 
 #[test]
@@ -52,9 +53,9 @@ fn kvlcc2_rpm_solved_for_captive_resistance_matches_reference() {
     let a = helmsman::model::approach::solve_approach(&s, Some(1.179)).unwrap();
     assert_rel("n", a.n_rps, 11.852, 0.001);
     let m = kvlcc2_turn(&[], 35.0);
-    assert_rel("advance", m.advance_L.unwrap(), 3.079, 0.01);
-    assert_rel("transfer", m.transfer_L.unwrap(), 1.331, 0.01);
-    assert_rel("tactical diameter", m.tactical_diameter_L.unwrap(), 3.118, 0.01);
+    assert_rel("advance", m.advance_L.unwrap(), 3.079, 0.003);
+    assert_rel("transfer", m.transfer_L.unwrap(), 1.331, 0.003);
+    assert_rel("tactical diameter", m.tactical_diameter_L.unwrap(), 3.118, 0.003);
 }
 
 /// Lee et al. 2003 at C_B 0.8325, SR 0.2493 against the thesis' Esso Osaka estimate column
@@ -213,4 +214,18 @@ fn unmodified_pctc_turn_ends_with_a_clear_reason() {
     let rec = run(&s, &mut FixedRudder(15f64.to_radians()), &RunConfig { duration_s: 1500.0, ..Default::default() }).unwrap();
     assert_eq!(rec.end.reason, EndReason::DriftOutOfRange, "ended {:?}: {}", rec.end.reason, rec.end.message);
     assert!(rec.end.message.contains("drift"));
+}
+
+/// MODEL.md §6: Esso Osaka, 35° starboard turn at 10 kn with the capped defaults a_H = 0.82,
+/// x'_H = −0.45 gives advance / tactical diameter 3.23 / 3.29 L; KVLCC2's a_H = 0.312,
+/// x'_H = −0.464 would give 3.66 / 3.66 L (to half a unit of the printed digit).
+#[test]
+fn esso_osaka_turn_depends_on_the_rudder_hull_interaction_as_model_md_says() {
+    let cfg = RunConfig { duration_s: 1500.0, ..Default::default() };
+    for (sets, ad, dt) in [(vec![], 3.23, 3.29), (vec![("rudder.a_h", "0.312"), ("rudder.x_h_prime", "-0.464")], 3.66, 3.66)] {
+        let s = ship("ships/esso_osaka.toml", &sets);
+        let (_, m) = turn(&s, 35.0, cfg.clone());
+        assert!((m.advance_L.unwrap() - ad).abs() <= 0.005, "{sets:?}: advance {:.4} L vs {ad}", m.advance_L.unwrap());
+        assert!((m.tactical_diameter_L.unwrap() - dt).abs() <= 0.005, "{sets:?}: tactical diameter {:.4} L vs {dt}", m.tactical_diameter_L.unwrap());
+    }
 }

@@ -5,23 +5,23 @@ use super::{TurningMeasures, ZigzagMeasures};
 use crate::sim::record::Record;
 use serde::Serialize;
 
-/// Advance limit, MSC.137(76) §5.3.1.1 [L].
+/// Advance limit, MSC.137(76) §5.3.1.1 \[L\].
 pub const ADVANCE_LIMIT_L: f64 = 4.5;
-/// Tactical diameter limit, MSC.137(76) §5.3.1.1 [L].
+/// Tactical diameter limit, MSC.137(76) §5.3.1.1 \[L\].
 pub const TACTICAL_DIAMETER_LIMIT_L: f64 = 5.0;
-/// Initial turning limit with 10° rudder, MSC.137(76) §5.3.2 [L].
+/// Initial turning limit with 10° rudder, MSC.137(76) §5.3.2 \[L\].
 pub const INITIAL_TURNING_LIMIT_L: f64 = 2.5;
-/// 20°/20° zig-zag first overshoot limit, MSC.137(76) §5.3.3.2 [deg].
+/// 20°/20° zig-zag first overshoot limit, MSC.137(76) §5.3.3.2 \[deg\].
 pub const ZIGZAG20_FIRST_OVERSHOOT_LIMIT_DEG: f64 = 25.0;
 
-/// L/V at full scale [s] (MSC.137(76) §5.3.3): L_full = λ L, V_full = √λ V (Froude scaling), so
+/// L/V at full scale \[s\] (MSC.137(76) §5.3.3): L_full = λ L, V_full = √λ V (Froude scaling), so
 /// L/V = √λ L / V. A scale that is not positive is taken as 1 (a full-scale record).
 pub fn length_over_speed_full_scale_s(lpp_m: f64, speed_mps: f64, scale: f64) -> f64 {
     let scale = if scale > 0.0 { scale } else { 1.0 };
     (lpp_m * scale) / (speed_mps * scale.sqrt())
 }
 
-/// 10°/10° zig-zag first overshoot limit [deg] (MSC.137(76) §5.3.3.1.1): 10° if L/V < 10 s,
+/// 10°/10° zig-zag first overshoot limit \[deg\] (MSC.137(76) §5.3.3.1.1): 10° if L/V < 10 s,
 /// 20° if L/V ≥ 30 s, else 5 + ½ L/V.
 pub fn zigzag10_first_overshoot_limit_deg(l_over_v_s: f64) -> f64 {
     if l_over_v_s < 10.0 {
@@ -33,7 +33,7 @@ pub fn zigzag10_first_overshoot_limit_deg(l_over_v_s: f64) -> f64 {
     }
 }
 
-/// 10°/10° zig-zag second overshoot limit [deg] (MSC.137(76) §5.3.3.1.2): 25° if L/V < 10 s,
+/// 10°/10° zig-zag second overshoot limit \[deg\] (MSC.137(76) §5.3.3.1.2): 25° if L/V < 10 s,
 /// 40° if L/V ≥ 30 s, else 17.5 + 0.75 L/V.
 pub fn zigzag10_second_overshoot_limit_deg(l_over_v_s: f64) -> f64 {
     if l_over_v_s < 10.0 {
@@ -84,7 +84,7 @@ impl CriteriaBuilder {
         Self::new(rec.lpp_m, rec.approach_speed_mps, rec.scale)
     }
 
-    /// L/V at full scale [s].
+    /// L/V at full scale \[s\].
     pub fn l_over_v_s(&self) -> f64 {
         self.l_over_v_s
     }
@@ -196,6 +196,7 @@ mod tests {
             check_angles_deg: vec![10.0, 10.0],
             overshoots_deg: vec![16.0],
             overshoot_times_s: vec![30.0],
+            unfinished_overshoot_deg: Some(30.0),
             period_s: Some(50.0),
             time_to_second_execute_s: Some(20.0),
             initial_turning_m: Some(210.0),

@@ -53,7 +53,7 @@ impl Side {
     }
 }
 
-/// Smallest rudder order [rad] that counts as "non-zero" or as a change of order.
+/// Smallest rudder order \[rad\] that counts as "non-zero" or as a change of order.
 ///
 /// Scripted orders are exact steps, so any small tolerance separates them; a replayed record may
 /// carry the measured rudder as its order, with noise. The tolerance is therefore 5 % of the

@@ -12,7 +12,7 @@ use serde::Serialize;
 
 /// The last fraction of each segment averaged as "steady" (the brief's 20 %).
 const STEADY_FRACTION: f64 = 0.2;
-/// Orders closer than this [rad] are the same order (scripted orders are exact values).
+/// Orders closer than this \[rad\] are the same order (scripted orders are exact values).
 const SAME_ORDER_RAD: f64 = 1e-6;
 /// A segment needs at least this many samples to give a point.
 const MIN_SEGMENT_SAMPLES: usize = 2;
@@ -20,12 +20,12 @@ const MIN_SEGMENT_SAMPLES: usize = 2;
 /// One steady point of a spiral.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SpiralPoint {
-    /// Rudder angle [deg] (δ > 0 starboard): the order (direct spiral) or the mean actual rudder
+    /// Rudder angle \[deg\] (δ > 0 starboard): the order (direct spiral) or the mean actual rudder
     /// (reverse spiral).
     pub rudder_deg: f64,
     /// Mean rate of turn over the last 20 % of the segment [deg/s] (r > 0 to starboard).
     pub rate_degps: f64,
-    /// Record times of the segment's first and last samples [s].
+    /// Record times of the segment's first and last samples \[s\].
     pub t_start_s: f64,
     pub t_end_s: f64,
 }
@@ -34,11 +34,11 @@ pub struct SpiralPoint {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Loop {
     /// Rudder range over which both a starboard-turning and a port-turning steady state exist
-    /// [deg].
+    /// \[deg\].
     pub width_deg: f64,
     /// Rate jump between the two branches at the loop's centre [deg/s].
     pub height_degps: f64,
-    /// Rudder angle at the loop's centre [deg] (0 for a symmetric ship).
+    /// Rudder angle at the loop's centre \[deg\] (0 for a symmetric ship).
     pub centre_deg: f64,
 }
 
@@ -78,7 +78,7 @@ pub fn spiral_points_between_marks(rec: &Record) -> Vec<SpiralPoint> {
         .collect()
 }
 
-/// The steady point of one segment, with the rudder angle [rad] taken from its steady tail.
+/// The steady point of one segment, with the rudder angle \[rad\] taken from its steady tail.
 fn point(seg: &[Sample], rudder: impl Fn(&[Sample]) -> f64) -> Option<SpiralPoint> {
     if seg.len() < MIN_SEGMENT_SAMPLES {
         return None;
@@ -107,7 +107,7 @@ pub fn spiral_loop(points: &[SpiralPoint]) -> Option<Loop> {
     let lo = stbd.iter().map(|p| p.rudder_deg).reduce(f64::min)?;
     let hi = port.iter().map(|p| p.rudder_deg).reduce(f64::max)?;
     let width = hi - lo;
-    if !(width > 0.0) {
+    if width.is_nan() || width <= 0.0 {
         return None;
     }
     let centre = 0.5 * (lo + hi);

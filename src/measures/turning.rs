@@ -17,37 +17,37 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 pub struct TurningMeasures {
     /// Side of the turn, from the sign of the rudder order at the execute.
     pub side: Side,
-    /// Rudder order at the execute [deg], signed (δ > 0 starboard).
+    /// Rudder order at the execute \[deg\], signed (δ > 0 starboard).
     pub rudder_deg: f64,
-    /// Record time of the execute [s].
+    /// Record time of the execute \[s\].
     pub execute_time_s: f64,
-    /// Advance: distance along the approach heading at 90° heading change [m] and [L].
+    /// Advance: distance along the approach heading at 90° heading change \[m\] and \[L\].
     pub advance_m: Option<f64>,
     pub advance_L: Option<f64>,
-    /// Transfer: distance across the approach heading, toward the turn, at 90° [m] and [L].
+    /// Transfer: distance across the approach heading, toward the turn, at 90° \[m\] and \[L\].
     pub transfer_m: Option<f64>,
     pub transfer_L: Option<f64>,
-    /// Tactical diameter: distance across the approach heading at 180° [m] and [L].
+    /// Tactical diameter: distance across the approach heading at 180° \[m\] and \[L\].
     pub tactical_diameter_m: Option<f64>,
     pub tactical_diameter_L: Option<f64>,
-    /// Times from the execute to 90° and 180° heading change [s].
+    /// Times from the execute to 90° and 180° heading change \[s\].
     pub time_90_s: Option<f64>,
     pub time_180_s: Option<f64>,
-    /// Steady turning diameter from a least-squares circle fit of the steady track [m] and [L].
+    /// Steady turning diameter from a least-squares circle fit of the steady track \[m\] and \[L\].
     pub steady_diameter_m: Option<f64>,
     pub steady_diameter_L: Option<f64>,
     /// Mean speed in the steady turn [m/s] and its ratio to the approach speed V/V0.
     pub steady_speed_mps: Option<f64>,
     pub steady_speed_ratio: Option<f64>,
-    /// Mean drift angle in the steady turn, in the sense of the turn (positive: bow inside) [deg].
+    /// Mean drift angle in the steady turn, in the sense of the turn (positive: bow inside) \[deg\].
     pub steady_drift_deg: Option<f64>,
     /// Mean rate of turn in the steady turn, in the sense of the turn [deg/s].
     pub steady_rate_degps: Option<f64>,
-    /// First peak of inward heel (toward the turn side), before 90° heading change [deg], > 0.
+    /// First peak of inward heel (toward the turn side), before 90° heading change \[deg\], > 0.
     pub first_inward_heel_deg: Option<f64>,
-    /// Mean outward heel in the steady turn (positive: heeled away from the turn) [deg].
+    /// Mean outward heel in the steady turn (positive: heeled away from the turn) \[deg\].
     pub steady_heel_deg: Option<f64>,
-    /// Largest |heel| from the execute to the end of the record (a pull-out included) [deg].
+    /// Largest |heel| from the execute to the end of the record (a pull-out included) \[deg\].
     pub max_heel_deg: Option<f64>,
 }
 
@@ -56,9 +56,9 @@ pub struct TurningMeasures {
 pub struct PulloutMeasures {
     /// Side of the turn before the return.
     pub side: Side,
-    /// Record time at which the order returned to midship [s].
+    /// Record time at which the order returned to midship \[s\].
     pub return_time_s: f64,
-    /// Length of the pull-out segment analysed (to the next order or the end) [s].
+    /// Length of the pull-out segment analysed (to the next order or the end) \[s\].
     pub duration_s: f64,
     /// Rate of turn at the return [deg/s], signed (r > 0 to starboard).
     pub rate_at_return_degps: f64,
@@ -167,7 +167,7 @@ fn steady_part(hold: &[Sample], turned: impl Fn(&Sample) -> f64 + Copy) -> Optio
     (part.len() >= MIN_SAMPLES).then_some(part)
 }
 
-/// A fitted circle: centre (north, east) and radius [m].
+/// A fitted circle: centre (north, east) and radius \[m\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Circle {
     pub x: f64,
@@ -175,8 +175,8 @@ pub struct Circle {
     pub radius: f64,
 }
 
-/// Least-squares circle through the midship track (Kåsa 1976): minimises Σ (x² + y² + D x + E y
-/// + F)², on coordinates centred on their mean for conditioning. `None` for fewer than three
+/// Least-squares circle through the midship track (Kåsa 1976): minimises
+/// Σ (x² + y² + D x + E y + F)², on coordinates centred on their mean for conditioning. `None` for fewer than three
 /// points or a (near) straight track.
 pub fn circle_fit(samples: &[Sample]) -> Option<Circle> {
     let pts: Vec<(f64, f64)> =
@@ -199,7 +199,7 @@ pub fn circle_fit(samples: &[Sample]) -> Option<Circle> {
     }
     // With centred data Σu = Σv = 0: F = −Σz/n and a 2×2 system for D, E.
     let det = suu * svv - suv * suv;
-    if !(det.abs() > 1e-12 * (suu * svv).max(f64::MIN_POSITIVE)) {
+    if det.is_nan() || det.abs() <= 1e-12 * (suu * svv).max(f64::MIN_POSITIVE) {
         return None;
     }
     let d = (-suz * svv + svz * suv) / det;
@@ -209,7 +209,7 @@ pub fn circle_fit(samples: &[Sample]) -> Option<Circle> {
     (r2 > 0.0 && r2.is_finite()).then(|| Circle { x: mx - 0.5 * d, y: my - 0.5 * e, radius: r2.sqrt() })
 }
 
-/// The first peak of inward heel (sign·φ > 0) in the window [rad]: its maximum, `None` if the
+/// The first peak of inward heel (sign·φ > 0) in the window \[rad\]: its maximum, `None` if the
 /// ship never heels inward there.
 fn first_inward_heel(window: &[Sample], sign: f64) -> Option<f64> {
     window.iter().map(|s| sign * s.phi).filter(|h| h.is_finite()).reduce(f64::max).filter(|&h| h > 0.0)
@@ -229,17 +229,18 @@ pub fn pullouts(rec: &Record) -> Vec<PulloutMeasures> {
         if before != 0 && order_sign(s[i].delta_c, tol) == 0 {
             let end = (i..s.len()).find(|&j| order_sign(s[j].delta_c, tol) != 0).unwrap_or(s.len());
             let seg = &s[i..end];
-            if let (Some(side), true) = (Side::of(f64::from(before)), seg.len() >= MIN_SAMPLES) {
-                if let Some(res) = mean(tail(seg, LAST_FRACTION).iter().map(|q| q.r)) {
-                    out.push(PulloutMeasures {
-                        side,
-                        return_time_s: seg[0].t,
-                        duration_s: seg[seg.len() - 1].t - seg[0].t,
-                        rate_at_return_degps: seg[0].r.to_degrees(),
-                        residual_rate_degps: res.to_degrees(),
-                        residual_rate_in_turn_sense_degps: (side.sign() * res).to_degrees(),
-                    });
-                }
+            if let Some(side) = Side::of(f64::from(before))
+                && seg.len() >= MIN_SAMPLES
+                && let Some(res) = mean(tail(seg, LAST_FRACTION).iter().map(|q| q.r))
+            {
+                out.push(PulloutMeasures {
+                    side,
+                    return_time_s: seg[0].t,
+                    duration_s: seg[seg.len() - 1].t - seg[0].t,
+                    rate_at_return_degps: seg[0].r.to_degrees(),
+                    residual_rate_degps: res.to_degrees(),
+                    residual_rate_in_turn_sense_degps: (side.sign() * res).to_degrees(),
+                });
             }
             i = end;
         } else {

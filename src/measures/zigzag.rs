@@ -20,30 +20,34 @@ const INITIAL_TURNING_HEADING_RAD: f64 = 10.0 * std::f64::consts::PI / 180.0;
 pub struct ZigzagMeasures {
     /// Side of the first rudder order.
     pub first_side: Side,
-    /// Largest rudder order magnitude from the first execute on [deg] (the x of an x/y zig-zag).
+    /// Largest rudder order magnitude from the first execute on \[deg\] (the x of an x/y zig-zag).
     pub rudder_deg: f64,
-    /// Record times of the executes 1..n [s].
+    /// Record times of the executes 1..n \[s\].
     pub execute_times_s: Vec<f64>,
     /// Check angle of each counter-rudder execute 2..n: the heading deviation from the initial
-    /// heading, toward the previous rudder side, at which the execute happened [deg].
+    /// heading, toward the previous rudder side, at which the execute happened \[deg\].
     pub check_angles_deg: Vec<f64>,
-    /// Overshoot angles 1..m [deg], ≥ 0; only completed ones (the heading turned back).
+    /// Overshoot angles 1..m \[deg\], ≥ 0; only completed ones (the heading turned back).
     pub overshoots_deg: Vec<f64>,
-    /// Record times of the heading extrema that define the overshoots [s].
+    /// Record times of the heading extrema that define the overshoots \[s\].
     pub overshoot_times_s: Vec<f64>,
-    /// Time from the 1st to the 3rd execute (one rudder cycle) [s].
+    /// The overshoot after the last execute when the record ends before the heading turns back:
+    /// the excursion beyond the check angle so far \[deg\], a lower bound. Not in
+    /// `overshoots_deg`, so no criterion uses it.
+    pub unfinished_overshoot_deg: Option<f64>,
+    /// Time from the 1st to the 3rd execute (one rudder cycle) \[s\].
     pub period_s: Option<f64>,
-    /// Time from the 1st to the 2nd execute [s].
+    /// Time from the 1st to the 2nd execute \[s\].
     pub time_to_second_execute_s: Option<f64>,
-    /// Track distance of the midship point from the 1st execute to 10° heading change [m], [L].
+    /// Track distance of the midship point from the 1st execute to 10° heading change \[m\], \[L\].
     pub initial_turning_m: Option<f64>,
     pub initial_turning_L: Option<f64>,
-    /// Time from the 1st execute to 10° heading change [s].
+    /// Time from the 1st execute to 10° heading change \[s\].
     pub time_to_10deg_s: Option<f64>,
 }
 
 /// Indices of the executes: the first sample with a non-zero order, then each sample where the
-/// order takes the sign opposite to the last non-zero one (dead band: [`order_tolerance`]).
+/// order takes the sign opposite to the last non-zero one (dead band: 5 % of the largest order).
 pub fn execute_indices(samples: &[Sample]) -> Vec<usize> {
     let tol = order_tolerance(samples);
     let mut last = 0i8;
@@ -71,6 +75,7 @@ pub fn zigzag(rec: &Record) -> Option<ZigzagMeasures> {
     let mut check_angles = Vec::new();
     let mut overshoots = Vec::new();
     let mut overshoot_times = Vec::new();
+    let mut unfinished = None;
     let mut complete = true;
     for (k, &i) in ex.iter().enumerate().skip(1) {
         // The heading has been swinging to the side of the previous order.
@@ -79,7 +84,12 @@ pub fn zigzag(rec: &Record) -> Option<ZigzagMeasures> {
         check_angles.push(check.to_degrees());
         let end = ex.get(k + 1).copied().unwrap_or(s.len());
         match peak(&s[i..end], |p| toward * dev(p)) {
-            Some((t, v, at_end)) if complete && !(at_end && end == s.len()) => {
+            // The record ends while the heading is still swinging out: a lower bound only.
+            Some((_, v, true)) if complete && end == s.len() => {
+                unfinished = Some((v - check).to_degrees());
+                complete = false;
+            }
+            Some((t, v, _)) if complete => {
                 overshoots.push((v - check).to_degrees());
                 overshoot_times.push(t);
             }
@@ -104,6 +114,7 @@ pub fn zigzag(rec: &Record) -> Option<ZigzagMeasures> {
         check_angles_deg: check_angles,
         overshoots_deg: overshoots,
         overshoot_times_s: overshoot_times,
+        unfinished_overshoot_deg: unfinished,
         period_s: time(2),
         time_to_second_execute_s: time(1),
         initial_turning_m,
@@ -135,7 +146,7 @@ fn parabola_vertex(p0: (f64, f64), p1: (f64, f64), p2: (f64, f64)) -> Option<(f6
     let (s1, s2) = ((p1.1 - p0.1) / d1, (p2.1 - p1.1) / d2);
     let a = (s2 - s1) / (d1 + d2);
     let b = (s1 * d2 + s2 * d1) / (d1 + d2);
-    if !(a < 0.0) {
+    if a.is_nan() || a >= 0.0 {
         return None;
     }
     let tau = -b / (2.0 * a);
@@ -143,7 +154,7 @@ fn parabola_vertex(p0: (f64, f64), p1: (f64, f64), p2: (f64, f64)) -> Option<(f6
 }
 
 /// Track length of the midship point from sample `from` to the point `fraction` of the way
-/// from sample `to − 1` to `to` [m].
+/// from sample `to − 1` to `to` \[m\].
 fn track_length(s: &[Sample], from: usize, to: usize, fraction: f64) -> f64 {
     let chord = |i: usize| (s[i].x - s[i - 1].x).hypot(s[i].y - s[i - 1].y);
     let whole: f64 = (from + 1..to).map(chord).sum();
@@ -162,7 +173,7 @@ mod tests {
     const T1: f64 = 10.0;
     const OMEGA: f64 = 2.0 * PI / 100.0;
     const PSI0: f64 = 0.3;
-    /// Amplitudes of the successive heading half-waves [deg].
+    /// Amplitudes of the successive heading half-waves \[deg\].
     const AMP: [f64; 4] = [15.0, 25.0, 18.0, 20.0];
 
     /// Heading deviation: half-sine waves of amplitudes AMP from T1, first to `side`.
@@ -208,10 +219,10 @@ mod tests {
             for c in &m.check_angles_deg {
                 assert!(*c >= 10.0 && *c < 10.1, "check {c}");
             }
-            for k in 0..4 {
-                let exact = AMP[k] - m.check_angles_deg[k];
+            for (k, amp) in AMP.iter().enumerate() {
+                let exact = amp - m.check_angles_deg[k];
                 assert!((m.overshoots_deg[k] - exact).abs() < 1e-4, "overshoot {k}: {:?}", m.overshoots_deg);
-                assert!((m.overshoots_deg[k] - (AMP[k] - 10.0)).abs() < 0.1);
+                assert!((m.overshoots_deg[k] - (amp - 10.0)).abs() < 0.1);
                 let t_peak = T1 + (k as f64 + 0.5) * PI / OMEGA;
                 assert!((m.overshoot_times_s[k] - t_peak).abs() < 0.01, "time {k}: {:?}", m.overshoot_times_s);
             }
@@ -227,12 +238,21 @@ mod tests {
     }
 
     #[test]
-    fn unfinished_overshoot_is_not_reported() {
-        // Ends before the 4th extremum (at phase 3.5π): only three overshoots are complete.
+    fn unfinished_overshoot_is_kept_apart() {
+        // Ends before the 4th extremum (at phase 3.5π): only three overshoots are complete; the
+        // 4th so far is 20° sin(3.4π) beyond its check angle.
         let m = zigzag(&zigzag_record(1.0, 3.4 * PI)).expect("a zig-zag");
         assert_eq!(m.execute_times_s.len(), 5);
         assert_eq!(m.overshoots_deg.len(), 3, "{:?}", m.overshoots_deg);
         assert_eq!(m.check_angles_deg.len(), 4);
+        let so_far = -AMP[3] * (3.4 * PI).sin() - m.check_angles_deg[3];
+        assert!(
+            m.unfinished_overshoot_deg.is_some_and(|u| (u - so_far).abs() < 0.05),
+            "{:?}",
+            m.unfinished_overshoot_deg
+        );
+        let full = zigzag(&zigzag_record(1.0, 4.0 * PI)).expect("a zig-zag");
+        assert_eq!(full.unfinished_overshoot_deg, None);
     }
 
     #[test]

@@ -129,8 +129,16 @@ pub struct InitialState {
 /// 0.1 s for the Otello at 17 kn, 0.03 s for the 7 m KVLCC2 model.
 pub fn default_step_s(l: f64, u0: f64) -> f64 {
     let raw = 0.005 * l / u0;
-    let mag = 10f64.powf(raw.log10().floor());
-    ((raw / mag).round() * mag).max(1e-4)
+    // Work in powers of ten by division so that 0.3 comes out as 0.3, not 0.30000000000000004.
+    let k = raw.log10().floor();
+    let step = if k < 0.0 {
+        let scale = 10f64.powi(-k as i32);
+        (raw * scale).round() / scale
+    } else {
+        let scale = 10f64.powi(k as i32);
+        (raw / scale).round() * scale
+    };
+    step.max(1e-4)
 }
 
 /// Runs a manoeuvre. Fails only when there is no approach condition.
@@ -382,6 +390,11 @@ impl<'a> Simulation<'a> {
                 self.rpm.order(t, self.n_c);
             }
         }
+        // The order is in force from t: a sample taken at that instant shows it.
+        if let Some(last) = self.record.samples.last_mut().filter(|s| s.t == t) {
+            last.delta_c = self.rudder.target();
+            last.n_c = self.n_c;
+        }
     }
 
     /// The governor's target, once per control step (MODEL.md §5.3).
@@ -537,6 +550,18 @@ impl<'a> Simulation<'a> {
     fn end(&mut self, reason: EndReason, message: String) {
         self.ended = true;
         self.record.end = End { reason, t_s: self.t, message };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_step_is_model_md_s_examples() {
+        assert_eq!(default_step_s(190.5, 17.3 * 1852.0 / 3600.0), 0.1);
+        assert_eq!(default_step_s(7.0, 1.179), 0.03);
+        assert_eq!(default_step_s(325.0, 10.0 * 1852.0 / 3600.0), 0.3);
     }
 }
 

@@ -1,0 +1,286 @@
+//! The sandboxed Rhai engine and the host functions scripts may call.
+//!
+//! Sandbox: the engine starts from [`Engine::new_raw`] (no functions at all) and gets only pure
+//! packages — arithmetic, logic, maths, strings, arrays, maps, ranges, function pointers. Left
+//! out: the time package (`timestamp`, clocks), the language-core package (`sleep`, `exit`,
+//! `parse_json`, function metadata), blobs and the debugger. There is no file, process or
+//! network function; `eval` is disabled as a symbol; the module resolver is a dummy and at most
+//! zero modules may be loaded, so `import` fails; `print` and `debug` go to the run's log. Every
+//! limit of [`super::limits`] is set explicitly, so debug and release builds behave the same.
+
+use super::limits::*;
+use super::state::{channel, channel_names};
+use super::RecordedInputs;
+use crate::sim::{Event, Events, Snapshot};
+use rhai::module_resolvers::DummyModuleResolver;
+use rhai::packages::{
+    ArithmeticPackage, BasicArrayPackage, BasicFnPackage, BasicIteratorPackage, BasicMapPackage, BasicMathPackage,
+    BasicStringPackage, BitFieldPackage, LogicPackage, MoreStringPackage, Package,
+};
+use rhai::{Dynamic, Engine, EvalAltResult, ImmutableString, OptimizationLevel, Shared, FLOAT, INT};
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
+
+type Fallible<T> = Result<T, Box<EvalAltResult>>;
+
+/// What the host functions see and produce while the script runs.
+#[derive(Debug, Default)]
+pub(crate) struct Host {
+    /// The observation of the current call (`None` while the top level runs).
+    pub now: Option<Snapshot>,
+    pub prev: Option<Snapshot>,
+    /// Marks and log lines since the last call handed them over.
+    pub events: Events,
+    /// The reason of a `stop(...)` not yet turned into orders.
+    pub stop: Option<String>,
+    /// Parameter overrides (name, text) and the parameters the script read (name, value).
+    pub overrides: Vec<(String, String)>,
+    pub used: Vec<(String, String)>,
+    pub inputs: Option<RecordedInputs>,
+}
+
+impl Host {
+    fn t(&self) -> f64 {
+        self.now.map_or(0.0, |s| s.t)
+    }
+
+    fn log(&mut self, line: String) {
+        let t = self.t();
+        self.events.logs.push(Event { t_s: t, label: line });
+    }
+}
+
+pub(crate) type SharedHost = Arc<Mutex<Host>>;
+
+pub(crate) fn lock(host: &SharedHost) -> MutexGuard<'_, Host> {
+    host.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// The packages, built once per process and shared by every engine.
+fn packages() -> &'static [Shared<rhai::Module>] {
+    static PACKAGES: OnceLock<Vec<Shared<rhai::Module>>> = OnceLock::new();
+    PACKAGES.get_or_init(|| {
+        vec![
+            ArithmeticPackage::new().as_shared_module(),
+            LogicPackage::new().as_shared_module(),
+            BasicMathPackage::new().as_shared_module(),
+            BitFieldPackage::new().as_shared_module(),
+            BasicStringPackage::new().as_shared_module(),
+            MoreStringPackage::new().as_shared_module(),
+            BasicArrayPackage::new().as_shared_module(),
+            BasicMapPackage::new().as_shared_module(),
+            BasicIteratorPackage::new().as_shared_module(),
+            BasicFnPackage::new().as_shared_module(),
+        ]
+    })
+}
+
+/// A sandboxed engine whose host functions act on `host`.
+pub(crate) fn build(host: &SharedHost) -> Engine {
+    let mut engine = Engine::new_raw();
+    for p in packages() {
+        engine.register_global_module(p.clone());
+    }
+    engine
+        .set_module_resolver(DummyModuleResolver::new())
+        .set_max_modules(0)
+        .set_max_operations(MAX_OPERATIONS)
+        .set_max_call_levels(MAX_CALL_LEVELS)
+        .set_max_expr_depths(MAX_EXPR_DEPTH, MAX_FUNCTION_EXPR_DEPTH)
+        .set_max_string_size(MAX_STRING_SIZE)
+        .set_max_array_size(MAX_ARRAY_SIZE)
+        .set_max_map_size(MAX_MAP_SIZE)
+        .set_max_variables(MAX_VARIABLES)
+        .set_max_functions(MAX_FUNCTIONS)
+        .set_optimization_level(OptimizationLevel::Simple)
+        // A misspelt state channel (`s.headng`) is an error, not a silent `()`.
+        .set_fail_on_invalid_map_property(true);
+    engine.disable_symbol("eval");
+
+    let h = host.clone();
+    engine.on_print(move |s| lock(&h).log(s.to_string()));
+    let h = host.clone();
+    engine.on_debug(move |s, _, _| lock(&h).log(s.to_string()));
+
+    register_param(&mut engine, host);
+    register_events(&mut engine, host);
+    register_inputs(&mut engine, host);
+    engine
+}
+
+/// `param(name, default)`: the override from the command line, read as the default's type.
+fn register_param(engine: &mut Engine, host: &SharedHost) {
+    let h = host.clone();
+    engine.register_fn("param", move |name: ImmutableString, default: Dynamic| -> Fallible<Dynamic> {
+        let mut host = lock(&h);
+        let text = host.overrides.iter().rev().find(|(k, _)| k.as_str() == name.as_str()).map(|(_, v)| v.clone());
+        let value = match text {
+            None => {
+                if !(default.is_float() || default.is_int() || default.is_bool() || default.is_string()) {
+                    return Err(format!(
+                        "param(\"{name}\", ...): the default must be a number, a bool or a string, not {}",
+                        default.type_name()
+                    )
+                    .into());
+                }
+                default
+            }
+            Some(t) => parse_override(&name, &t, &default)?,
+        };
+        if !host.used.iter().any(|(k, _)| k.as_str() == name.as_str()) {
+            host.used.push((name.to_string(), value.to_string()));
+        }
+        Ok(value)
+    });
+}
+
+/// Reads an override as the type of the default: a number (an integer default also takes a
+/// decimal), a bool (`true`/`false`, `yes`/`no`, `on`/`off`, `1`/`0`) or a string (as given).
+fn parse_override(name: &str, text: &str, default: &Dynamic) -> Fallible<Dynamic> {
+    let t = text.trim();
+    let bad = |what: &str| -> Box<EvalAltResult> {
+        format!("parameter `{name}`: cannot read \"{text}\" as {what} (the default is {default})").into()
+    };
+    if default.is_int() {
+        if let Ok(i) = t.parse::<INT>() {
+            return Ok(Dynamic::from_int(i));
+        }
+        return t.parse::<FLOAT>().ok().filter(|f| f.is_finite()).map(Dynamic::from_float).ok_or_else(|| bad("a number"));
+    }
+    if default.is_float() {
+        return t.parse::<FLOAT>().ok().filter(|f| f.is_finite()).map(Dynamic::from_float).ok_or_else(|| bad("a number"));
+    }
+    if default.is_bool() {
+        return match t.to_ascii_lowercase().as_str() {
+            "true" | "yes" | "on" | "1" => Ok(Dynamic::from_bool(true)),
+            "false" | "no" | "off" | "0" => Ok(Dynamic::from_bool(false)),
+            _ => Err(bad("a bool (true or false)")),
+        };
+    }
+    if default.is_string() {
+        return Ok(Dynamic::from(ImmutableString::from(text)));
+    }
+    Err(format!("param(\"{name}\", ...): the default must be a number, a bool or a string, not {}", default.type_name()).into())
+}
+
+fn number(v: &Dynamic) -> Option<FLOAT> {
+    v.as_float().ok().or_else(|| v.as_int().ok().map(|i| i as FLOAT))
+}
+
+/// `stop`, `mark` and `log`.
+fn register_events(engine: &mut Engine, host: &SharedHost) {
+    let h = host.clone();
+    engine.register_fn("stop", move |reason: Dynamic| {
+        lock(&h).stop = Some(reason.to_string());
+    });
+    let h = host.clone();
+    engine.register_fn("stop", move || {
+        lock(&h).stop = Some("stopped by the script".to_string());
+    });
+    let h = host.clone();
+    engine.register_fn("mark", move |label: Dynamic| {
+        let mut host = lock(&h);
+        let t = host.t();
+        host.events.marks.push(Event { t_s: t, label: label.to_string() });
+    });
+    let h = host.clone();
+    engine.register_fn("mark", move |label: Dynamic, t: Dynamic| -> Fallible<()> {
+        let Some(t) = number(&t).filter(|t| t.is_finite()) else {
+            return Err(format!("mark(label, t): t must be a finite number of seconds, not {t}").into());
+        };
+        lock(&h).events.marks.push(Event { t_s: t, label: label.to_string() });
+        Ok(())
+    });
+
+    // `log(...)` with one to six values, joined by spaces.
+    macro_rules! reg_log {
+        ($($a:ident),+) => {{
+            let h = host.clone();
+            engine.register_fn("log", move |$($a: Dynamic),+| {
+                let parts: Vec<String> = vec![$($a.to_string()),+];
+                lock(&h).log(parts.join(" "));
+            });
+        }};
+    }
+    reg_log!(a);
+    reg_log!(a, b);
+    reg_log!(a, b, c);
+    reg_log!(a, b, c, d);
+    reg_log!(a, b, c, d, e);
+    reg_log!(a, b, c, d, e, f);
+}
+
+/// `input`, `has_input` and `crossing`.
+fn register_inputs(engine: &mut Engine, host: &SharedHost) {
+    let h = host.clone();
+    engine.register_fn("input", move |name: &str| -> Fallible<FLOAT> {
+        let host = lock(&h);
+        let t = host.t();
+        let Some(inputs) = &host.inputs else {
+            return Err(format!("input(\"{name}\"): this run has no recorded inputs (give them with --input FILE.csv)").into());
+        };
+        inputs.value(name, t).ok_or_else(|| {
+            format!("input(\"{name}\"): no recorded channel of that name (the inputs have: {})", inputs.names()).into()
+        })
+    });
+    let h = host.clone();
+    engine.register_fn("has_input", move |name: &str| -> bool {
+        lock(&h).inputs.as_ref().is_some_and(|i| i.channel(name).is_some())
+    });
+
+    let h = host.clone();
+    let crossing = move |name: &str, level: FLOAT| -> Fallible<Dynamic> {
+        let host = lock(&h);
+        let Some(now) = host.now else {
+            return Err("crossing(...) needs a state: call it from init or step, not at the top level".into());
+        };
+        let Some(b) = channel(&now, name) else {
+            return Err(format!("crossing(\"{name}\", ...): no such channel (channels: {})", channel_names()).into());
+        };
+        let Some(prev) = host.prev else { return Ok(Dynamic::UNIT) };
+        let a = channel(&prev, name).unwrap_or(f64::NAN);
+        Ok(crossing_time(prev.t, a, now.t, b, level).map_or(Dynamic::UNIT, Dynamic::from_float))
+    };
+    let c = crossing.clone();
+    engine.register_fn("crossing", move |name: &str, level: FLOAT| c(name, level));
+    engine.register_fn("crossing", move |name: &str, level: INT| crossing(name, level as FLOAT));
+}
+
+/// The time at which a value going linearly from `a` at `t0` to `b` at `t1` reaches `level`, if it
+/// crosses it in this interval: from below (a < level ≤ b) or from above (a > level ≥ b).
+pub(crate) fn crossing_time(t0: f64, a: f64, t1: f64, b: f64, level: f64) -> Option<f64> {
+    let up = a < level && b >= level;
+    let down = a > level && b <= level;
+    if !(up || down) {
+        return None;
+    }
+    let f = (level - a) / (b - a);
+    Some(t0 + f.clamp(0.0, 1.0) * (t1 - t0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crossing_interpolates_both_ways() {
+        assert_eq!(crossing_time(1.0, 0.0, 2.0, 10.0, 2.5), Some(1.25));
+        assert_eq!(crossing_time(1.0, 10.0, 2.0, 0.0, 2.5), Some(1.75));
+        assert_eq!(crossing_time(1.0, 0.0, 2.0, 2.0, 2.5), None);
+        assert_eq!(crossing_time(1.0, 2.5, 2.0, 5.0, 2.5), None, "starting at the level is not a crossing");
+        assert_eq!(crossing_time(1.0, 0.0, 2.0, 2.5, 2.5), Some(2.0));
+        assert_eq!(crossing_time(1.0, f64::NAN, 2.0, 2.5, 2.5), None);
+    }
+
+    #[test]
+    fn overrides_take_the_default_type() {
+        let p = |t: &str, d: Dynamic| parse_override("p", t, &d);
+        assert_eq!(p("12.5", Dynamic::from_float(10.0)).unwrap().as_float().unwrap(), 12.5);
+        assert_eq!(p("12", Dynamic::from_int(4)).unwrap().as_int().unwrap(), 12);
+        assert_eq!(p("12.5", Dynamic::from_int(4)).unwrap().as_float().unwrap(), 12.5);
+        assert!(p("yes", Dynamic::from_bool(false)).unwrap().as_bool().unwrap());
+        assert_eq!(p("port", "starboard".into()).unwrap().to_string(), "port");
+        assert!(p("abc", Dynamic::from_float(1.0)).is_err());
+        assert!(p("maybe", Dynamic::from_bool(true)).is_err());
+        assert!(p("nan", Dynamic::from_float(1.0)).is_err());
+    }
+}

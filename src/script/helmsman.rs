@@ -1,0 +1,321 @@
+//! [`ScriptHelmsman`]: a Rhai script as a [`Helmsman`].
+
+use super::engine::{build, lock, Host, SharedHost};
+use super::error::ScriptError;
+use super::state::StateMap;
+use super::RecordedInputs;
+use crate::sim::{Context, Events, HelmError, Helmsman, Observation, Orders, Snapshot};
+use crate::units::{rad, rpm_to_rps};
+use rhai::{CallFnOptions, Dynamic, Engine, Map, Scope, AST, FLOAT};
+use std::sync::{Arc, Mutex};
+
+/// A compiled manoeuvre script (see the [module docs](super) for the contract).
+///
+/// Compile it once per run: `compile` runs the top level (parameters, constants), `init` resets
+/// the memory map `this` and calls the script's `init`, and `step` is called every control step.
+pub struct ScriptHelmsman {
+    name: String,
+    source: String,
+    engine: Engine,
+    ast: AST,
+    /// The top level's variables: `init` and `step` see them.
+    scope: Scope<'static>,
+    /// The memory between calls, bound as `this`.
+    this: Dynamic,
+    state: StateMap,
+    host: SharedHost,
+    /// Parameter counts of `init` (if defined) and `step` (0 or 1: the state map).
+    init_arity: Option<usize>,
+    step_arity: usize,
+    /// Where `fn step` is defined: the place of an error in what it returned.
+    step_place: Option<(usize, usize)>,
+    params: Vec<(String, String)>,
+}
+
+impl std::fmt::Debug for ScriptHelmsman {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ScriptHelmsman").field("name", &self.name).field("params", &self.params).finish_non_exhaustive()
+    }
+}
+
+impl ScriptHelmsman {
+    /// Compiles `source` (named `name` in messages), runs its top level with the parameter
+    /// overrides `params` (name, text), and checks that it defines `fn step(s)` and that every
+    /// override was read by a `param(...)` call of the top level.
+    pub fn compile(
+        name: &str,
+        source: &str,
+        params: &[(String, String)],
+        inputs: Option<RecordedInputs>,
+    ) -> Result<ScriptHelmsman, ScriptError> {
+        if let Some(i) = &inputs {
+            i.validate().map_err(|m| ScriptError::unplaced(name, format!("recorded inputs: {m}")))?;
+        }
+        let host: SharedHost = Arc::new(Mutex::new(Host { overrides: params.to_vec(), inputs, ..Host::default() }));
+        let engine = build(&host);
+        let ast = engine.compile(source).map_err(|e| ScriptError::from_parse(name, source, &e))?;
+
+        let arities = |f: &str| -> Vec<usize> {
+            ast.iter_functions().filter(|m| m.name == f).map(|m| m.params.len()).collect()
+        };
+        let pick = |a: &[usize]| a.iter().copied().filter(|&n| n <= 1).max();
+        let (steps, inits) = (arities("step"), arities("init"));
+        let step_arity = match (pick(&steps), steps.first()) {
+            (Some(n), _) => n,
+            (None, Some(n)) => {
+                return Err(ScriptError::at_line_col(
+                    name,
+                    source,
+                    find_fn(source, "step"),
+                    format!("`fn step` must take one parameter (the state map), it takes {n}"),
+                ));
+            }
+            (None, None) => {
+                return Err(ScriptError::unplaced(
+                    name,
+                    "the script defines no `fn step(s)`: it is called every control step and returns the orders",
+                ));
+            }
+        };
+        let init_arity = match (pick(&inits), inits.first()) {
+            (Some(n), _) => Some(n),
+            (None, Some(n)) => {
+                return Err(ScriptError::at_line_col(
+                    name,
+                    source,
+                    find_fn(source, "init"),
+                    format!("`fn init` must take one parameter (the state map) or none, it takes {n}"),
+                ));
+            }
+            (None, None) => None,
+        };
+
+        let mut scope = Scope::new();
+        engine
+            .run_ast_with_scope(&mut scope, &ast)
+            .map_err(|e| ScriptError::from_eval(name, source, *e, "the top level"))?;
+
+        let used = {
+            let h = lock(&host);
+            let unknown: Vec<&str> = params
+                .iter()
+                .map(|(k, _)| k.as_str())
+                .filter(|k| !h.used.iter().any(|(u, _)| u == k))
+                .collect();
+            if !unknown.is_empty() {
+                let known = h.used.iter().map(|(k, _)| k.as_str()).collect::<Vec<_>>().join(", ");
+                let known = if known.is_empty() { "none".to_string() } else { known };
+                return Err(ScriptError::unplaced(
+                    name,
+                    format!("unknown parameter{} {} (the script's parameters: {known})",
+                        if unknown.len() > 1 { "s" } else { "" },
+                        unknown.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")),
+                ));
+            }
+            h.used.clone()
+        };
+
+        Ok(ScriptHelmsman {
+            name: name.to_string(),
+            source: source.to_string(),
+            engine,
+            ast,
+            scope,
+            this: Dynamic::from_map(Map::new()),
+            state: StateMap::new(),
+            host,
+            init_arity,
+            step_arity,
+            step_place: find_fn(source, "step"),
+            params: used,
+        })
+    }
+
+    /// The script's name, as given to `compile`.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The parameters the script read, in the order it read them, with their values (an
+    /// override or the default) as text.
+    pub fn params(&self) -> &[(String, String)] {
+        &self.params
+    }
+
+    /// The memory map `this` as it stands (for a UI's inspector and for tests).
+    pub fn memory(&self) -> &Dynamic {
+        &self.this
+    }
+
+    /// Points the host functions at this call's observation and fills the state map.
+    fn begin(&mut self, ctx: &Context, obs: &Observation) -> Dynamic {
+        {
+            let mut h = lock(&self.host);
+            h.now = Some(obs.now);
+            h.prev = obs.prev;
+        }
+        self.state.update(ctx, &obs.now)
+    }
+
+    /// Hands over the events and a pending stop.
+    fn end(&mut self, events: &mut Events) -> Option<String> {
+        let mut h = lock(&self.host);
+        let ev = std::mem::take(&mut h.events);
+        events.marks.extend(ev.marks);
+        events.logs.extend(ev.logs);
+        h.stop.take()
+    }
+
+    fn call(&mut self, f: &str, arity: usize, s: Dynamic) -> Result<Dynamic, HelmError> {
+        let options = CallFnOptions::new().eval_ast(false).rewind_scope(true).bind_this_ptr(&mut self.this);
+        let result = if arity == 1 {
+            self.engine.call_fn_with_options::<Dynamic>(options, &mut self.scope, &self.ast, f, (s,))
+        } else {
+            self.engine.call_fn_with_options::<Dynamic>(options, &mut self.scope, &self.ast, f, ())
+        };
+        result.map_err(|e| {
+            HelmError(ScriptError::from_eval(&self.name, &self.source, *e, &format!("`{f}`")).to_string())
+        })
+    }
+
+    fn order_error(&self, message: String) -> HelmError {
+        HelmError(ScriptError::at_line_col(&self.name, &self.source, self.step_place, message).to_string())
+    }
+
+    /// The orders from what `step` returned.
+    fn orders(&self, value: Dynamic, stop: Option<String>, now: &Snapshot) -> Result<Orders, HelmError> {
+        let keep = Orders { rudder_rad: now.delta_c, n_rps: None, at_s: None, stop: None };
+        if stop.is_some() && value.is_unit() {
+            return Ok(Orders { stop, ..keep });
+        }
+        const EXPECTED: &str = "expected a rudder angle in degrees (a number) or a map #{ rudder: deg, rpm: rpm, at: t_s }";
+        let mut orders = keep;
+        orders.stop = stop;
+        if let Some(deg) = number(&value) {
+            orders.rudder_rad = self.rudder(deg)?;
+            return Ok(orders);
+        }
+        let Some(map) = value.read_lock::<Map>() else {
+            return Err(self.order_error(format!("`step` returned {}; {EXPECTED}", describe(&value))));
+        };
+        for (key, v) in map.iter() {
+            if v.is_unit() {
+                continue; // an absent order: `at: crossing(...)` without a crossing
+            }
+            let Some(x) = number(v) else {
+                return Err(self.order_error(format!(
+                    "the order `{key}` is {}; it must be a number{}",
+                    describe(v),
+                    match key.as_str() {
+                        "rudder" => " (deg, + starboard)",
+                        "rpm" => " (rev/min)",
+                        "at" => " (the time in s from which the order applies)",
+                        _ => "",
+                    }
+                )));
+            };
+            match key.as_str() {
+                "rudder" => orders.rudder_rad = self.rudder(x)?,
+                "rpm" => {
+                    if !(x.is_finite() && x >= 0.0) {
+                        return Err(self.order_error(format!("`rpm`: {x} is not a finite, non-negative rev/min")));
+                    }
+                    orders.n_rps = Some(rpm_to_rps(x));
+                }
+                "at" => {
+                    if !x.is_finite() {
+                        return Err(self.order_error(format!("`at`: {x} is not a finite time in s")));
+                    }
+                    orders.at_s = Some(x);
+                }
+                other => {
+                    return Err(self.order_error(format!(
+                        "unknown order `{other}` in the map `step` returned; the orders are rudder, rpm and at"
+                    )));
+                }
+            }
+        }
+        Ok(orders)
+    }
+
+    fn rudder(&self, deg: FLOAT) -> Result<f64, HelmError> {
+        if deg.is_finite() {
+            Ok(rad(deg))
+        } else {
+            Err(self.order_error(format!("the rudder order `step` returned is {deg}°, not a finite number")))
+        }
+    }
+}
+
+impl Helmsman for ScriptHelmsman {
+    fn init(&mut self, ctx: &Context, obs: &Observation, events: &mut Events) -> Result<(), HelmError> {
+        self.this = Dynamic::from_map(Map::new());
+        let s = self.begin(ctx, obs);
+        let result = match self.init_arity {
+            Some(n) => self.call("init", n, s).map(|_| ()),
+            None => Ok(()),
+        };
+        // A stop from the top level or from init ends the run at the first step.
+        let stop = self.end(events);
+        lock(&self.host).stop = stop;
+        result
+    }
+
+    fn step(&mut self, ctx: &Context, obs: &Observation, events: &mut Events) -> Result<Orders, HelmError> {
+        let s = self.begin(ctx, obs);
+        let result = self.call("step", self.step_arity, s);
+        let stop = self.end(events);
+        self.orders(result?, stop, &obs.now)
+    }
+}
+
+fn number(v: &Dynamic) -> Option<FLOAT> {
+    v.as_float().ok().or_else(|| v.as_int().ok().map(|i| i as FLOAT))
+}
+
+/// A value as a message names it.
+fn describe(v: &Dynamic) -> String {
+    if v.is_unit() {
+        "nothing (`()`: a missing return value?)".to_string()
+    } else if v.is_string() {
+        format!("a string ({:?})", v.to_string())
+    } else if v.is_bool() {
+        format!("a bool ({v})")
+    } else if v.is_array() {
+        "an array".to_string()
+    } else if v.is_map() {
+        "a map".to_string()
+    } else {
+        format!("a value of type {}", v.type_name())
+    }
+}
+
+/// 1-based (line, column) of `fn NAME(` in the source, for errors about that function.
+fn find_fn(source: &str, name: &str) -> Option<(usize, usize)> {
+    source.lines().enumerate().find_map(|(i, line)| {
+        let code = line.split("//").next().unwrap_or("");
+        let mut from = 0;
+        while let Some(k) = code[from..].find("fn ") {
+            let at = from + k;
+            let before_ok = at == 0 || !code[..at].ends_with(|c: char| c.is_alphanumeric() || c == '_');
+            let rest = code[at + 3..].trim_start();
+            if before_ok && rest.starts_with(name) && rest[name.len()..].trim_start().starts_with('(') {
+                return Some((i + 1, code[..at].chars().count() + 1));
+            }
+            from = at + 3;
+        }
+        None
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_function_definitions() {
+        let src = "// fn step(x) in a comment\nlet a = 1;\n  fn step (s) {\n}\nfn stepper(s) {}\n";
+        assert_eq!(find_fn(src, "step"), Some((3, 3)));
+        assert_eq!(find_fn(src, "init"), None);
+    }
+}
