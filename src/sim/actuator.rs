@@ -118,3 +118,41 @@ mod tests {
         assert_eq!(a.at(6.0), 6.0);
     }
 }
+
+/// A measured input channel prescribed as a function of time (a replay drives the rudder and the
+/// propeller with the recorded values, open loop): linear interpolation, held outside the span.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    t: Vec<f64>,
+    x: Vec<f64>,
+}
+
+impl Series {
+    /// A series from increasing times and values of equal length (at least one point).
+    pub fn new(t: Vec<f64>, x: Vec<f64>) -> Result<Series, String> {
+        if t.is_empty() || t.len() != x.len() {
+            return Err(format!("a prescribed input needs equal, non-zero numbers of times and values ({} and {})", t.len(), x.len()));
+        }
+        if t.windows(2).any(|w| !(w[1] > w[0])) {
+            return Err("a prescribed input's times must increase".into());
+        }
+        if t.iter().chain(&x).any(|v| !v.is_finite()) {
+            return Err("a prescribed input must be finite".into());
+        }
+        Ok(Series { t, x })
+    }
+
+    #[inline]
+    pub fn at(&self, tq: f64) -> f64 {
+        let n = self.t.len();
+        if !(tq > self.t[0]) {
+            return self.x[0];
+        }
+        if tq >= self.t[n - 1] {
+            return self.x[n - 1];
+        }
+        let i = self.t.partition_point(|&v| v <= tq) - 1;
+        let f = (tq - self.t[i]) / (self.t[i + 1] - self.t[i]);
+        self.x[i] + f * (self.x[i + 1] - self.x[i])
+    }
+}

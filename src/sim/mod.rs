@@ -9,7 +9,7 @@ use crate::model::approach::{solve_approach, Approach, ApproachError};
 use crate::model::dynamics::{forces, state_derivative, Controls, ForceBreakdown, MassMatrix, State};
 use crate::model::ship::Ship;
 use crate::model::file::Formulation;
-use actuator::Actuator;
+use actuator::{Actuator, Series};
 pub use record::{End, EndReason, Event, Record, Sample};
 
 /// What the helmsman sees at one control step, SI. Positions are of the midship point, relative
@@ -111,6 +111,10 @@ pub struct RunConfig {
     pub sample_every: Option<usize>,
     /// Initial state override (replays start from measured values).
     pub initial: Option<InitialState>,
+    /// Measured rudder [rad] and propeller speed [rev/s] against time: they replace the steering
+    /// gear and the governor (open-loop replay). The helmsman's orders for them are then ignored.
+    pub prescribed_rudder: Option<Series>,
+    pub prescribed_rps: Option<Series>,
 }
 
 /// Initial velocities and heading of a run that does not start at the approach condition.
@@ -160,6 +164,8 @@ pub struct Simulation<'a> {
     state: State,
     rudder: Actuator,
     rpm: Actuator,
+    prescribed_rudder: Option<Series>,
+    prescribed_rps: Option<Series>,
     n_c: f64,
     psi0: f64,
     /// Forces at (t, state): the first RK4 stage of the next step and the sample's forces.
@@ -228,6 +234,8 @@ impl<'a> Simulation<'a> {
             state,
             rudder,
             rpm,
+            prescribed_rudder: cfg.prescribed_rudder.clone(),
+            prescribed_rps: cfg.prescribed_rps.clone(),
             n_c,
             psi0: init.psi,
             current: (ForceBreakdown::default(), State::default()),
@@ -391,19 +399,40 @@ impl<'a> Simulation<'a> {
             }
         }
         // The order is in force from t: a sample taken at that instant shows it.
-        if let Some(last) = self.record.samples.last_mut().filter(|s| s.t == t) {
+        if let Some(last) = self.record.samples.last_mut().filter(|s| s.t == t && self.prescribed_rudder.is_none()) {
             last.delta_c = self.rudder.target();
             last.n_c = self.n_c;
         }
     }
 
+    /// Actual rudder angle at `t`: the steering gear's, or the prescribed one.
+    #[inline]
+    fn rudder_at(&self, t: f64) -> f64 {
+        match &self.prescribed_rudder {
+            Some(s) => s.at(t),
+            None => self.rudder.at(t),
+        }
+    }
+
+    /// Actual propeller speed at `t`: the governor's, or the prescribed one.
+    #[inline]
+    fn rps_at(&self, t: f64) -> f64 {
+        match &self.prescribed_rps {
+            Some(s) => s.at(t),
+            None => self.rpm.at(t),
+        }
+    }
+
     /// The governor's target, once per control step (MODEL.md §5.3).
     fn governor_update(&mut self) {
+        if self.prescribed_rps.is_some() {
+            return;
+        }
         let Some(engine) = &self.ship.engine else { return };
-        let delta = self.rudder.at(self.t - self.ship.effects.steering_delay_s) + self.ship.effects.rudder_offset_rad;
+        let delta = self.rudder_at(self.t - self.ship.effects.steering_delay_s) + self.ship.effects.rudder_offset_rad;
         let (ship, state, c_tp, c_q) = (self.ship, self.state, self.approach.c_tp, self.approach.c_q);
         // At the current propeller speed the power is already known from the last evaluation.
-        let (n_now, p_now) = (self.rpm.at(self.t), self.current.0.power_w);
+        let (n_now, p_now) = (self.rps_at(self.t), self.current.0.power_w);
         let power = |n: f64| {
             if n == n_now { p_now } else { forces(ship, &state, &Controls { delta_rad: delta, n_rps: n, c_tp, c_q }).power_w }
         };
@@ -452,8 +481,8 @@ impl<'a> Simulation<'a> {
     #[inline]
     fn evaluate(&self, t: f64, s: &State) -> (ForceBreakdown, State) {
         let eff = &self.ship.effects;
-        let delta = self.rudder.at(t - eff.steering_delay_s) + eff.rudder_offset_rad;
-        let c = Controls { delta_rad: delta, n_rps: self.rpm.at(t), c_tp: self.approach.c_tp, c_q: self.approach.c_q };
+        let delta = self.rudder_at(t - eff.steering_delay_s) + eff.rudder_offset_rad;
+        let c = Controls { delta_rad: delta, n_rps: self.rps_at(t), c_tp: self.approach.c_tp, c_q: self.approach.c_q };
         let f = forces(self.ship, s, &c);
         let d = state_derivative(self.ship, &self.mass, s, &f.total());
         (f, d)
@@ -504,9 +533,9 @@ impl<'a> Simulation<'a> {
             phi: s.phi,
             speed: s.speed(),
             beta: s.drift(),
-            delta: self.rudder.at(self.t),
-            delta_c: self.rudder.target(),
-            n: self.rpm.at(self.t),
+            delta: self.rudder_at(self.t),
+            delta_c: if self.prescribed_rudder.is_some() { self.rudder_at(self.t) } else { self.rudder.target() },
+            n: self.rps_at(self.t),
             n_c: self.n_c,
             power: f.power_w,
         }
