@@ -5,7 +5,7 @@ fn main() {
     let sets: Vec<(String,String)> = args[2..].iter().map(|a| { let (k,v)=a.split_once('=').unwrap(); (k.to_string(), v.to_string())}).collect();
     let ship = Ship::load(std::path::Path::new(&args[1]), &sets).unwrap();
     for side in [1.0f64, -1.0] {
-        let cfg = RunConfig { duration_s: 200.0, speed_mps: Some(1.179), ..Default::default() };
+        let cfg = RunConfig { duration_s: std::env::var("DUR").map(|v| v.parse().unwrap()).unwrap_or(200.0), speed_mps: std::env::var("U0").ok().map(|v| v.parse().unwrap()), ..Default::default() };
         let rec = run(&ship, &mut FixedRudder(side * 35f64.to_radians()), &cfg).unwrap();
         let l = ship.l;
         let mut ad = None; let mut dt = None;

@@ -7,6 +7,7 @@
 //! - [`cli`]: the command-line shell; it is the only part that prints.
 
 pub mod cli;
+pub mod io;
 pub mod measures;
 pub mod model;
 pub mod script;

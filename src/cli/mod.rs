@@ -1,10 +1,11 @@
 //! The command-line shell: parses arguments, loads files, calls the core, prints.
 
+pub mod run_cmd;
 pub mod ship_report;
 
 use crate::model::Ship;
 use crate::units::kn_to_mps;
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, Result};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -38,6 +39,12 @@ pub enum Command {
         #[command(flatten)]
         ship_args: ShipArgs,
     },
+    /// Run a manoeuvre script headless: summary, --json measures, --out record CSV.
+    Run(run_cmd::RunArgs),
+    /// The IMO standard manoeuvres and the MSC.137(76) criteria table.
+    Imo(run_cmd::ImoArgs),
+    /// A parameter study in parallel: --param NAME=FROM:TO:STEP.
+    Sweep(run_cmd::SweepArgs),
 }
 
 /// Entry point of the binary: errors are printed to stderr with exit code 2.
@@ -54,7 +61,10 @@ pub fn main() -> ExitCode {
 
 fn dispatch(cli: Cli) -> Result<ExitCode> {
     match cli.command {
-        None => bail!("no command given; see `helmsman --help`"),
+        None => default_run(),
+        Some(Command::Run(a)) => run_cmd::run_main(a),
+        Some(Command::Imo(a)) => run_cmd::imo_main(a),
+        Some(Command::Sweep(a)) => run_cmd::sweep_main(a),
         Some(Command::Ship { file, speed, json, ship_args }) => {
             let ship = load_ship(&file, &ship_args)?;
             let report = ship_report::report(&ship, speed.map(kn_to_mps));
@@ -81,8 +91,43 @@ pub fn parse_pairs(flag: &str, pairs: &[String]) -> Result<Vec<(String, String)>
         .collect()
 }
 
-/// Loads and validates a ship file with the `--set` overrides.
+/// The ship files compiled into the binary, so helmsman runs from any directory.
+pub const STANDARD_SHIPS: [(&str, &str); 6] = [
+    ("otello_ballast.toml", include_str!("../../ships/otello_ballast.toml")),
+    ("aida_ballast.toml", include_str!("../../ships/aida_ballast.toml")),
+    ("aida_loaded.toml", include_str!("../../ships/aida_loaded.toml")),
+    ("faust.toml", include_str!("../../ships/faust.toml")),
+    ("esso_osaka.toml", include_str!("../../ships/esso_osaka.toml")),
+    ("kvlcc2_model.toml", include_str!("../../ships/kvlcc2_model.toml")),
+];
+
+/// The embedded default: the Otello in ballast.
+pub const DEFAULT_SHIP: &str = "otello_ballast.toml";
+/// The embedded default manoeuvre: a 10°/10° zig-zag.
+pub const DEFAULT_SCRIPT: &str = "zigzag.rhai";
+
+/// Loads and validates a ship file with the `--set` overrides: a file if it exists, else a ship
+/// compiled into the binary of that file name.
 pub fn load_ship(path: &Path, args: &ShipArgs) -> Result<Ship> {
     let overrides = parse_pairs("--set", &args.set)?;
+    if !path.exists() {
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if let Some((n, text)) = STANDARD_SHIPS.iter().find(|(n, _)| *n == name) {
+            return Ship::from_toml(n, text, &overrides).map_err(|e| anyhow!(e));
+        }
+    }
     Ship::load(path, &overrides).map_err(|e| anyhow!(e))
+}
+
+/// `helmsman` without a command: the embedded default manoeuvre.
+fn default_run() -> Result<ExitCode> {
+    run_cmd::run_main(run_cmd::RunArgs {
+        ship: PathBuf::from(DEFAULT_SHIP),
+        script: PathBuf::from(DEFAULT_SCRIPT),
+        settings: Default::default(),
+        ship_args: ShipArgs::default(),
+        out: None,
+        force: false,
+        json: false,
+    })
 }

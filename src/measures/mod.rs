@@ -12,6 +12,7 @@
 //! Functions return `None` (or an empty list) for empty or short records instead of panicking.
 
 pub mod imo;
+pub mod summary;
 pub mod spiral;
 pub mod turning;
 pub mod zigzag;
@@ -119,6 +120,33 @@ pub(crate) fn first_crossing(
     })
 }
 
+/// The exact time of the order change first seen at sample `i`, and the sample fraction there:
+/// from the record's order log when the change fell between samples (an order given `at` an
+/// interpolated crossing), else the sample itself.
+pub(crate) fn execute_instant(rec: &Record, i: usize) -> Crossing {
+    let s = &rec.samples;
+    let at_sample = Crossing { index: i, fraction: 1.0, t: s[i].t, x: s[i].x, y: s[i].y };
+    if i == 0 {
+        return at_sample;
+    }
+    let (a, b) = (&s[i - 1], &s[i]);
+    match rec.rudder_order_time_between(a.t, b.t) {
+        Some(t) if b.t > a.t => {
+            let f = (t - a.t) / (b.t - a.t);
+            Crossing { index: i, fraction: f, t, x: lerp(a.x, b.x, f), y: lerp(a.y, b.y, f) }
+        }
+        _ => at_sample,
+    }
+}
+
+/// A sample's heading at a crossing, interpolated.
+pub(crate) fn psi_at(samples: &[Sample], c: &Crossing) -> f64 {
+    if c.index == 0 {
+        return samples[0].psi;
+    }
+    lerp(samples[c.index - 1].psi, samples[c.index].psi, c.fraction)
+}
+
 /// Mean of the finite values; `None` if there are none.
 pub(crate) fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
     let (sum, n) = values.filter(|v| v.is_finite()).fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
@@ -180,6 +208,7 @@ pub(crate) mod testing {
             samples,
             marks: Vec::new(),
             logs: Vec::new(),
+            orders: Vec::new(),
             end: End { reason: EndReason::Duration, t_s: t_end, message: String::new() },
             slip_clamped: false,
         }

@@ -6,7 +6,7 @@
 //! measured from the record rather than assumed to be the nominal x°). The initial turning
 //! distance is the track run by the midship point from the first execute to 10° heading change.
 
-use super::{Side, first_crossing, order_sign, order_tolerance, per_l};
+use super::{Side, execute_instant, first_crossing, order_sign, order_tolerance, per_l, psi_at};
 use crate::sim::record::{Record, Sample};
 use serde::Serialize;
 
@@ -80,7 +80,7 @@ pub fn zigzag(rec: &Record) -> Option<ZigzagMeasures> {
     for (k, &i) in ex.iter().enumerate().skip(1) {
         // The heading has been swinging to the side of the previous order.
         let toward = -f64::from(order_sign(s[i].delta_c, tol));
-        let check = toward * dev(&s[i]);
+        let check = toward * (psi_at(s, &execute_instant(rec, i)) - e1.psi);
         check_angles.push(check.to_degrees());
         let end = ex.get(k + 1).copied().unwrap_or(s.len());
         match peak(&s[i..end], |p| toward * dev(p)) {
@@ -100,7 +100,7 @@ pub fn zigzag(rec: &Record) -> Option<ZigzagMeasures> {
     let side = first_side.sign();
     let c10 = first_crossing(s, first, s.len(), INITIAL_TURNING_HEADING_RAD, |p| side * dev(p));
     let initial_turning_m = c10.map(|c| track_length(s, first, c.index, c.fraction));
-    let time = |k: usize| ex.get(k).map(|&i| s[i].t - e1.t);
+    let time = |k: usize| ex.get(k).map(|&i| execute_instant(rec, i).t - e1.t);
 
     Some(ZigzagMeasures {
         first_side,
@@ -110,7 +110,7 @@ pub fn zigzag(rec: &Record) -> Option<ZigzagMeasures> {
             .filter(|a| a.is_finite())
             .fold(0.0, f64::max)
             .to_degrees(),
-        execute_times_s: ex.iter().map(|&i| s[i].t).collect(),
+        execute_times_s: ex.iter().map(|&i| execute_instant(rec, i).t).collect(),
         check_angles_deg: check_angles,
         overshoots_deg: overshoots,
         overshoot_times_s: overshoot_times,

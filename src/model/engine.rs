@@ -26,7 +26,9 @@ pub fn default_load_limit_ratio(nu: f64) -> f64 {
     } else if nu >= 0.96 {
         nu
     } else if nu >= 0.6 {
-        0.96 * (nu / 0.96).powf(2.087)
+        // MODEL.md prints the exponent as 2.087; ln(0.36/0.96)/ln(0.6/0.96) = 2.08686… is that
+        // value unrounded, and makes the curve continuous at ν = 0.6 as MODEL.md says it is.
+        0.96 * (nu / 0.96).powf((0.36f64 / 0.96).ln() / (0.6f64 / 0.96).ln())
     } else {
         0.36 * (nu / 0.6).max(0.0).powf(1.45)
     }

@@ -1,7 +1,7 @@
 //! The state map a script's `step(s)` and `init(s)` receive, in the user's units.
 //!
-//! The map is built once and passed to the script as a shared value; every control step the host
-//! overwrites its values in place (no allocation), in the map's own key order.
+//! The map is built once and passed to the script as a shared, read-only value; every control
+//! step the host overwrites its values in place (no allocation), in the map's own key order.
 
 use crate::sim::{Context, Snapshot};
 use crate::units::{deg, mps_to_kn, rps_to_rpm};
@@ -41,28 +41,33 @@ pub const CONSTANTS: [(&str, &str); 7] = [
 
 const N: usize = CHANNELS.len() + CONSTANTS.len();
 
+/// The changing channels' values in user units, in the order of [`CHANNELS`].
+fn channel_values(s: &Snapshot) -> [f64; CHANNELS.len()] {
+    [
+        s.t,
+        deg(s.psi),
+        deg(s.heading_change),
+        deg(s.r),
+        deg(s.phi),
+        deg(s.p),
+        mps_to_kn(s.speed),
+        s.u,
+        s.v,
+        deg(s.beta),
+        deg(s.delta),
+        deg(s.delta_c),
+        rps_to_rpm(s.n),
+        rps_to_rpm(s.n_c),
+        s.power / 1000.0,
+        s.x,
+        s.y,
+    ]
+}
+
 /// The value of a changing channel in user units; `None` for an unknown name.
 pub fn channel(s: &Snapshot, name: &str) -> Option<f64> {
-    Some(match name {
-        "t" => s.t,
-        "heading" => deg(s.psi),
-        "heading_change" => deg(s.heading_change),
-        "yaw_rate" => deg(s.r),
-        "roll" => deg(s.phi),
-        "roll_rate" => deg(s.p),
-        "speed" => mps_to_kn(s.speed),
-        "u" => s.u,
-        "v" => s.v,
-        "drift" => deg(s.beta),
-        "rudder" => deg(s.delta),
-        "rudder_order" => deg(s.delta_c),
-        "rpm" => rps_to_rpm(s.n),
-        "rpm_order" => rps_to_rpm(s.n_c),
-        "power" => s.power / 1000.0,
-        "x" => s.x,
-        "y" => s.y,
-        _ => return None,
-    })
+    let i = CHANNELS.iter().position(|c| c.0 == name)?;
+    Some(channel_values(s)[i])
 }
 
 /// The names of the changing channels, for error messages.
@@ -72,10 +77,8 @@ pub fn channel_names() -> String {
 
 fn values(ctx: &Context, s: &Snapshot) -> [f64; N] {
     let mut v = [0.0; N];
-    for (i, (name, _)) in CHANNELS.iter().enumerate() {
-        v[i] = channel(s, name).unwrap_or(f64::NAN);
-    }
     let k = CHANNELS.len();
+    v[..k].copy_from_slice(&channel_values(s));
     v[k] = ctx.ship.l;
     v[k + 1] = ctx.ship.b;
     v[k + 2] = mps_to_kn(ctx.approach.speed_mps);
@@ -91,8 +94,12 @@ fn name(i: usize) -> &'static str {
 }
 
 /// The state map handed to the script, reused from step to step.
+///
+/// The map is a shared value marked read-only (a constant for the script): `s.heading = 0`,
+/// `s.remove("t")` or `s = 5` are errors, and a copy (`let t = s;`, `this.s = s`) is the
+/// script's own. So the host can overwrite the values in place, in the map's key order.
 pub struct StateMap {
-    /// A shared `Map`: the script reads it through a clone of the handle.
+    /// A shared, read-only `Map`: the script reads it through a clone of the handle.
     shared: Dynamic,
     /// For the k-th entry of the map in its key order, the index into [`values`].
     order: [usize; N],
@@ -105,20 +112,24 @@ impl StateMap {
         for (k, key) in map.keys().enumerate() {
             order[k] = (0..N).find(|&i| name(i) == key.as_str()).expect("a key of the table");
         }
-        StateMap { shared: Dynamic::from_map(map).into_shared(), order }
+        StateMap { shared: Self::share(map), order }
     }
 
     fn fresh_map() -> Map {
         (0..N).map(|i| (name(i).into(), Dynamic::from_float(0.0))).collect()
     }
 
+    fn share(map: Map) -> Dynamic {
+        Dynamic::from_map(map).into_read_only().into_shared().into_read_only()
+    }
+
     /// Writes the current state into the map and returns a handle to pass to the script.
     pub fn update(&mut self, ctx: &Context, s: &Snapshot) -> Dynamic {
         let vals = values(ctx, s);
         if !self.write(&vals) {
-            // The script changed the map it was given (added or removed keys, or assigned another
-            // value to its parameter): start again from a clean map so the key order holds.
-            self.shared = Dynamic::from_map(Self::fresh_map()).into_shared();
+            // Not reachable through the script (the map is read-only to it); kept as a guard so
+            // a wrong key order can never put a value under another channel's name.
+            self.shared = Self::share(Self::fresh_map());
             self.write(&vals);
         }
         self.shared.clone()
@@ -127,18 +138,36 @@ impl StateMap {
     /// Writes the values in the map's key order; false if the map is not the one built here.
     fn write(&mut self, vals: &[f64; N]) -> bool {
         let Some(mut map) = self.shared.write_lock::<Map>() else { return false };
-        let intact = map.len() == N && map.keys().zip(self.order.iter()).all(|(k, &i)| k.as_str() == name(i));
-        if intact {
-            for (v, &i) in map.values_mut().zip(self.order.iter()) {
-                *v = Dynamic::from_float(vals[i]);
-            }
+        if map.len() != N {
+            return false;
         }
-        intact
+        for (v, &i) in map.values_mut().zip(self.order.iter()) {
+            *v = Dynamic::from_float(vals[i]);
+        }
+        true
     }
 }
 
 impl Default for StateMap {
     fn default() -> Self {
         Self::new()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn channels_in_user_units() {
+        let s = Snapshot { t: 2.0, psi: 1.0, r: 0.1, speed: 1852.0 / 3600.0, n: 1.5, power: 2500.0, ..Snapshot::default() };
+        assert_eq!(channel(&s, "t"), Some(2.0));
+        assert!((channel(&s, "heading").unwrap() - 57.29577951308232).abs() < 1e-12);
+        assert!((channel(&s, "yaw_rate").unwrap() - 5.729577951308232).abs() < 1e-12);
+        assert!((channel(&s, "speed").unwrap() - 1.0).abs() < 1e-12);
+        assert_eq!(channel(&s, "rpm"), Some(90.0));
+        assert_eq!(channel(&s, "power"), Some(2.5));
+        assert_eq!(channel(&s, "L"), None, "constants are not channels");
+        assert_eq!(channel(&s, "nope"), None);
     }
 }

@@ -102,7 +102,8 @@ mod tests {
         let a = rate_limited_lag(0.0, 10.0, t_c, rate, t1 - 1e-9);
         let b = rate_limited_lag(0.0, 10.0, t_c, rate, t1 + 1e-9);
         assert!((a - b).abs() < 1e-8);
-        assert!(rate_limited_lag(0.0, 10.0, t_c, rate, 100.0) < 10.0);
+        let late = rate_limited_lag(0.0, 10.0, t_c, rate, t1 + 3.0 * t_c);
+        assert!((10.0 - late - 2.0 * (-3f64).exp()).abs() < 1e-12, "exponential approach after the ramp");
     }
 
     #[test]

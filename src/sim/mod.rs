@@ -10,7 +10,7 @@ use crate::model::dynamics::{forces, state_derivative, Controls, ForceBreakdown,
 use crate::model::ship::Ship;
 use crate::model::file::Formulation;
 use actuator::{Actuator, Series};
-pub use record::{End, EndReason, Event, Record, Sample};
+pub use record::{End, EndReason, Event, OrderChange, Record, Sample};
 
 /// What the helmsman sees at one control step, SI. Positions are of the midship point, relative
 /// to its position at the start.
@@ -219,6 +219,7 @@ impl<'a> Simulation<'a> {
             samples: Vec::with_capacity((cfg.duration_s / control_dt) as usize + 2),
             marks: Vec::new(),
             logs: Vec::new(),
+            orders: Vec::new(),
             end: End { reason: EndReason::Duration, t_s: 0.0, message: String::new() },
             slip_clamped: false,
         };
@@ -348,6 +349,7 @@ impl<'a> Simulation<'a> {
                 self.record.samples.truncate(len);
                 self.rudder.truncate_after(t0);
                 self.rpm.truncate_after(t0);
+                self.record.orders.retain(|o| o.t_s <= t0);
                 if !self.integrate_to(a) {
                     return false;
                 }
@@ -397,6 +399,10 @@ impl<'a> Simulation<'a> {
             if self.ship.engine.is_none() {
                 self.rpm.order(t, self.n_c);
             }
+        }
+        let change = OrderChange { t_s: t, rudder_rad: self.rudder.target(), n_rps: self.n_c };
+        if self.record.orders.last().is_none_or(|o| o.rudder_rad != change.rudder_rad || o.n_rps != change.n_rps) {
+            self.record.orders.push(change);
         }
         // The order is in force from t: a sample taken at that instant shows it.
         if let Some(last) = self.record.samples.last_mut().filter(|s| s.t == t && self.prescribed_rudder.is_none()) {

@@ -52,6 +52,16 @@ pub struct Event {
     pub label: String,
 }
 
+/// A change of the rudder or propeller order at its exact instant (an order given with `at`
+/// falls between samples; measures read the exact execute times from here).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct OrderChange {
+    pub t_s: f64,
+    /// Ordered rudder δ_c [rad] and propeller speed n_c [rev/s] from `t_s` on.
+    pub rudder_rad: f64,
+    pub n_rps: f64,
+}
+
 /// One output sample, SI. Positions are of the midship point (MODEL.md §2).
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Sample {
@@ -97,6 +107,8 @@ pub struct Record {
     pub samples: Vec<Sample>,
     pub marks: Vec<Event>,
     pub logs: Vec<Event>,
+    /// Every change of the orders, at its exact time.
+    pub orders: Vec<OrderChange>,
     pub end: End,
     /// The thesis slip clamp s ∈ [0, 0.95] was active at some sample (MODEL.md §6 guard).
     pub slip_clamped: bool,
@@ -105,5 +117,17 @@ pub struct Record {
 impl Record {
     pub fn last(&self) -> Option<&Sample> {
         self.samples.last()
+    }
+
+    /// The exact time of a rudder-order change recorded in (t_before, t_after], if any.
+    pub fn rudder_order_time_between(&self, t_before: f64, t_after: f64) -> Option<f64> {
+        let mut prev = self.orders.iter().rev().find(|o| o.t_s <= t_before).map(|o| o.rudder_rad);
+        for o in self.orders.iter().filter(|o| o.t_s > t_before && o.t_s <= t_after) {
+            if prev != Some(o.rudder_rad) {
+                return Some(o.t_s);
+            }
+            prev = Some(o.rudder_rad);
+        }
+        None
     }
 }

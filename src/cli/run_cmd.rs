@@ -1,0 +1,348 @@
+//! Headless manoeuvres: `helmsman run`, `helmsman imo`, `helmsman sweep` (issue: Rhai scripts).
+
+use super::{load_ship, parse_pairs, ShipArgs};
+use crate::io::atomic::write_atomic;
+use crate::io::record_csv;
+use crate::measures::summary::summary;
+use crate::measures::{turning, zigzag, CriteriaBuilder, Criterion};
+use crate::model::Ship;
+use crate::script::{standard_script, RecordedInputs, ScriptHelmsman};
+use crate::sim::{run, Record, RunConfig};
+use crate::units::{kn_to_mps, rpm_to_rps};
+use anyhow::{anyhow, bail, Context as _, Result};
+use rayon::prelude::*;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Settings of one simulated run shared by `run`, `sweep` and the workbench.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct RunSettings {
+    /// Script parameter override (repeatable)
+    #[arg(long = "param", value_name = "K=V")]
+    pub param: Vec<String>,
+    /// Approach speed [kn] (default: the ship file's)
+    #[arg(long)]
+    pub speed: Option<f64>,
+    /// Initial propeller order [rpm] (default: the approach rpm)
+    #[arg(long)]
+    pub rpm: Option<f64>,
+    /// Longest run [s] (default: 400 L/U0; scripts normally stop themselves)
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Integration step [s] (default ≈ 0.005 L/U0)
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Control step [s] (default: the integration step)
+    #[arg(long = "control-dt")]
+    pub control_dt: Option<f64>,
+    /// Recorded channels for the script's input(channel), CSV with a t_s column
+    #[arg(long)]
+    pub input: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// Ship file (TOML)
+    #[arg(long)]
+    pub ship: PathBuf,
+    /// Rhai script: a file, or the name of a standard script (zigzag.rhai, turning.rhai, ...)
+    #[arg(long)]
+    pub script: PathBuf,
+    #[command(flatten)]
+    pub settings: RunSettings,
+    #[command(flatten)]
+    pub ship_args: ShipArgs,
+    /// Write the run record as CSV (units in the header), atomically
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Replace an existing --out file
+    #[arg(long)]
+    pub force: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A script's name and text: a file if it exists, else a standard script compiled into the binary.
+pub fn read_script(path: &Path) -> Result<(String, String)> {
+    if path.exists() {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read script {}", path.display()))?;
+        return Ok((path.display().to_string(), text));
+    }
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    match standard_script(&name) {
+        Some(src) => Ok((name, src.to_string())),
+        None => bail!("{}: no such script file, and no standard script of that name", path.display()),
+    }
+}
+
+/// One run from its settings: compiles the script, runs, returns the record.
+pub fn run_script(ship: &Ship, script_name: &str, source: &str, s: &RunSettings, params: &[(String, String)]) -> Result<Record> {
+    let inputs = match &s.input {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read --input {}", p.display()))?;
+            Some(RecordedInputs::from_csv(&text).map_err(|e| anyhow!("{}: {e}", p.display()))?)
+        }
+        None => None,
+    };
+    let mut helm = ScriptHelmsman::compile(script_name, source, params, inputs).map_err(|e| anyhow!("{e}"))?;
+    let speed_mps = s.speed.map(kn_to_mps);
+    let u0 = speed_mps.unwrap_or(ship.approach.speed_mps);
+    let cfg = RunConfig {
+        duration_s: s.duration.unwrap_or(400.0 * ship.l / u0),
+        dt_s: s.dt,
+        control_dt_s: s.control_dt,
+        speed_mps,
+        rps: s.rpm.map(rpm_to_rps),
+        ..RunConfig::default()
+    };
+    run(ship, &mut helm, &cfg).map_err(|e| anyhow!("{}: {e}", ship.name))
+}
+
+/// The JSON object of `helmsman run --json`.
+pub fn run_json(ship: &Ship, script: &str, params: &[(String, String)], rec: &Record) -> Value {
+    json!({
+        "ship": ship.name,
+        "script": script,
+        "params": params.iter().map(|(k, v)| (k.clone(), Value::String(v.clone()))).collect::<serde_json::Map<_, _>>(),
+        "end": { "reason": rec.end.reason.as_str(), "t_s": rec.end.t_s, "message": rec.end.message },
+        "events": rec.marks.iter().map(|e| json!({"t_s": e.t_s, "label": e.label})).collect::<Vec<_>>(),
+        "log": rec.logs.iter().map(|e| json!({"t_s": e.t_s, "text": e.label})).collect::<Vec<_>>(),
+        "measures": summary(rec),
+        "slip_clamped": rec.slip_clamped,
+    })
+}
+
+fn human_summary(ship: &Ship, script: &str, rec: &Record) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "{} — {}: ended `{}` at {:.1} s {}", ship.name, script, rec.end.reason, rec.end.t_s, rec.end.message);
+    for (k, v) in summary(rec) {
+        let v = match v {
+            Value::Number(n) => n.as_f64().map_or(n.to_string(), |f| format!("{f:.4}")),
+            Value::Array(a) => a.iter().map(|x| x.as_f64().map_or(x.to_string(), |f| format!("{f:.2}"))).collect::<Vec<_>>().join(", "),
+            other => other.to_string(),
+        };
+        let _ = writeln!(s, "  {k:<26} {v}");
+    }
+    if rec.slip_clamped {
+        let _ = writeln!(s, "  note: the propeller slip clamp s ∈ [0, 0.95] was active (MODEL.md §6)");
+    }
+    s
+}
+
+pub fn run_main(a: RunArgs) -> Result<ExitCode> {
+    let ship = load_ship(&a.ship, &a.ship_args)?;
+    let (name, source) = read_script(&a.script)?;
+    let params = parse_pairs("--param", &a.settings.param)?;
+    let rec = run_script(&ship, &name, &source, &a.settings, &params)?;
+    if let Some(out) = &a.out {
+        write_atomic(out, record_csv::to_csv(&rec).as_bytes(), a.force).with_context(|| format!("writing {}", out.display()))?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&run_json(&ship, &name, &params, &rec))?);
+    } else {
+        print!("{}", human_summary(&ship, &name, &rec));
+        if let Some(out) = &a.out {
+            println!("record written to {}", out.display());
+        }
+    }
+    Ok(if rec.end.reason == crate::sim::EndReason::ScriptError {
+        eprintln!("{}", rec.end.message);
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ImoArgs {
+    #[arg(long)]
+    pub ship: PathBuf,
+    /// Test speed [kn] (default: the ship file's approach speed)
+    #[arg(long)]
+    pub speed: Option<f64>,
+    #[command(flatten)]
+    pub ship_args: ShipArgs,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The IMO standard set (MSC.137(76)): manoeuvre name, script, parameters.
+pub const IMO_SET: [(&str, &str, &[(&str, &str)]); 6] = [
+    ("turning_35_starboard", "turning.rhai", &[("rudder", "35"), ("side", "starboard"), ("until_heading", "540"), ("pullout", "true")]),
+    ("turning_35_port", "turning.rhai", &[("rudder", "35"), ("side", "port"), ("until_heading", "540"), ("pullout", "true")]),
+    ("zigzag_10_starboard", "zigzag.rhai", &[("rudder", "10"), ("first", "starboard")]),
+    ("zigzag_10_port", "zigzag.rhai", &[("rudder", "10"), ("first", "port")]),
+    ("zigzag_20_starboard", "zigzag.rhai", &[("rudder", "20"), ("first", "starboard")]),
+    ("zigzag_20_port", "zigzag.rhai", &[("rudder", "20"), ("first", "port")]),
+];
+
+pub fn imo_main(a: ImoArgs) -> Result<ExitCode> {
+    let ship = load_ship(&a.ship, &a.ship_args)?;
+    let settings = RunSettings { speed: a.speed, ..Default::default() };
+    let results: Vec<(&str, Result<Record>)> = IMO_SET
+        .par_iter()
+        .map(|(name, script, params)| {
+            let params: Vec<(String, String)> = params.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+            let src = standard_script(script).expect("standard script");
+            (*name, run_script(&ship, script, src, &settings, &params))
+        })
+        .collect();
+    let mut manoeuvres = serde_json::Map::new();
+    let mut criteria: Vec<(String, Criterion)> = Vec::new();
+    for (name, rec) in &results {
+        let rec = rec.as_ref().map_err(|e| anyhow!("{name}: {e}"))?;
+        let b = CriteriaBuilder::for_record(rec);
+        let built = if name.starts_with("turning") {
+            turning(rec).map(|m| b.turning(&m).build())
+        } else if name.starts_with("zigzag_10") {
+            zigzag(rec).map(|m| b.zigzag10(&m).build())
+        } else {
+            zigzag(rec).map(|m| b.zigzag20(&m).build())
+        };
+        criteria.extend(built.unwrap_or_default().into_iter().map(|c| (name.to_string(), c)));
+        manoeuvres.insert(name.to_string(), json!({ "end": rec.end.reason.as_str(), "measures": summary(rec) }));
+    }
+    let all_pass = criteria.iter().all(|(_, c)| c.pass);
+    let l_over_v = results.first().and_then(|(_, r)| r.as_ref().ok()).map(|r| CriteriaBuilder::for_record(r).l_over_v_s());
+    if a.json {
+        let table: Vec<Value> = criteria
+            .iter()
+            .map(|(m, c)| json!({"manoeuvre": m, "criterion": c.name, "value": c.value, "limit": c.limit, "unit": c.unit, "pass": c.pass}))
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&json!({ "ship": ship.name, "l_over_v_s": l_over_v, "criteria": table, "manoeuvres": manoeuvres, "pass": all_pass }))?);
+    } else {
+        println!("{} — IMO MSC.137(76), L/V = {:.1} s at full scale", ship.name, l_over_v.unwrap_or(f64::NAN));
+        println!("{:<22} {:<28} {:>9} {:>9}  {}", "manoeuvre", "criterion", "value", "limit", "");
+        for (m, c) in &criteria {
+            println!("{:<22} {:<28} {:>7.2} {:<2}{:>6.2} {:<2} {}", m, c.name, c.value, c.unit, c.limit, c.unit, if c.pass { "pass" } else { "FAIL" });
+        }
+        println!("{}", if all_pass { "all criteria met" } else { "some criteria are NOT met" });
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[derive(clap::Args, Debug)]
+pub struct SweepArgs {
+    #[arg(long)]
+    pub ship: PathBuf,
+    #[arg(long)]
+    pub script: PathBuf,
+    #[command(flatten)]
+    pub settings: RunSettings,
+    #[command(flatten)]
+    pub ship_args: ShipArgs,
+    /// Worker threads (default: all cores)
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Write one record CSV per point and the table as summary.json into this new directory
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub force: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Splits `--param` values into fixed ones and the one range `NAME=FROM:TO:STEP`.
+pub fn split_sweep(params: &[(String, String)]) -> Result<(Vec<(String, String)>, String, Vec<f64>)> {
+    let mut fixed = Vec::new();
+    let mut range = None;
+    for (k, v) in params {
+        let parts: Vec<&str> = v.split(':').collect();
+        if parts.len() == 3 {
+            if range.is_some() {
+                bail!("--param {k}={v}: only one parameter can be swept");
+            }
+            let num = |s: &str| s.trim().parse::<f64>().map_err(|_| anyhow!("--param {k}={v}: `{s}` is not a number"));
+            let (from, to, step) = (num(parts[0])?, num(parts[1])?, num(parts[2])?);
+            if !(step.is_finite() && step != 0.0) || (to - from) / step < 0.0 {
+                bail!("--param {k}={v}: STEP must be non-zero and lead from FROM to TO");
+            }
+            let n = ((to - from) / step + 1e-9).floor() as usize + 1;
+            if n > 10_000 {
+                bail!("--param {k}={v}: {n} points is too many (at most 10000)");
+            }
+            range = Some((k.clone(), (0..n).map(|i| from + i as f64 * step).collect::<Vec<_>>()));
+        } else {
+            fixed.push((k.clone(), v.clone()));
+        }
+    }
+    let (name, values) = range.ok_or_else(|| anyhow!("sweep needs one --param NAME=FROM:TO:STEP"))?;
+    Ok((fixed, name, values))
+}
+
+pub fn sweep_main(a: SweepArgs) -> Result<ExitCode> {
+    let ship = load_ship(&a.ship, &a.ship_args)?;
+    let (name, source) = read_script(&a.script)?;
+    let pairs = parse_pairs("--param", &a.settings.param)?;
+    let (fixed, key, values) = split_sweep(&pairs)?;
+    if let Some(dir) = &a.out {
+        if dir.exists() && !a.force {
+            bail!("{} exists; not writing into it (choose a new directory, or pass --force)", dir.display());
+        }
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or(0)).build()?;
+    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) && !a.json {
+        indicatif::ProgressBar::new(values.len() as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let results: Vec<(f64, Result<Record>)> = pool.install(|| {
+        values
+            .par_iter()
+            .map(|&v| {
+                let mut params = fixed.clone();
+                params.push((key.clone(), format!("{v}")));
+                let r = run_script(&ship, &name, &source, &a.settings, &params);
+                bar.inc(1);
+                (v, r)
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let mut rows = Vec::new();
+    for (i, (v, rec)) in results.iter().enumerate() {
+        let rec = rec.as_ref().map_err(|e| anyhow!("{key} = {v}: {e}"))?;
+        if let Some(dir) = &a.out {
+            let p = dir.join(format!("point_{i:04}.csv"));
+            write_atomic(&p, record_csv::to_csv(rec).as_bytes(), a.force)?;
+        }
+        rows.push(json!({ key.clone(): v, "end": rec.end.reason.as_str(), "measures": summary(rec) }));
+    }
+    let table = json!({ "ship": ship.name, "script": name, "param": key, "points": rows });
+    if let Some(dir) = &a.out {
+        write_atomic(&dir.join("summary.json"), serde_json::to_string_pretty(&table)?.as_bytes(), a.force)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&table)?);
+    } else {
+        print_table(&key, &rows);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One line per point: the parameter, the end and the main measures.
+fn print_table(key: &str, rows: &[Value]) {
+    let cols = ["advance_L", "tactical_diameter_L", "overshoots_deg", "initial_turning_L", "residual_rate_degps", "max_heel_deg"];
+    print!("{key:>10} {:>12}", "end");
+    for c in cols {
+        print!(" {c:>20}");
+    }
+    println!();
+    for r in rows {
+        print!("{:>10.3} {:>12}", r[key].as_f64().unwrap_or(f64::NAN), r["end"].as_str().unwrap_or(""));
+        for c in cols {
+            let v = &r["measures"][c];
+            let text = match v {
+                Value::Array(a) => a.iter().take(2).map(|x| format!("{:.2}", x.as_f64().unwrap_or(f64::NAN))).collect::<Vec<_>>().join("/"),
+                Value::Number(n) => format!("{:.3}", n.as_f64().unwrap_or(f64::NAN)),
+                _ => "—".into(),
+            };
+            print!(" {text:>20}");
+        }
+        println!();
+    }
+}

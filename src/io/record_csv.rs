@@ -1,0 +1,73 @@
+//! The run record as CSV with units in the header (`t_s,x_m,y_m,heading_deg,...`): user units
+//! (deg, kn, rpm, kW) for the motion, SI for the force components.
+
+use crate::model::effects::FORCE_EFFECT_NAMES;
+use crate::model::forces::Forces;
+use crate::sim::{Record, Sample};
+use crate::units::{mps_to_kn, rps_to_rpm};
+
+/// Motion channels: header name and value of a sample.
+pub const MOTION_COLUMNS: [(&str, fn(&Sample) -> f64); 17] = [
+    ("t_s", |s| s.t),
+    ("x_m", |s| s.x),
+    ("y_m", |s| s.y),
+    ("heading_deg", |s| s.psi.to_degrees()),
+    ("u_mps", |s| s.u),
+    ("v_mps", |s| s.v),
+    ("yaw_rate_degps", |s| s.r.to_degrees()),
+    ("roll_deg", |s| s.phi.to_degrees()),
+    ("roll_rate_degps", |s| s.p.to_degrees()),
+    ("speed_kn", |s| mps_to_kn(s.speed)),
+    ("drift_deg", |s| s.beta.to_degrees()),
+    ("rudder_deg", |s| s.delta.to_degrees()),
+    ("rudder_order_deg", |s| s.delta_c.to_degrees()),
+    ("rpm", |s| rps_to_rpm(s.n)),
+    ("rpm_order", |s| rps_to_rpm(s.n_c)),
+    ("thrust_kn", |s| s.thrust / 1e3),
+    ("power_kw", |s| s.power / 1e3),
+];
+
+/// Force components of a sample, in the order of [`force_header`].
+fn components(s: &Sample) -> Vec<Forces> {
+    let f = &s.forces;
+    let mut v = vec![f.hull, f.propeller, f.rudder, f.fin, f.roll];
+    v.extend(f.effects.as_array());
+    v
+}
+
+/// Header names of the force columns: `hull_x_n, hull_y_n, hull_n_nm, hull_k_nm, ...`.
+pub fn force_header() -> Vec<String> {
+    let mut names = vec!["hull", "propeller", "rudder", "fin", "roll"];
+    names.extend(FORCE_EFFECT_NAMES);
+    names.iter().flat_map(|c| [format!("{c}_x_n"), format!("{c}_y_n"), format!("{c}_n_nm"), format!("{c}_k_nm")]).collect()
+}
+
+/// The whole record as CSV text.
+pub fn to_csv(rec: &Record) -> String {
+    let mut out = String::with_capacity(rec.samples.len() * 400);
+    let mut header: Vec<String> = MOTION_COLUMNS.iter().map(|(n, _)| n.to_string()).collect();
+    header.extend(force_header());
+    out.push_str(&header.join(","));
+    out.push('\n');
+    for s in &rec.samples {
+        let mut first = true;
+        let mut push = |v: f64| {
+            if !first {
+                out.push(',');
+            }
+            first = false;
+            // Shortest representation that round-trips: nothing is lost.
+            out.push_str(&format!("{v}"));
+        };
+        for (_, f) in &MOTION_COLUMNS {
+            push(f(s));
+        }
+        for c in components(s) {
+            for v in c.as_array() {
+                push(v);
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
