@@ -1,47 +1,146 @@
 //! All the measures a record shows, as one flat map with the names of MODEL.md §11 in snake case
 //! with units (`advance_m`, `advance_L`, `overshoots_deg`, `residual_rate_degps`, ...): what
 //! `helmsman run --json` prints and what the snapshots keep.
+//!
+//! The kind of manoeuvre is read from the rudder orders, not from the script: orders of one
+//! magnitude alternating in sign make a zig-zag; one order held (and perhaps returned to
+//! midship) a turn; three or more different held orders a spiral. Only that kind's measures are
+//! reported, so a spiral does not show a meaningless "overshoot".
 
-use super::{pullouts, turning, zigzag};
+use super::{pullouts, spiral_loop, spiral_points, spiral_points_between_marks, turning, zigzag};
 use crate::sim::Record;
 use serde_json::{Map, Value};
 
-/// Which kind of manoeuvre the measures found.
+/// The kind of manoeuvre a record's rudder orders describe.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Zigzag,
+    Turning,
+    Spiral,
+    Other,
+}
+
+impl Kind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Kind::Zigzag => "zigzag",
+            Kind::Turning => "turning",
+            Kind::Spiral => "spiral",
+            Kind::Other => "other",
+        }
+    }
+}
+
+/// Classifies a record by its rudder orders (exact order log, or the sampled orders).
+pub fn kind(rec: &Record) -> Kind {
+    let mut seq: Vec<f64> = if rec.orders.is_empty() {
+        rec.samples.iter().map(|s| s.delta_c).collect()
+    } else {
+        rec.orders.iter().map(|o| o.rudder_rad).collect()
+    };
+    seq.dedup();
+    let tol = 1e-6 + 0.05 * seq.iter().fold(0.0f64, |m, o| m.max(o.abs()));
+    let is_zero = |o: &f64| o.abs() <= tol;
+    let first = seq.iter().position(|o| !is_zero(o));
+    let Some(first) = first else { return Kind::Other };
+    let seq = &seq[first..];
+    // A control law that changes its order at almost every step is neither test.
+    if seq.len() > 60 {
+        return Kind::Other;
+    }
+    let same_size = |a: f64, b: f64| (a.abs() - b.abs()).abs() <= tol;
+    let body = if seq.len() > 1 && is_zero(&seq[seq.len() - 1]) { &seq[..seq.len() - 1] } else { seq };
+    if body.len() >= 2 && body.windows(2).all(|w| w[0].signum() == -w[1].signum() && same_size(w[0], w[1])) {
+        return Kind::Zigzag;
+    }
+    let turns: Vec<f64> = seq.iter().copied().filter(|o| !is_zero(o)).collect();
+    let with_pullouts = seq.iter().enumerate().all(|(i, o)| (i % 2 == 1) == is_zero(o));
+    if with_pullouts && turns.windows(2).all(|w| same_size(w[0], w[1])) {
+        return Kind::Turning;
+    }
+    let mut distinct = seq.to_vec();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup_by(|a, b| (*a - *b).abs() <= tol);
+    if distinct.len() >= 3 { Kind::Spiral } else { Kind::Other }
+}
+
+fn merge(out: &mut Map<String, Value>, v: Value) {
+    if let Value::Object(m) = v {
+        out.extend(m.into_iter().filter(|(_, v)| !v.is_null()));
+    }
+}
+
+/// The measures of the record's kind of manoeuvre, plus the pull-outs and the largest heel.
 pub fn summary(rec: &Record) -> Map<String, Value> {
     let mut out = Map::new();
-    let mut put = |v: Value| {
-        if let Value::Object(m) = v {
-            for (k, v) in m {
-                if !v.is_null() {
-                    out.insert(k, v);
-                }
+    let k = kind(rec);
+    match k {
+        Kind::Zigzag => {
+            if let Some(z) = zigzag(rec) {
+                merge(&mut out, serde_json::to_value(z).unwrap_or(Value::Null));
             }
         }
-    };
-    let z = zigzag(rec).filter(|z| !z.overshoots_deg.is_empty() || z.unfinished_overshoot_deg.is_some());
-    let t = turning(rec).filter(|t| t.advance_m.is_some());
-    if let Some(t) = &t {
-        put(serde_json::to_value(t).unwrap_or(Value::Null));
-    }
-    if let Some(z) = &z {
-        put(serde_json::to_value(z).unwrap_or(Value::Null));
+        Kind::Turning => {
+            if let Some(t) = turning(rec) {
+                merge(&mut out, serde_json::to_value(t).unwrap_or(Value::Null));
+            }
+        }
+        Kind::Spiral | Kind::Other => {
+            // A reverse spiral holds commanded rates between marks; a direct one holds orders.
+            let points = if k == Kind::Spiral { spiral_points(rec) } else { spiral_points_between_marks(rec) };
+            if points.len() < 3 {
+                return finish(rec, k, out);
+            }
+            if let Some(l) = spiral_loop(&points) {
+                out.insert("spiral_loop_width_deg".into(), l.width_deg.into());
+                out.insert("spiral_loop_height_degps".into(), l.height_degps.into());
+            }
+            out.insert("spiral_rudder_deg".into(), points.iter().map(|p| p.rudder_deg).collect::<Vec<_>>().into());
+            out.insert("spiral_rate_degps".into(), points.iter().map(|p| p.rate_degps).collect::<Vec<_>>().into());
+        }
     }
     let pulls = pullouts(rec);
-    if let Some(p) = pulls.first() {
-        let mut m = Map::new();
-        m.insert("residual_rate_degps".into(), p.residual_rate_degps.into());
-        if pulls.len() > 1 {
-            m.insert("residual_rates_degps".into(), pulls.iter().map(|p| p.residual_rate_degps).collect::<Vec<_>>().into());
+    if k == Kind::Turning {
+        if let Some(p) = pulls.first() {
+            out.insert("residual_rate_degps".into(), p.residual_rate_degps.into());
         }
-        put(Value::Object(m));
+        if pulls.len() > 1 {
+            out.insert("residual_rates_degps".into(), pulls.iter().map(|p| p.residual_rate_degps).collect::<Vec<_>>().into());
+        }
     }
+    finish(rec, k, out)
+}
+
+/// Adds what every record has: the largest heel and the kind of manoeuvre.
+fn finish(rec: &Record, k: Kind, mut out: Map<String, Value>) -> Map<String, Value> {
     let max_heel = rec.samples.iter().map(|s| s.phi.abs()).fold(0.0, f64::max).to_degrees();
     out.insert("max_heel_deg".into(), max_heel.into());
-    let kind = match (&t, &z) {
-        (_, Some(_)) => "zigzag",
-        (Some(_), None) => "turning",
-        _ => "other",
-    };
-    out.insert("manoeuvre".into(), kind.into());
+    out.insert("manoeuvre".into(), k.as_str().into());
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measures::testing::{record, sample};
+    use crate::sim::OrderChange;
+
+    fn with_orders(orders: &[f64]) -> Record {
+        let mut rec = record(vec![sample(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)], 100.0, 1.0);
+        rec.orders = orders.iter().enumerate().map(|(i, &o)| OrderChange { t_s: i as f64, rudder_rad: o, n_rps: 1.0 }).collect();
+        rec
+    }
+
+    #[test]
+    fn the_orders_tell_the_kind_of_manoeuvre() {
+        assert_eq!(kind(&with_orders(&[0.17, -0.17, 0.17, -0.17])), Kind::Zigzag);
+        assert_eq!(kind(&with_orders(&[0.17, -0.17, 0.17, 0.0])), Kind::Zigzag);
+        assert_eq!(kind(&with_orders(&[0.6])), Kind::Turning);
+        assert_eq!(kind(&with_orders(&[0.6, 0.0])), Kind::Turning);
+        assert_eq!(kind(&with_orders(&[0.35, 0.0, -0.35, 0.0])), Kind::Turning, "pull-outs both sides");
+        assert_eq!(kind(&with_orders(&[0.26, 0.09, 0.0, -0.09, -0.26])), Kind::Spiral);
+        assert_eq!(kind(&with_orders(&[])), Kind::Other);
+        let pid: Vec<f64> = (0..200).map(|i| 0.01 * (i as f64).sin()).collect();
+        assert_eq!(kind(&with_orders(&pid)), Kind::Other);
+    }
 }

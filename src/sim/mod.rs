@@ -372,7 +372,9 @@ impl<'a> Simulation<'a> {
             }
         }
         self.governor_update();
-        let t_end = (t_now + self.control_dt).min(self.duration.max(t_now));
+        // Control steps are all of one length: counting them keeps the times free of the
+        // rounding a running sum would gather (the `at` splits fall inside a step).
+        let t_end = ((self.steps + 1) as f64 * self.control_dt).min(self.duration.max(t_now));
         let t_end = if (self.duration - t_end).abs() < 1e-9 * self.control_dt { self.duration } else { t_end };
         if !self.integrate_to(t_end) {
             return false;
