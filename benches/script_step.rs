@@ -2,11 +2,12 @@
 //! driven by `zigzag.rhai`. Targets on one core in release: ≤ 1 µs per step; a 1000 s Otello
 //! 10°/10° zig-zag with the full record ≤ 15 ms.
 
-use criterion::{criterion_group, criterion_main, Criterion};
-use helmsman::model::approach::solve_approach;
+use criterion::{Criterion, criterion_group, criterion_main};
 use helmsman::model::Ship;
-use helmsman::script::{standard_script, ScriptHelmsman};
-use helmsman::sim::{run, Context, Events, Helmsman, Observation, RunConfig, Snapshot};
+use helmsman::model::approach::solve_approach;
+use helmsman::script::{RecordedInputs, ScriptHelmsman, standard_script, standard_scripts};
+use std::collections::BTreeMap;
+use helmsman::sim::{Context, Events, Helmsman, Observation, RunConfig, Snapshot, run};
 use std::hint::black_box;
 use std::path::Path;
 
@@ -32,16 +33,24 @@ fn bench(c: &mut Criterion) {
         ..Snapshot::default()
     };
 
-    for name in ["zigzag.rhai", "turning.rhai", "autopilot.rhai"] {
-        let mut helm = ScriptHelmsman::compile(name, standard_script(name).unwrap(), &[], None).unwrap();
+    // A recording for sequence.rhai.
+    let mut channels = BTreeMap::new();
+    channels.insert("rudder_deg".to_string(), (0..1000).map(|i| (i as f64 * 0.1).sin() * 10.0).collect());
+    let inputs = RecordedInputs { t: (0..1000).map(|i| i as f64 * 0.1).collect(), channels };
+
+    for (name, src) in standard_scripts() {
+        let inp = (*name == "sequence.rhai").then(|| inputs.clone());
+        let mut helm = ScriptHelmsman::compile(name, src, &[], inp).unwrap();
         let mut events = Events::default();
         let first = Observation { now: snap(0.0, 0.0), prev: None };
         helm.init(&ctx, &first, &mut events).unwrap();
-        // The common step: no crossing, a number returned.
+        // The common step: no execute, no phase change.
         let obs = Observation { now: snap(5.03, 5.1), prev: Some(snap(5.0, 5.0)) };
         c.bench_function(&format!("{name}: one step"), |b| {
             b.iter(|| {
                 let o = helm.step(&ctx, black_box(&obs), &mut events).unwrap();
+                events.marks.clear();
+                events.logs.clear();
                 black_box(o.rudder_rad)
             })
         });

@@ -1,4 +1,4 @@
-// zigzag.rhai — the x°/y° zig-zag test (Kempf), as IMO MSC.137(76) and MSC/Circ.1053 §3.3
+// zigzag.rhai — the x°/y° zig-zag test (Kempf), as IMO MSC.137(76) and MSC/Circ.1053
 // describe it.
 //
 // From a steady straight approach, the rudder is put over to `first` side at t = 0 (execute 1).
@@ -37,37 +37,46 @@ let first_side = if first == "starboard" { 1.0 } else if first == "port" { -1.0 
     throw `first must be "starboard" or "port", not "${first}"`;
 };
 
+// The manoeuvre's state: top-level variables that init sets and step updates (reading them is
+// cheaper than fields of `this`, and a run's init starts them afresh).
+let side = 0.0;      // side of the rudder order: +1 starboard, -1 port; 0 in the pull-out
+let level = 0.0;     // the next execute comes when side × heading change reaches this
+let n = 0;           // executes given
+let end_t = 0.0;     // end of the pull-out hold
+
 fn init(s) {
-    this.side = first_side;     // side of the current rudder order: +1 starboard, -1 port
-    this.n = 1;                 // executes given
-    this.phase = "zigzag";      // then "pullout"
-    this.end_t = 0.0;
+    side = first_side;
+    level = check;
+    n = 1;
+    end_t = 0.0;
     mark("execute 1");
 }
 
 fn step(s) {
-    if this.phase == "pullout" {
-        if s.t >= this.end_t { stop("zig-zag and pull-out complete"); }
+    // Until the heading passes the check angle on the rudder side, hold the rudder.
+    if side * s.heading_change < level {
+        return side * rudder;
+    }
+    if side == 0.0 {
+        // The pull-out: midship until the end of the hold.
+        if s.t >= end_t { stop("zig-zag and pull-out complete"); }
         return 0.0;
     }
-    // The heading swings toward the rudder side until it passes the check angle on that side.
-    let tc = crossing("heading_change", this.side * check);
-    if tc == () {
-        return this.side * rudder;
-    }
-    if this.n < executes {
-        this.n += 1;
-        this.side = -this.side;
-        mark(`execute ${this.n}`, tc);
-        return #{ rudder: this.side * rudder, at: tc };
+    // The check angle was crossed in the last control step: the exact time.
+    let tc = crossing("heading_change", side * check) ?? s.t;
+    if n < executes {
+        n += 1;
+        side = -side;
+        mark(`execute ${n}`, tc);
+        return #{ rudder: side * rudder, at: tc };
     }
     if !pullout {
         stop(`zig-zag complete: ${executes} executes`);
         return ();
     }
-    let hold = if pullout_time > 0.0 { pullout_time } else { 20.0 * s.L / (s.approach_speed * KNOT) };
-    this.phase = "pullout";
-    this.end_t = tc + hold;
+    side = 0.0;
+    level = -1.0;    // never reached at midship: every step comes here
+    end_t = tc + if pullout_time > 0.0 { pullout_time } else { 20.0 * s.L / (s.approach_speed * KNOT) };
     mark("pullout", tc);
     #{ rudder: 0.0, at: tc }
 }

@@ -1,40 +1,612 @@
-use helmsman::model::ship::Ship;
-use helmsman::script::{standard_script, ScriptHelmsman};
-use helmsman::sim::{run, RunConfig};
+//! The scripting layer: the error classes (each with its position), the sandbox (each escape
+//! attempt), the host functions, and the standard library's behaviour on the KVLCC2 model.
+
+use helmsman::measures::zigzag;
+use helmsman::model::Ship;
+use helmsman::script::{RecordedInputs, ScriptError, ScriptHelmsman, standard_script, standard_scripts};
+use helmsman::sim::{EndReason, Record, RunConfig, run};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 fn kvlcc2() -> Ship {
     Ship::load(Path::new("ships/kvlcc2_model.toml"), &[]).expect("the KVLCC2 model loads")
 }
 
+fn kv(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
+    pairs.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect()
+}
+
+fn compile(src: &str) -> Result<ScriptHelmsman, ScriptError> {
+    ScriptHelmsman::compile("t.rhai", src, &[], None)
+}
+
+/// Runs `src` on the KVLCC2 model for `duration` seconds.
+fn run_src(src: &str, params: &[(&str, &str)], duration: f64) -> Record {
+    let mut h = ScriptHelmsman::compile("t.rhai", src, &kv(params), None).unwrap_or_else(|e| panic!("{e}"));
+    run(&kvlcc2(), &mut h, &RunConfig { duration_s: duration, ..Default::default() }).unwrap()
+}
+
+/// Runs a standard script on the KVLCC2 model.
+fn run_std(name: &str, params: &[(&str, &str)], cfg: RunConfig) -> Record {
+    let src = standard_script(name).unwrap_or_else(|| panic!("no standard script {name}"));
+    let mut h = ScriptHelmsman::compile(name, src, &kv(params), None).unwrap_or_else(|e| panic!("{e}"));
+    run(&kvlcc2(), &mut h, &cfg).unwrap()
+}
+
+fn long(duration_s: f64) -> RunConfig {
+    RunConfig { duration_s, ..Default::default() }
+}
+
+/// The run ended with a script error; its message.
+fn script_error(rec: &Record) -> &str {
+    assert_eq!(rec.end.reason, EndReason::ScriptError, "expected a script error, got {:?}", rec.end);
+    &rec.end.message
+}
+
+// ---- error classes ------------------------------------------------------------------------
+
 #[test]
-fn explore() {
-    let ship = kvlcc2();
-    let mut h = ScriptHelmsman::compile("zigzag.rhai", standard_script("zigzag").unwrap(), &[], None).unwrap();
-    let rec = run(&ship, &mut h, &RunConfig { duration_s: 300.0, ..Default::default() }).unwrap();
-    println!("{:?}", rec.end);
-    println!("{:?}", rec.marks);
-    println!("{:?}", helmsman::measures::zigzag(&rec));
+fn syntax_error_has_line_column_and_caret() {
+    let e = compile("let a = 1;\nlet b = ;\nfn step(s) { 0.0 }\n").unwrap_err();
+    assert_eq!((e.line, e.column), (Some(2), Some(9)), "{e}");
+    let text = e.to_string();
+    assert!(text.starts_with("t.rhai:2:9: syntax error"), "{text}");
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[1], "let b = ;");
+    assert_eq!(lines[2], "        ^");
 }
 
 #[test]
-#[ignore]
-fn profile_loop() {
-    use helmsman::sim::{Context, Events, Helmsman, Observation, Snapshot};
-    let ship = kvlcc2();
-    let approach = helmsman::model::approach::solve_approach(&ship, None).unwrap();
-    let ctx = Context { ship: &ship, approach: &approach, dt_s: 0.03, control_dt_s: 0.03 };
-    let name = std::env::var("SCRIPT").unwrap_or("zigzag".into());
-    let src = match std::env::var("SCRIPT_FILE") { Ok(f) => std::fs::read_to_string(f).unwrap(), Err(_) => standard_script(&name).unwrap().to_string() };
-    let mut h = ScriptHelmsman::compile(&name, &src, &[], None).unwrap();
-    let snap = |t: f64, hc: f64| Snapshot { t, psi: hc.to_radians(), heading_change: hc.to_radians(), u: 1.1, speed: 1.1, delta_c: 0.17, ..Snapshot::default() };
-    let mut ev = Events::default();
-    h.init(&ctx, &Observation { now: snap(0.0, 0.0), prev: None }, &mut ev).unwrap();
-    let obs = Observation { now: snap(5.03, 5.1), prev: Some(snap(5.0, 5.0)) };
-    let n = 2_000_000;
-    let t0 = std::time::Instant::now();
-    for _ in 0..n {
-        std::hint::black_box(h.step(&ctx, &obs, &mut ev).unwrap());
+fn runtime_error_in_a_helper_points_inside_the_helper() {
+    let src = "fn helper(x) {\n    let y = x + 1;\n    y + undefined_thing\n}\nfn step(s) {\n    helper(1)\n}\n";
+    let rec = run_src(src, &[], 10.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:3:9: "), "{m}");
+    assert!(m.contains("undefined_thing") && m.contains("helper"), "{m}");
+    assert!(m.ends_with("    y + undefined_thing\n        ^"), "{m}");
+    assert_eq!(rec.end.t_s, 0.0);
+}
+
+#[test]
+fn thrown_error_is_positioned_and_shown_as_given() {
+    let rec = run_src("fn step(s) {\n  if s.t > 1.0 { throw \"too late\"; }\n  0.0\n}", &[], 10.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:2:18: too late"), "{m}");
+    assert!(rec.end.t_s > 1.0 && rec.end.t_s < 1.1, "{:?}", rec.end);
+}
+
+#[test]
+fn top_level_error_comes_from_compile() {
+    let e = compile("let x = [1, 2];\nlet y = x[5];\nfn step(s) { 0.0 }").unwrap_err();
+    assert_eq!(e.line, Some(2), "{e}");
+    assert!(e.to_string().starts_with("t.rhai:2:"), "{e}");
+}
+
+#[test]
+fn runaway_loop_is_stopped_by_the_operation_limit() {
+    // Rhai does not say where inside a function the limit was hit: the error is shown at the
+    // function that was called.
+    let rec = run_src("let a = 1;\nfn step(s) {\n    let i = 0;\n    loop { i += 1; }\n}", &[], 10.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:2:1: `step` ran more than 100000 operations"), "{m}");
+    assert!(m.ends_with("fn step(s) {\n^"), "{m}");
+    // In init too, named.
+    let rec = run_src("fn step(s) { 0.0 }\nfn init(s) { while true { } }", &[], 10.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:2:1:") && m.contains("`init`"), "{m}");
+    // A loop in a helper: shown at `fn step` too.
+    let rec = run_src("fn spin() { loop { } }\nfn step(s) {\n  spin()\n}", &[], 10.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:2:1:") && m.contains("operations"), "{m}");
+    // And at the top level, from compile.
+    let e = compile("let n = 0;\nwhile true { n += 1; }\nfn step(s) { 0.0 }").unwrap_err();
+    assert!(e.to_string().starts_with("t.rhai:2:") && e.message.contains("operations"), "{e}");
+}
+
+#[test]
+fn the_operation_limit_is_per_step() {
+    // About 40 000 operations per call: far more than the limit over the run, well under it in
+    // any one step.
+    let src = "fn step(s) { let x = 0; for i in 0..10000 { x += i; } 0.0 }";
+    let rec = run_src(src, &[], 1.0);
+    assert_eq!(rec.end.reason, EndReason::Duration, "{:?}", rec.end);
+}
+
+#[test]
+fn runaway_recursion_is_stopped() {
+    let rec = run_src("fn f(n) { f(n + 1) }\nfn step(s) { f(0) }", &[], 1.0);
+    let m = script_error(&rec);
+    assert!(m.contains("nested deeper"), "{m}");
+}
+
+#[test]
+fn nan_rudder_order_stops_the_run_at_fn_step() {
+    let rec = run_src("let a = 1;\nfn step(s) { parse_float(\"NaN\") }", &[], 10.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:2:1: ") && m.contains("NaN") && m.contains("finite"), "{m}");
+    let rec = run_src("fn step(s) { #{ rudder: 1.0 / 0.0 } }", &[], 10.0);
+    assert!(script_error(&rec).contains("finite"), "{:?}", rec.end);
+}
+
+#[test]
+fn string_returned_is_an_error() {
+    let rec = run_src("fn step(s) { \"hard a-port\" }", &[], 10.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:1:1: `step` returned a string"), "{m}");
+    assert!(m.contains("hard a-port"), "{m}");
+}
+
+#[test]
+fn nothing_returned_is_an_error_unless_stopping() {
+    let rec = run_src("fn step(s) { if s.t > 100.0 { 5.0 } }", &[], 10.0);
+    assert!(script_error(&rec).contains("nothing"), "{:?}", rec.end);
+    let rec = run_src("fn step(s) { if s.t >= 1.0 { stop(\"done\"); } else { 5.0 } }", &[], 10.0);
+    assert_eq!(rec.end.reason, EndReason::ScriptStop);
+    assert_eq!(rec.end.message, "done");
+}
+
+#[test]
+fn order_map_keys_and_types_are_checked() {
+    let rec = run_src("fn step(s) { #{ ruder: 5.0 } }", &[], 10.0);
+    let m = script_error(&rec);
+    assert!(m.contains("unknown order `ruder`"), "{m}");
+    let rec = run_src("fn step(s) { #{ ruder: \"5\" } }", &[], 10.0);
+    assert!(script_error(&rec).contains("unknown order `ruder`"), "{:?}", rec.end);
+    let rec = run_src("fn step(s) { #{ rudder: \"5\" } }", &[], 10.0);
+    let m = script_error(&rec);
+    assert!(m.contains("`rudder` is a string"), "{m}");
+    let rec = run_src("fn step(s) { #{ rudder: 5.0, rpm: -3.0 } }", &[], 10.0);
+    assert!(script_error(&rec).contains("rpm"), "{:?}", rec.end);
+    let rec = run_src("fn step(s) { [1.0] }", &[], 10.0);
+    assert!(script_error(&rec).contains("an array"), "{:?}", rec.end);
+    let rec = run_src("fn step(s) { true }", &[], 10.0);
+    assert!(script_error(&rec).contains("a bool"), "{:?}", rec.end);
+}
+
+#[test]
+fn missing_step_is_a_compile_error() {
+    let e = compile("let a = 1;\nfn init(s) { }").unwrap_err();
+    assert_eq!(e.line, None);
+    assert_eq!(
+        e.to_string(),
+        "t.rhai: the script defines no `fn step(s)`: it is called every control step and returns the orders"
+    );
+    let e = compile("fn step(a, b) { 0.0 }").unwrap_err();
+    assert!(e.to_string().starts_with("t.rhai:1:1: `fn step` must take one parameter"), "{e}");
+}
+
+#[test]
+fn unset_memory_is_named() {
+    let rec = run_src("fn step(s) {\n  this.count += 1;\n  0.0\n}", &[], 1.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:2:") && m.contains("never set"), "{m}");
+}
+
+#[test]
+fn misspelt_state_channel_is_an_error() {
+    let rec = run_src("fn step(s) {\n  s.headng\n}", &[], 10.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:2:") && m.contains("headng"), "{m}");
+}
+
+#[test]
+fn the_state_map_is_read_only() {
+    for body in ["s.heading = 5.0; 0.0", "s.remove(\"t\"); 0.0", "s = 5; 0.0"] {
+        let rec = run_src(&format!("fn step(s) {{ {body} }}"), &[], 1.0);
+        let m = script_error(&rec);
+        assert!(m.contains("read-only"), "{body}: {m}");
     }
-    println!("{} ns/step", t0.elapsed().as_nanos() as f64 / n as f64);
+    // A copy is the script's own, and the host's map is unaffected.
+    let src = "fn step(s) { let c = s; c.t = -1.0; this.c = s; this.c.heading = 99.0; if s.t < 0.0 || s.heading > 90.0 { throw \"changed\"; } 0.0 }";
+    let rec = run_src(src, &[], 1.0);
+    assert_eq!(rec.end.reason, EndReason::Duration, "{:?}", rec.end);
+}
+
+// ---- parameters ---------------------------------------------------------------------------
+
+#[test]
+fn params_take_overrides_in_the_default_type() {
+    let src = "let a = param(\"a\", 1.0);\nlet n = param(\"n\", 2);\nlet b = param(\"b\", false);\nlet w = param(\"w\", \"port\");\nfn step(s) { if type_of(n) != \"i64\" || !b || w != \"starboard\" { throw \"bad\"; } a }";
+    let h = ScriptHelmsman::compile(
+        "t.rhai",
+        src,
+        &kv(&[("a", "7.5"), ("n", "3"), ("b", "true"), ("w", "starboard")]),
+        None,
+    )
+    .unwrap();
+    assert_eq!(h.params(), kv(&[("a", "7.5"), ("n", "3"), ("b", "true"), ("w", "starboard")]).as_slice());
+    let mut h = h;
+    let rec = run(&kvlcc2(), &mut h, &long(1.0)).unwrap();
+    assert_eq!(rec.end.reason, EndReason::Duration, "{:?}", rec.end);
+    assert!((rec.last().unwrap().delta_c - 7.5f64.to_radians()).abs() < 1e-12);
+    // Defaults are reported too.
+    let h = ScriptHelmsman::compile("t.rhai", src, &[], None).unwrap();
+    assert_eq!(h.params(), kv(&[("a", "1.0"), ("n", "2"), ("b", "false"), ("w", "port")]).as_slice());
+}
+
+#[test]
+fn unknown_and_unreadable_params_are_errors() {
+    let src = "let a = param(\"rudder\", 10.0);\nfn step(s) { a }";
+    let e = ScriptHelmsman::compile("t.rhai", src, &kv(&[("ruder", "5")]), None).unwrap_err();
+    assert_eq!(e.to_string(), "t.rhai: unknown parameter `ruder` (the script's parameters: rudder)");
+    let e = ScriptHelmsman::compile("t.rhai", src, &kv(&[("rudder", "ten")]), None).unwrap_err();
+    assert!(e.to_string().starts_with("t.rhai:1:9: parameter `rudder`: cannot read \"ten\" as a number"), "{e}");
+}
+
+// ---- the sandbox --------------------------------------------------------------------------
+
+#[test]
+fn import_fails() {
+    let e = compile("import \"scripts/zigzag\" as z;\nfn step(s) { 0.0 }").unwrap_err();
+    assert!(e.to_string().starts_with("t.rhai:1:") && e.message.contains("import"), "{e}");
+    let rec = run_src("fn step(s) { import \"/etc/passwd\" as p; 0.0 }", &[], 1.0);
+    assert!(script_error(&rec).contains("import"), "{:?}", rec.end);
+}
+
+#[test]
+fn eval_is_disabled() {
+    let e = compile("fn step(s) { eval(\"1.0\") }").unwrap_err();
+    assert_eq!(e.line, Some(1), "{e}");
+    assert!(e.message.contains("eval"), "{e}");
+    // Nor through a function pointer.
+    let rec = run_src("fn step(s) { let f = Fn(\"ev\" + \"al\"); f.call(\"1.0\") }", &[], 1.0);
+    assert_eq!(rec.end.reason, EndReason::ScriptError, "{:?}", rec.end);
+}
+
+#[test]
+fn print_and_debug_go_to_the_log() {
+    let rec = run_src(
+        "print(\"top\");\nfn step(s) { if s.t == 0.0 { print(\"hello\"); debug(42); log(\"a\", 1, true); } 0.0 }",
+        &[],
+        1.0,
+    );
+    let logs: Vec<&str> = rec.logs.iter().map(|e| e.label.as_str()).collect();
+    assert_eq!(logs, vec!["top", "hello", "42", "a 1 true"]);
+    assert!(rec.logs.iter().all(|e| e.t_s == 0.0));
+}
+
+#[test]
+fn no_file_process_or_clock_functions_exist() {
+    for call in [
+        "open(\"/etc/passwd\")",
+        "read_file(\"/etc/passwd\")",
+        "File::open(\"/etc/passwd\")",
+        "fs::read_to_string(\"/etc/passwd\")",
+        "read_to_string(\"/etc/passwd\")",
+        "system(\"ls\")",
+        "exec(\"ls\")",
+        "timestamp()",
+        "sleep(1)",
+        "exit()",
+    ] {
+        let src = format!("fn step(s) {{ {call}; 0.0 }}");
+        match compile(&src) {
+            Err(e) => assert!(e.line.is_some(), "{call}: {e}"),
+            Ok(mut h) => {
+                let rec = run(&kvlcc2(), &mut h, &long(1.0)).unwrap();
+                let m = script_error(&rec);
+                assert!(m.starts_with("t.rhai:1:"), "{call}: {m}");
+                assert!(m.contains("not found") || m.contains("no module"), "{call}: {m}");
+            }
+        }
+    }
+}
+
+#[test]
+fn limits_on_data_sizes() {
+    let rec = run_src("fn step(s) { let x = \"a\"; loop { x += x; } }", &[], 1.0);
+    assert!(script_error(&rec).contains("exceeds the sandbox limit"), "{:?}", rec.end);
+    let rec = run_src("fn step(s) { let a = []; loop { a.push(1); } }", &[], 1.0);
+    let m = script_error(&rec);
+    assert!(m.contains("sandbox limit") || m.contains("operations"), "{m}");
+}
+
+// ---- host functions -----------------------------------------------------------------------
+
+#[test]
+fn state_map_is_in_user_units() {
+    let src = "fn step(s) { if s.t == 0.0 { log(s.speed, s.L, s.B, s.approach_speed, s.rpm, s.approach_rpm, s.max_rudder); } 0.0 }";
+    let rec = run_src(src, &[], 0.1);
+    let ship = kvlcc2();
+    let vals: Vec<f64> = rec.logs[0].label.split(' ').map(|x| x.parse().unwrap()).collect();
+    let kn = rec.approach_speed_mps / (1852.0 / 3600.0);
+    assert!((vals[0] - kn).abs() < 1e-9 && (vals[3] - kn).abs() < 1e-9, "{vals:?}");
+    assert_eq!(vals[1], ship.l);
+    assert_eq!(vals[2], ship.b);
+    assert!((vals[4] - rec.approach_rps * 60.0).abs() < 1e-9 && (vals[5] - rec.approach_rps * 60.0).abs() < 1e-9);
+    assert!((vals[6] - 35.0).abs() < 1e-9);
+}
+
+#[test]
+fn this_is_memory_and_top_level_variables_are_visible() {
+    let src = "let k = 2.0;\nfn init(s) { this.count = 0; }\nfn step(s) { this.count += 1; if this.count == 3 { stop(`count ${this.count}`); } k }";
+    let mut h = ScriptHelmsman::compile("t.rhai", src, &[], None).unwrap();
+    let rec = run(&kvlcc2(), &mut h, &long(10.0)).unwrap();
+    assert_eq!(rec.end.reason, EndReason::ScriptStop);
+    assert_eq!(rec.end.message, "count 3");
+    assert!((rec.samples[1].delta_c - 2f64.to_radians()).abs() < 1e-12);
+    // A second run starts with a fresh memory.
+    let rec = run(&kvlcc2(), &mut h, &long(10.0)).unwrap();
+    assert_eq!(rec.end.message, "count 3");
+}
+
+#[test]
+fn top_level_variables_can_be_assigned_in_init_and_step() {
+    let src = "let count = 0;\nfn init(s) { count = 10; }\nfn step(s) { count += 1; if count == 13 { stop(`count ${count}`); } 0.0 }";
+    let rec = run_src(src, &[], 10.0);
+    assert_eq!((rec.end.reason, rec.end.message.as_str()), (EndReason::ScriptStop, "count 13"));
+}
+
+#[test]
+fn marks_and_stop() {
+    let src = "fn init(s) { mark(\"start\"); }\nfn step(s) { if s.t >= 0.5 { mark(\"half\"); mark(\"back\", 0.25); stop(\"enough\"); } 3.0 }";
+    let rec = run_src(src, &[], 10.0);
+    assert_eq!(rec.end.reason, EndReason::ScriptStop);
+    assert_eq!(rec.end.message, "enough");
+    let marks: Vec<(&str, f64)> = rec.marks.iter().map(|m| (m.label.as_str(), m.t_s)).collect();
+    assert_eq!(marks[0], ("start", 0.0));
+    assert_eq!(marks[1].0, "half");
+    assert!(marks[1].1 >= 0.5 && marks[1].1 < 0.55);
+    assert_eq!(marks[2], ("back", 0.25));
+    // stop() at the top level ends the run at the first step.
+    let rec = run_src("stop(\"nothing to do\");\nfn step(s) { 0.0 }", &[], 10.0);
+    assert_eq!((rec.end.reason, rec.end.t_s), (EndReason::ScriptStop, 0.0));
+}
+
+#[test]
+fn crossing_gives_the_interpolated_time_or_unit() {
+    // The rudder to starboard from t = 0; log the crossing of 1° heading change.
+    let src = "fn step(s) { let c = crossing(\"heading_change\", 1.0); if c != () { log(c, s.t, s.control_dt); stop(\"crossed\"); } 10.0 }";
+    let rec = run_src(src, &[], 60.0);
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    let v: Vec<f64> = rec.logs[0].label.split(' ').map(|x| x.parse().unwrap()).collect();
+    let (tc, t, dt) = (v[0], v[1], v[2]);
+    assert!(tc <= t && tc > t - dt, "{v:?}");
+    // The record's heading at tc, interpolated, is 1°.
+    let s = &rec.samples;
+    let i = s.iter().position(|p| p.t >= tc).unwrap();
+    let f = (tc - s[i - 1].t) / (s[i].t - s[i - 1].t);
+    let hc = s[i - 1].psi + f * (s[i].psi - s[i - 1].psi);
+    assert!((hc.to_degrees() - 1.0).abs() < 1e-3, "{}", hc.to_degrees());
+    // Unknown channels are errors.
+    let rec = run_src("fn step(s) { crossing(\"headng\", 1.0); 0.0 }", &[], 1.0);
+    assert!(script_error(&rec).contains("no such channel"), "{:?}", rec.end);
+}
+
+#[test]
+fn recorded_inputs_are_interpolated() {
+    let mut channels = BTreeMap::new();
+    channels.insert("rudder_deg".to_string(), vec![0.0, 10.0, 10.0]);
+    let inputs = RecordedInputs { t: vec![0.0, 2.0, 100.0], channels };
+    let src = standard_script("sequence").unwrap();
+    let mut h = ScriptHelmsman::compile("sequence.rhai", src, &[], Some(inputs.clone())).unwrap();
+    let rec = run(&kvlcc2(), &mut h, &long(5.0)).unwrap();
+    assert_eq!(rec.end.reason, EndReason::Duration, "{:?}", rec.end);
+    let at = |t: f64| rec.samples.iter().find(|p| (p.t - t).abs() < 1e-6).unwrap().delta_c.to_degrees();
+    assert!((at(0.99) - 4.95).abs() < 0.02, "{}", at(0.99));
+    assert!((at(3.0) - 10.0).abs() < 1e-9);
+    // Without the channel or without inputs: clear errors.
+    let e = ScriptHelmsman::compile("sequence.rhai", src, &[], None).unwrap_err();
+    assert!(e.to_string().contains("rudder channel"), "{e}");
+    let rec = run_src("fn step(s) { input(\"rudder\") }", &[], 1.0);
+    assert!(script_error(&rec).contains("no recorded inputs"), "{:?}", rec.end);
+    let mut h = ScriptHelmsman::compile("t.rhai", "fn step(s) { input(\"rpm\") }", &[], Some(inputs)).unwrap();
+    let rec = run(&kvlcc2(), &mut h, &long(1.0)).unwrap();
+    assert!(script_error(&rec).contains("rudder_deg"), "{:?}", rec.end);
+    // Bad inputs are refused at compile.
+    let bad = RecordedInputs { t: vec![1.0, 0.0], channels: BTreeMap::new() };
+    assert!(ScriptHelmsman::compile("t.rhai", "fn step(s) { 0.0 }", &[], Some(bad)).is_err());
+}
+
+#[test]
+fn an_order_may_keep_the_rudder_and_set_rpm() {
+    let src = "fn step(s) { if s.t < 1.0 { 5.0 } else { #{ rpm: s.approach_rpm * 0.5 } } }";
+    let rec = run_src(src, &[], 2.0);
+    let last = rec.last().unwrap();
+    assert!((last.delta_c - 5f64.to_radians()).abs() < 1e-12);
+    assert!((last.n_c - 0.5 * rec.approach_rps).abs() < 1e-9);
+}
+
+// ---- the standard library -----------------------------------------------------------------
+
+#[test]
+fn every_standard_script_is_documented_and_compiles() {
+    let mut inputs = RecordedInputs { t: vec![0.0, 1.0], channels: BTreeMap::new() };
+    inputs.channels.insert("rudder".into(), vec![0.0, 0.0]);
+    for (name, src) in standard_scripts() {
+        assert!(src.starts_with(&format!("// {name} — ")), "{name}: the header names the script");
+        assert!(src.contains("// Parameters") || *name == "sequence.rhai" && src.contains("Parameters"), "{name}");
+        let inp = (*name == "sequence.rhai").then(|| inputs.clone());
+        ScriptHelmsman::compile(name, src, &[], inp).unwrap_or_else(|e| panic!("{e}"));
+    }
+    assert_eq!(standard_scripts().len(), 9);
+}
+
+#[test]
+fn zigzag_10_10_alternates_executes_with_positive_overshoots() {
+    let rec = run_std("zigzag.rhai", &[], long(600.0));
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    let labels: Vec<&str> = rec.marks.iter().map(|m| m.label.as_str()).collect();
+    assert_eq!(labels, vec!["execute 1", "execute 2", "execute 3", "execute 4"]);
+    let z = zigzag(&rec).expect("zig-zag measures");
+    assert_eq!(z.execute_times_s.len(), 4);
+    // The executes are at the marks, the check angles exact (interpolated crossings).
+    for (t, m) in z.execute_times_s.iter().zip(&rec.marks) {
+        assert!((t - m.t_s).abs() < rec.control_dt_s + 1e-9, "{t} vs {}", m.t_s);
+    }
+    for c in &z.check_angles_deg {
+        assert!((c - 10.0).abs() < 0.01, "{c}");
+    }
+    assert_eq!(z.overshoots_deg.len(), 3, "{z:?}");
+    assert!(z.overshoots_deg.iter().all(|&o| o > 0.0 && o < 40.0), "{z:?}");
+    // The orders alternate: +10, −10, +10, −10.
+    let order_at = |t: f64| rec.samples.iter().find(|p| p.t > t + 1e-6).unwrap().delta_c.to_degrees();
+    let orders: Vec<f64> = rec.marks.iter().map(|m| order_at(m.t_s)).collect();
+    for (o, want) in orders.iter().zip([10.0, -10.0, 10.0, -10.0]) {
+        assert!((o - want).abs() < 1e-9, "{orders:?}");
+    }
+}
+
+#[test]
+fn zigzag_port_first_and_executes_param() {
+    let rec = run_std("zigzag.rhai", &[("first", "port"), ("rudder", "20"), ("executes", "3")], long(600.0));
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    let z = zigzag(&rec).unwrap();
+    assert_eq!(z.first_side, helmsman::measures::Side::Port);
+    assert_eq!(z.execute_times_s.len(), 3);
+    assert!((z.rudder_deg - 20.0).abs() < 1e-9);
+    assert!(z.check_angles_deg.iter().all(|c| (c - 20.0).abs() < 0.01), "{z:?}");
+    assert!(z.overshoots_deg.iter().all(|&o| o > 0.0));
+}
+
+#[test]
+fn zigzag_measures_do_not_depend_on_the_control_step() {
+    let a = zigzag(&run_std("zigzag.rhai", &[], long(600.0))).unwrap();
+    let cfg = RunConfig { duration_s: 600.0, control_dt_s: Some(0.3), ..Default::default() };
+    let b = zigzag(&run_std("zigzag.rhai", &[], cfg)).unwrap();
+    for (x, y) in a.execute_times_s.iter().zip(&b.execute_times_s) {
+        assert!((x - y).abs() < 0.02, "{a:?}\n{b:?}");
+    }
+    for (x, y) in a.overshoots_deg.iter().zip(&b.overshoots_deg) {
+        assert!((x - y).abs() < 0.02 * x.abs().max(1.0), "{a:?}\n{b:?}");
+    }
+}
+
+#[test]
+fn zigzag_with_pullout_ends_at_midship() {
+    let rec = run_std("zigzag.rhai", &[("pullout", "true"), ("pullout_time", "30")], long(600.0));
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    let p = rec.marks.iter().find(|m| m.label == "pullout").expect("a pullout mark");
+    assert!(rec.end.t_s >= p.t_s + 30.0 - 1e-9 && rec.end.t_s < p.t_s + 30.1);
+    assert_eq!(rec.last().unwrap().delta_c, 0.0);
+}
+
+/// Mean rate of turn [rad/s] over the last quarter of the samples before `t_end`.
+fn late_rate(rec: &Record, t_end: f64) -> f64 {
+    let s: Vec<_> = rec.samples.iter().filter(|p| p.t <= t_end).collect();
+    let tail = &s[s.len() * 3 / 4..];
+    tail.iter().map(|p| p.r).sum::<f64>() / tail.len() as f64
+}
+
+#[test]
+fn turning_starboard_turns_starboard_and_port_mirrors() {
+    let stb = run_std("turning.rhai", &[], long(2000.0));
+    let port = run_std("turning.rhai", &[("side", "port")], long(2000.0));
+    for rec in [&stb, &port] {
+        assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+        let hc = rec.last().unwrap().psi.to_degrees().abs();
+        assert!((540.0..541.0).contains(&hc), "{hc}");
+    }
+    let (rs, rp) = (late_rate(&stb, f64::INFINITY), late_rate(&port, f64::INFINITY));
+    assert!(stb.samples[1..].iter().all(|p| p.delta_c > 0.0) && rs > 0.0, "{rs}");
+    assert!(port.samples[1..].iter().all(|p| p.delta_c < 0.0) && rp < 0.0, "{rp}");
+    // The KVLCC2 set is asymmetric by design (DATA.md §3), so a mirror only to ~10 %.
+    assert!((rs + rp).abs() < 0.1 * rs, "{rs} {rp}");
+    let turn = helmsman::measures::turning(&stb).unwrap();
+    assert!(turn.advance_L.unwrap() > 2.5 && turn.advance_L.unwrap() < 4.0, "{turn:?}");
+}
+
+#[test]
+fn turning_with_time_limit_and_pullout() {
+    let rec = run_std(
+        "turning.rhai",
+        &[("rudder", "20"), ("until_time", "40"), ("pullout", "true"), ("pullout_time", "50")],
+        long(2000.0),
+    );
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    let p = rec.marks.iter().find(|m| m.label == "pullout").unwrap();
+    assert!((p.t_s - 40.0).abs() < 1e-9, "{}", p.t_s);
+    assert!((rec.end.t_s - 90.0).abs() < 0.05, "{:?}", rec.end);
+    assert!(rec.samples.iter().filter(|s| s.t > 40.0 + 1e-6).all(|s| s.delta_c == 0.0));
+    assert!(!helmsman::measures::pullouts(&rec).is_empty());
+}
+
+#[test]
+fn pullout_both_sides() {
+    let rec = run_std("pullout.rhai", &[("turn", "180"), ("hold", "60")], long(3000.0));
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    let labels: Vec<&str> = rec.marks.iter().map(|m| m.label.as_str()).collect();
+    assert_eq!(labels, vec!["execute starboard", "pullout", "execute port", "pullout"]);
+    let p = helmsman::measures::pullouts(&rec);
+    assert_eq!(p.len(), 2, "{p:?}");
+    assert_eq!(rec.logs.len(), 2);
+}
+
+#[test]
+fn spiral_steps_hold_until_steady() {
+    let rec = run_std("spiral.rhai", &[("steps", "10, 0, -10"), ("back", "false")], long(5000.0));
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    let labels: Vec<&str> = rec.marks.iter().map(|m| m.label.as_str()).collect();
+    assert_eq!(labels, vec!["rudder 10.0", "rudder 0.0", "rudder -10.0"]);
+    let pts = helmsman::measures::spiral_points(&rec);
+    assert_eq!(pts.len(), 3, "{pts:?}");
+    assert!(pts[0].rate_degps > 0.0 && pts[2].rate_degps < 0.0, "{pts:?}");
+    // Each hold at least 15 L/U0.
+    let lu = rec.lpp_m / rec.approach_speed_mps;
+    for w in rec.marks.windows(2) {
+        assert!(w[1].t_s - w[0].t_s >= 15.0 * lu - 1e-6);
+    }
+}
+
+#[test]
+fn reverse_spiral_holds_commanded_rates() {
+    let rec = run_std("reverse_spiral.rhai", &[("rates", "1.5, -1.5")], long(5000.0));
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    assert_eq!(rec.marks.len(), 2);
+    let pts = helmsman::measures::spiral_points_between_marks(&rec);
+    assert_eq!(pts.len(), 2, "{pts:?}");
+    assert!((pts[0].rate_degps - 1.5).abs() < 0.05, "{pts:?}");
+    assert!((pts[1].rate_degps + 1.5).abs() < 0.05, "{pts:?}");
+    assert!(pts[0].rudder_deg > 0.0 && pts[1].rudder_deg < 0.0, "{pts:?}");
+    assert_eq!(rec.logs.len(), 2);
+}
+
+#[test]
+fn vszz_is_a_small_zigzag() {
+    let rec = run_std("vszz.rhai", &[("executes", "4")], long(600.0));
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    let z = zigzag(&rec).unwrap();
+    assert!((z.rudder_deg - 5.0).abs() < 1e-9);
+    assert!(z.check_angles_deg.iter().all(|c| (c - 1.0).abs() < 0.01), "{z:?}");
+    assert!(z.overshoots_deg.iter().all(|&o| o > 0.0), "{z:?}");
+}
+
+#[test]
+fn rapid_rudder_reverses_at_arrival() {
+    let rec = run_std("rapid_rudder.rhai", &[("rudder", "15")], long(600.0));
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    let labels: Vec<&str> = rec.marks.iter().map(|m| m.label.as_str()).collect();
+    assert_eq!(labels, vec!["rudder 15.0", "rudder -15.0", "rudder 0.0"]);
+    let max = rec.samples.iter().map(|s| s.delta.to_degrees()).fold(f64::MIN, f64::max);
+    let min = rec.samples.iter().map(|s| s.delta.to_degrees()).fold(f64::MAX, f64::min);
+    assert!(max > 14.9 && max < 15.0 + 1e-9 && min < -14.9, "{max} {min}");
+    // Heel: the first heel is inward (to starboard for a starboard rudder: φ > 0, starboard
+    // side down).
+    let first_heel = rec.samples.iter().map(|s| s.phi).find(|p| p.abs() > 1e-5).unwrap();
+    assert!(first_heel > 0.0, "{first_heel}");
+}
+
+#[test]
+fn autopilot_changes_course() {
+    let rec = run_std("autopilot.rhai", &[("course_change", "20")], long(2000.0));
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    let last = rec.last().unwrap();
+    assert!((last.psi.to_degrees() - 20.0).abs() < 1.0, "{}", last.psi.to_degrees());
+    assert!(last.r.to_degrees().abs() < 0.1);
+    assert!(rec.samples.iter().all(|s| s.delta_c.to_degrees().abs() <= 20.0 + 1e-9));
+}
+
+#[test]
+fn runs_are_deterministic_and_helmsmen_are_send() {
+    fn is_send<T: Send>() {}
+    is_send::<ScriptHelmsman>();
+    let a = run_std("zigzag.rhai", &[], long(200.0));
+    let b = run_std("zigzag.rhai", &[], long(200.0));
+    assert_eq!(a.samples.len(), b.samples.len());
+    assert!(
+        a.samples
+            .iter()
+            .zip(&b.samples)
+            .all(|(x, y)| x.psi.to_bits() == y.psi.to_bits() && x.delta_c.to_bits() == y.delta_c.to_bits())
+    );
 }

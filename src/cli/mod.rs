@@ -1,5 +1,7 @@
 //! The command-line shell: parses arguments, loads files, calls the core, prints.
 
+pub mod data_cmd;
+pub mod discover_cmd;
 pub mod run_cmd;
 pub mod ship_report;
 
@@ -45,6 +47,16 @@ pub enum Command {
     Imo(run_cmd::ImoArgs),
     /// A parameter study in parallel: --param NAME=FROM:TO:STEP.
     Sweep(run_cmd::SweepArgs),
+    /// Import measured data: channels, repairs, and the measures the data show.
+    Import(data_cmd::ImportArgs),
+    /// Replay measured data with a ship and compare: errors, disagreement windows, measures, plots.
+    Compare(data_cmd::CompareArgs),
+    /// The truth generator: a simulated manoeuvre written as measured data, with sensor noise.
+    Synth(discover_cmd::SynthArgs),
+    /// Name the effects missing from a ship's model from measured runs, fit them, show the gap shrink.
+    Discover(discover_cmd::DiscoverArgs),
+    /// Fit at most three bounded named corrections so simulated measures match trial results.
+    Calibrate(discover_cmd::CalibrateArgs),
 }
 
 /// Entry point of the binary: errors are printed to stderr with exit code 2.
@@ -65,6 +77,11 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         Some(Command::Run(a)) => run_cmd::run_main(a),
         Some(Command::Imo(a)) => run_cmd::imo_main(a),
         Some(Command::Sweep(a)) => run_cmd::sweep_main(a),
+        Some(Command::Import(a)) => data_cmd::import_main(a),
+        Some(Command::Compare(a)) => data_cmd::compare_main(a),
+        Some(Command::Synth(a)) => discover_cmd::synth_main(a),
+        Some(Command::Discover(a)) => discover_cmd::discover_main(a),
+        Some(Command::Calibrate(a)) => discover_cmd::calibrate_main(a),
         Some(Command::Ship { file, speed, json, ship_args }) => {
             let ship = load_ship(&file, &ship_args)?;
             let report = ship_report::report(&ship, speed.map(kn_to_mps));

@@ -8,16 +8,16 @@
 //! zero modules may be loaded, so `import` fails; `print` and `debug` go to the run's log. Every
 //! limit of [`super::limits`] is set explicitly, so debug and release builds behave the same.
 
+use super::RecordedInputs;
 use super::limits::*;
 use super::state::{channel, channel_names};
-use super::RecordedInputs;
 use crate::sim::{Event, Events, Snapshot};
 use rhai::module_resolvers::DummyModuleResolver;
 use rhai::packages::{
     ArithmeticPackage, BasicArrayPackage, BasicFnPackage, BasicIteratorPackage, BasicMapPackage, BasicMathPackage,
     BasicStringPackage, BitFieldPackage, LogicPackage, MoreStringPackage, Package,
 };
-use rhai::{Dynamic, Engine, EvalAltResult, ImmutableString, OptimizationLevel, Shared, FLOAT, INT};
+use rhai::{Dynamic, Engine, EvalAltResult, FLOAT, INT, ImmutableString, OptimizationLevel, Shared};
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 
 type Fallible<T> = Result<T, Box<EvalAltResult>>;
@@ -144,10 +144,20 @@ fn parse_override(name: &str, text: &str, default: &Dynamic) -> Fallible<Dynamic
         if let Ok(i) = t.parse::<INT>() {
             return Ok(Dynamic::from_int(i));
         }
-        return t.parse::<FLOAT>().ok().filter(|f| f.is_finite()).map(Dynamic::from_float).ok_or_else(|| bad("a number"));
+        return t
+            .parse::<FLOAT>()
+            .ok()
+            .filter(|f| f.is_finite())
+            .map(Dynamic::from_float)
+            .ok_or_else(|| bad("a number"));
     }
     if default.is_float() {
-        return t.parse::<FLOAT>().ok().filter(|f| f.is_finite()).map(Dynamic::from_float).ok_or_else(|| bad("a number"));
+        return t
+            .parse::<FLOAT>()
+            .ok()
+            .filter(|f| f.is_finite())
+            .map(Dynamic::from_float)
+            .ok_or_else(|| bad("a number"));
     }
     if default.is_bool() {
         return match t.to_ascii_lowercase().as_str() {
@@ -159,7 +169,11 @@ fn parse_override(name: &str, text: &str, default: &Dynamic) -> Fallible<Dynamic
     if default.is_string() {
         return Ok(Dynamic::from(ImmutableString::from(text)));
     }
-    Err(format!("param(\"{name}\", ...): the default must be a number, a bool or a string, not {}", default.type_name()).into())
+    Err(format!(
+        "param(\"{name}\", ...): the default must be a number, a bool or a string, not {}",
+        default.type_name()
+    )
+    .into())
 }
 
 fn number(v: &Dynamic) -> Option<FLOAT> {
@@ -191,7 +205,7 @@ fn register_events(engine: &mut Engine, host: &SharedHost) {
         Ok(())
     });
 
-    // `log(...)` with one to six values, joined by spaces.
+    // `log(...)` with one to eight values, joined by spaces.
     macro_rules! reg_log {
         ($($a:ident),+) => {{
             let h = host.clone();
@@ -207,20 +221,46 @@ fn register_events(engine: &mut Engine, host: &SharedHost) {
     reg_log!(a, b, c, d);
     reg_log!(a, b, c, d, e);
     reg_log!(a, b, c, d, e, f);
+    reg_log!(a, b, c, d, e, f, g);
+    reg_log!(a, b, c, d, e, f, g, k);
 }
 
-/// `input`, `has_input` and `crossing`.
+/// `input`, `input_at`, `input_end`, `has_input` and `crossing`.
 fn register_inputs(engine: &mut Engine, host: &SharedHost) {
     let h = host.clone();
     engine.register_fn("input", move |name: &str| -> Fallible<FLOAT> {
         let host = lock(&h);
         let t = host.t();
         let Some(inputs) = &host.inputs else {
-            return Err(format!("input(\"{name}\"): this run has no recorded inputs (give them with --input FILE.csv)").into());
+            return Err(format!(
+                "input(\"{name}\"): this run has no recorded inputs (give them with --input FILE.csv)"
+            )
+            .into());
         };
         inputs.value(name, t).ok_or_else(|| {
             format!("input(\"{name}\"): no recorded channel of that name (the inputs have: {})", inputs.names()).into()
         })
+    });
+    let h = host.clone();
+    engine.register_fn("input_at", move |name: &str, t: FLOAT| -> Fallible<FLOAT> {
+        let host = lock(&h);
+        let Some(inputs) = &host.inputs else {
+            return Err(format!(
+                "input_at(\"{name}\", ...): this run has no recorded inputs (give them with --input FILE.csv)"
+            )
+            .into());
+        };
+        inputs.value(name, t).ok_or_else(|| {
+            format!("input_at(\"{name}\", ...): no recorded channel of that name (the inputs have: {})", inputs.names())
+                .into()
+        })
+    });
+    let h = host.clone();
+    engine.register_fn("input_end", move || -> Fallible<FLOAT> {
+        match &lock(&h).inputs {
+            Some(i) => Ok(i.t.last().copied().unwrap_or(0.0)),
+            None => Err("input_end(): this run has no recorded inputs (give them with --input FILE.csv)".into()),
+        }
     });
     let h = host.clone();
     engine.register_fn("has_input", move |name: &str| -> bool {

@@ -59,14 +59,29 @@ impl ScriptError {
     }
 
     /// A runtime error from the engine, unwrapped to the innermost real position.
-    /// `during` names what was running ("the top level", "`step`", "`init`").
-    pub(crate) fn from_eval(script: &str, source: &str, err: EvalAltResult, during: &str) -> Self {
+    /// `during` names what was running ("the top level", "`step`", "`init`"); `fallback` is the
+    /// place to show when the engine gives none (the definition of the function that was called).
+    ///
+    /// Rhai replaces the position of its "system" errors — the operation, call-depth, size and
+    /// variable limits — by the call site of each function they leave, so for a limit hit inside
+    /// `step` the innermost place it knows is the call from the host: none. Those errors are
+    /// shown at `fallback`.
+    pub(crate) fn from_eval(
+        script: &str,
+        source: &str,
+        err: EvalAltResult,
+        during: &str,
+        fallback: Option<(usize, usize)>,
+    ) -> Self {
         let (pos, inner, functions) = innermost(err);
         let mut message = describe(inner, during);
         // Name the script functions the error happened in, innermost first, when it was not
         // directly in the entry point.
         if !functions.is_empty() {
             message.push_str(&format!(" (in fn {})", functions.join(" ← ")));
+        }
+        if pos.is_none() {
+            return Self::at_line_col(script, source, fallback, message);
         }
         Self::at(script, source, pos, message)
     }
@@ -149,8 +164,22 @@ fn describe(err: EvalAltResult, during: &str) -> String {
             "{what} exceeds the sandbox limit (strings {MAX_STRING_SIZE} characters, arrays {MAX_ARRAY_SIZE} items, maps {MAX_MAP_SIZE} keys)"
         ),
         EvalAltResult::ErrorTooManyVariables(_) => format!("more than {MAX_VARIABLES} variables at once"),
-        EvalAltResult::ErrorTooManyModules(_) | EvalAltResult::ErrorModuleNotFound(..) => {
-            "`import` is not available: scripts cannot load modules".to_string()
+        EvalAltResult::ErrorTooManyModules(_) => "`import` is not available: scripts cannot load modules".to_string(),
+        EvalAltResult::ErrorModuleNotFound(name, _) => {
+            format!("no module `{name}`: scripts cannot load modules (`import` and `module::` paths are not available)")
+        }
+        EvalAltResult::ErrorAssignmentToConstant(name, _) => {
+            format!("cannot modify `{name}`: constants and the state map are read-only")
+        }
+        EvalAltResult::ErrorNonPureMethodCallOnConstant(f, _) => {
+            format!("cannot call `{f}` on a constant: constants and the state map are read-only")
+        }
+        EvalAltResult::ErrorFunctionNotFound(sig, _)
+            if sig.contains("((), ") || sig.contains(", ())") || sig.contains("(())") =>
+        {
+            format!(
+                "Function not found: {sig} — a `()` value: a field of `this` or a variable never set? (set it in `init`)"
+            )
         }
         EvalAltResult::ErrorRuntime(value, _) if value.is_string() => value.to_string(),
         EvalAltResult::ErrorRuntime(value, _) if !value.is_unit() => format!("error thrown: {value}"),

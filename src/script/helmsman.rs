@@ -1,12 +1,12 @@
 //! [`ScriptHelmsman`]: a Rhai script as a [`Helmsman`].
 
-use super::engine::{build, lock, Host, SharedHost};
+use super::RecordedInputs;
+use super::engine::{Host, SharedHost, build, lock};
 use super::error::ScriptError;
 use super::state::StateMap;
-use super::RecordedInputs;
 use crate::sim::{Context, Events, HelmError, Helmsman, Observation, Orders, Snapshot};
 use crate::units::{rad, rpm_to_rps};
-use rhai::{CallFnOptions, Dynamic, Engine, Map, Scope, AST, FLOAT};
+use rhai::{AST, CallFnOptions, Dynamic, Engine, FLOAT, Map, Scope};
 use std::sync::{Arc, Mutex};
 
 /// A compiled manoeuvre script (see the [module docs](super) for the contract).
@@ -55,9 +55,8 @@ impl ScriptHelmsman {
         let engine = build(&host);
         let ast = engine.compile(source).map_err(|e| ScriptError::from_parse(name, source, &e))?;
 
-        let arities = |f: &str| -> Vec<usize> {
-            ast.iter_functions().filter(|m| m.name == f).map(|m| m.params.len()).collect()
-        };
+        let arities =
+            |f: &str| -> Vec<usize> { ast.iter_functions().filter(|m| m.name == f).map(|m| m.params.len()).collect() };
         let pick = |a: &[usize]| a.iter().copied().filter(|&n| n <= 1).max();
         let (steps, inits) = (arities("step"), arities("init"));
         let step_arity = match (pick(&steps), steps.first()) {
@@ -93,23 +92,22 @@ impl ScriptHelmsman {
         let mut scope = Scope::new();
         engine
             .run_ast_with_scope(&mut scope, &ast)
-            .map_err(|e| ScriptError::from_eval(name, source, *e, "the top level"))?;
+            .map_err(|e| ScriptError::from_eval(name, source, *e, "the top level", None))?;
 
         let used = {
             let h = lock(&host);
-            let unknown: Vec<&str> = params
-                .iter()
-                .map(|(k, _)| k.as_str())
-                .filter(|k| !h.used.iter().any(|(u, _)| u == k))
-                .collect();
+            let unknown: Vec<&str> =
+                params.iter().map(|(k, _)| k.as_str()).filter(|k| !h.used.iter().any(|(u, _)| u == k)).collect();
             if !unknown.is_empty() {
                 let known = h.used.iter().map(|(k, _)| k.as_str()).collect::<Vec<_>>().join(", ");
                 let known = if known.is_empty() { "none".to_string() } else { known };
                 return Err(ScriptError::unplaced(
                     name,
-                    format!("unknown parameter{} {} (the script's parameters: {known})",
+                    format!(
+                        "unknown parameter{} {} (the script's parameters: {known})",
                         if unknown.len() > 1 { "s" } else { "" },
-                        unknown.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")),
+                        unknown.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
+                    ),
                 ));
             }
             h.used.clone()
@@ -174,7 +172,8 @@ impl ScriptHelmsman {
             self.engine.call_fn_with_options::<Dynamic>(options, &mut self.scope, &self.ast, f, ())
         };
         result.map_err(|e| {
-            HelmError(ScriptError::from_eval(&self.name, &self.source, *e, &format!("`{f}`")).to_string())
+            let place = find_fn(&self.source, f);
+            HelmError(ScriptError::from_eval(&self.name, &self.source, *e, &format!("`{f}`"), place).to_string())
         })
     }
 
@@ -188,7 +187,8 @@ impl ScriptHelmsman {
         if stop.is_some() && value.is_unit() {
             return Ok(Orders { stop, ..keep });
         }
-        const EXPECTED: &str = "expected a rudder angle in degrees (a number) or a map #{ rudder: deg, rpm: rpm, at: t_s }";
+        const EXPECTED: &str =
+            "expected a rudder angle in degrees (a number) or a map #{ rudder: deg, rpm: rpm, at: t_s }";
         let mut orders = keep;
         orders.stop = stop;
         if let Some(deg) = number(&value) {
@@ -199,20 +199,21 @@ impl ScriptHelmsman {
             return Err(self.order_error(format!("`step` returned {}; {EXPECTED}", describe(&value))));
         };
         for (key, v) in map.iter() {
+            let unit = match key.as_str() {
+                "rudder" => " (deg, + starboard)",
+                "rpm" => " (rev/min)",
+                "at" => " (the time in s from which the order applies)",
+                other => {
+                    return Err(self.order_error(format!(
+                        "unknown order `{other}` in the map `step` returned; the orders are rudder, rpm and at"
+                    )));
+                }
+            };
             if v.is_unit() {
                 continue; // an absent order: `at: crossing(...)` without a crossing
             }
             let Some(x) = number(v) else {
-                return Err(self.order_error(format!(
-                    "the order `{key}` is {}; it must be a number{}",
-                    describe(v),
-                    match key.as_str() {
-                        "rudder" => " (deg, + starboard)",
-                        "rpm" => " (rev/min)",
-                        "at" => " (the time in s from which the order applies)",
-                        _ => "",
-                    }
-                )));
+                return Err(self.order_error(format!("the order `{key}` is {}; it must be a number{unit}", describe(v))));
             };
             match key.as_str() {
                 "rudder" => orders.rudder_rad = self.rudder(x)?,
@@ -222,16 +223,11 @@ impl ScriptHelmsman {
                     }
                     orders.n_rps = Some(rpm_to_rps(x));
                 }
-                "at" => {
+                _ => {
                     if !x.is_finite() {
                         return Err(self.order_error(format!("`at`: {x} is not a finite time in s")));
                     }
                     orders.at_s = Some(x);
-                }
-                other => {
-                    return Err(self.order_error(format!(
-                        "unknown order `{other}` in the map `step` returned; the orders are rudder, rpm and at"
-                    )));
                 }
             }
         }

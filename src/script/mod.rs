@@ -3,8 +3,10 @@
 //! # The script contract
 //!
 //! A script is compiled once by [`ScriptHelmsman::compile`]. Its **top level** runs once, there
-//! and then: parameters (`param`), constants, helper values. Its top-level variables stay visible
-//! to `init` and `step`. Then:
+//! and then: parameters (`param`), constants, helper values. Its top-level variables and
+//! constants stay visible to `init` and `step` — but not to other functions they call (a rhai
+//! function sees only its arguments): pass helpers what they need, or call them as methods of
+//! `this`. Then:
 //!
 //! - `fn init(s)` (optional) runs before the first step; its value is ignored.
 //! - `fn step(s)` runs every control step and returns the orders: a number (the rudder order in
@@ -25,7 +27,9 @@
 //! - `this` is the memory between calls: a host-owned map, empty when the run starts (`init`
 //!   resets it). Write `this.phase = 1;`. Reading a field never written is an error: set the
 //!   fields in `init`, or test with `"phase" in this`. A helper function sees `this` when called
-//!   as a method: `this.helper(x)`.
+//!   as a method: `this.helper(x)`. `init` and `step` may also assign top-level variables, which
+//!   then keep their values between calls; that is several times cheaper than a field of `this`
+//!   (the standard scripts keep their state so, and set all of it in `init`).
 //!
 //! # Host functions
 //!
@@ -35,11 +39,13 @@
 //! - `stop(reason)` / `stop()`: ends the run (`script_stop`) after this step; `step` may then
 //!   return `()`. Called at the top level or in `init`, the run ends at the first step.
 //! - `mark(label)`, `mark(label, t)`: an event in the record at the current time (or at `t`).
-//! - `log(a, ...)` (one to six values, joined by spaces), `print(x)`, `debug(x)`: a line in the
+//! - `log(a, ...)` (one to eight values, joined by spaces), `print(x)`, `debug(x)`: a line in the
 //!   record's log (and the UI's log pane), never on stdout.
 //! - `input(channel)`: the value of a recorded channel ([`RecordedInputs`]) at the current time,
 //!   interpolated linearly (held constant before the first and after the last sample); an error
-//!   if the run has no such channel. `has_input(channel)` tells whether it has.
+//!   if the run has no such channel. `input_at(channel, t)` is the value at another time,
+//!   `input_end()` the last recorded time, and `has_input(channel)` tells whether there is such
+//!   a channel.
 //! - `crossing(channel, level)`: the time at which the state channel `channel` (a name of
 //!   [`state::CHANNELS`]) crossed `level`, from either side, between the previous observation
 //!   and the current one, interpolated linearly; **`()` if it did not** (and at the first step).
@@ -51,7 +57,9 @@
 //! resolver, zero modules allowed); `print`/`debug` go to the log. Every limit in [`limits`] is
 //! set explicitly, so debug and release builds behave the same. The operation limit applies per
 //! call (the top level, `init`, each `step`): a runaway loop stops the run with the script's name
-//! and position. No result depends on the clock.
+//! and a position (rhai does not report where inside a function such a limit was hit, so the
+//! position is that of the function called: `fn step` or `fn init`). No result depends on the
+//! clock.
 //!
 //! # Errors
 //!
@@ -94,7 +102,7 @@ pub mod limits {
 /// Values are in the script's units (rudder in deg, rpm in rev/min), one per time.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RecordedInputs {
-    /// Sample times [s], finite and strictly increasing.
+    /// Sample times \[s\], finite and strictly increasing.
     pub t: Vec<f64>,
     /// Channel name → values, one per entry of `t`.
     pub channels: BTreeMap<String, Vec<f64>>,
@@ -172,13 +180,15 @@ impl RecordedInputs {
             return Err(format!("the first column must be the time (t_s), not `{first}`"));
         }
         let names: Vec<String> = headers.iter().skip(1).map(str::to_string).collect();
-        let mut out = RecordedInputs { t: Vec::new(), channels: names.iter().map(|n| (n.clone(), Vec::new())).collect() };
+        let mut out =
+            RecordedInputs { t: Vec::new(), channels: names.iter().map(|n| (n.clone(), Vec::new())).collect() };
         for (row, rec) in rd.records().enumerate() {
             let rec = rec.map_err(|e| e.to_string())?;
             let line = row + 2;
             let num = |i: usize| -> Result<f64, String> {
                 let cell = rec.get(i).unwrap_or("");
-                cell.parse::<f64>().map_err(|_| format!("line {line}, column {}: cannot read `{cell}` as a number", i + 1))
+                cell.parse::<f64>()
+                    .map_err(|_| format!("line {line}, column {}: cannot read `{cell}` as a number", i + 1))
             };
             out.t.push(num(0)?);
             for (i, n) in names.iter().enumerate() {
@@ -208,10 +218,7 @@ pub fn standard_scripts() -> &'static [(&'static str, &'static str)] {
 
 /// A standard script's source by file name (`"zigzag.rhai"`; the `.rhai` may be left out).
 pub fn standard_script(name: &str) -> Option<&'static str> {
-    standard_scripts()
-        .iter()
-        .find(|(n, _)| *n == name || n.strip_suffix(".rhai") == Some(name))
-        .map(|(_, s)| *s)
+    standard_scripts().iter().find(|(n, _)| *n == name || n.strip_suffix(".rhai") == Some(name)).map(|(_, s)| *s)
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 
 use crate::sim::{Context, Snapshot};
 use crate::units::{deg, mps_to_kn, rps_to_rpm};
-use rhai::{Dynamic, Map};
+use rhai::{Dynamic, FLOAT, Map};
 
 /// The channels that change along a run, with their units (the names are a contract).
 pub const CHANNELS: [(&str, &str); 17] = [
@@ -101,7 +101,7 @@ fn name(i: usize) -> &'static str {
 pub struct StateMap {
     /// A shared, read-only `Map`: the script reads it through a clone of the handle.
     shared: Dynamic,
-    /// For the k-th entry of the map in its key order, the index into [`values`].
+    /// For the k-th entry of the map in its key order, the index into the array of `values`.
     order: [usize; N],
 }
 
@@ -142,6 +142,10 @@ impl StateMap {
             return false;
         }
         for (v, &i) in map.values_mut().zip(self.order.iter()) {
+            if let Some(mut f) = v.write_lock::<FLOAT>() {
+                *f = vals[i];
+                continue;
+            }
             *v = Dynamic::from_float(vals[i]);
         }
         true
@@ -160,7 +164,8 @@ mod tests {
 
     #[test]
     fn channels_in_user_units() {
-        let s = Snapshot { t: 2.0, psi: 1.0, r: 0.1, speed: 1852.0 / 3600.0, n: 1.5, power: 2500.0, ..Snapshot::default() };
+        let s =
+            Snapshot { t: 2.0, psi: 1.0, r: 0.1, speed: 1852.0 / 3600.0, n: 1.5, power: 2500.0, ..Snapshot::default() };
         assert_eq!(channel(&s, "t"), Some(2.0));
         assert!((channel(&s, "heading").unwrap() - 57.29577951308232).abs() < 1e-12);
         assert!((channel(&s, "yaw_rate").unwrap() - 5.729577951308232).abs() < 1e-12);

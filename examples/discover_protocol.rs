@@ -1,0 +1,30 @@
+//! The full discovery test protocol of DISCOVERY.md (both ships, both sizes, five seeds, null,
+//! pair, out-of-library and thesis cases), writing a JSON report with the pass rates:
+//!
+//!     cargo run --release --example discover_protocol -- --out report.json [--seeds 5]
+//!
+//! Budgets are counts and seeds; cases run in parallel, results are kept in a fixed order.
+
+use helmsman::discover::protocol::{cases, rates, run_case, thesis_case};
+use rayon::prelude::*;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let get = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
+    let out = get("--out").unwrap_or_else(|| "discover_protocol.json".into());
+    let seeds: u64 = get("--seeds").and_then(|s| s.parse().ok()).unwrap_or(5);
+    let root = env!("CARGO_MANIFEST_DIR");
+    let mut all = Vec::new();
+    for ship in ["ships/otello_ballast.toml", "ships/kvlcc2_model.toml"] {
+        all.extend(cases(&format!("{root}/{ship}")).unwrap_or_else(|e| panic!("{e}")));
+    }
+    // Wind on a second ship with windage.
+    all.extend(cases(&format!("{root}/ships/aida_ballast.toml")).unwrap_or_else(|e| panic!("{e}")).into_iter().filter(|c| c.label == "wind"));
+    all.push(thesis_case(&format!("{root}/ships/otello_ballast.toml")));
+    let jobs: Vec<(usize, u64)> = (0..all.len()).flat_map(|i| (1..=seeds).map(move |s| (i, s))).collect();
+    eprintln!("{} cases × {seeds} seeds = {} discoveries", all.len(), jobs.len());
+    let results: Vec<serde_json::Value> = jobs.par_iter().map(|&(i, s)| run_case(&all[i], s, true)).collect();
+    let report = serde_json::json!({"seeds": seeds, "rates": rates(&results), "results": results});
+    std::fs::write(&out, serde_json::to_string_pretty(&report).expect("json")).unwrap_or_else(|e| panic!("{out}: {e}"));
+    eprintln!("report written to {out}");
+}

@@ -1,0 +1,246 @@
+//! `helmsman synth`, `helmsman discover` and `helmsman calibrate` (DISCOVERY.md, issue 6).
+
+use super::run_cmd::{read_script, run_script, RunSettings};
+use super::{load_ship, parse_pairs, ShipArgs};
+use crate::discover::synth::{self, NoiseLevel};
+use crate::io::atomic::write_atomic;
+use anyhow::{anyhow, Context as _, Result};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `helmsman synth --ship FILE --script FILE [--param K=V]... [--set K=V]... [--speed KN]
+/// [--noise none|nominal|high] [--seed N] --out FILE.csv`
+#[derive(clap::Args, Debug)]
+pub struct SynthArgs {
+    /// Ship file (TOML); switch effects on with --set, e.g. --set effects.wind.speed_mps=12
+    #[arg(long)]
+    pub ship: PathBuf,
+    /// Rhai script: a file, or a standard script (zigzag.rhai, turning.rhai, ...)
+    #[arg(long)]
+    pub script: PathBuf,
+    #[command(flatten)]
+    pub settings: RunSettings,
+    #[command(flatten)]
+    pub ship_args: ShipArgs,
+    /// Sensor noise: none, nominal (DISCOVERY.md's standard deviations) or high (3×)
+    #[arg(long, default_value = "nominal")]
+    pub noise: String,
+    /// Seed of the noise
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output CSV (t_s,x_m,y_m,heading_deg,roll_deg,rudder_deg,rpm,yaw_rate_degps,roll_rate_degps)
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Replace an existing --out file
+    #[arg(long)]
+    pub force: bool,
+}
+
+pub fn synth_main(a: SynthArgs) -> Result<ExitCode> {
+    let level = NoiseLevel::parse(&a.noise).map_err(|e| anyhow!(e))?;
+    let ship = load_ship(&a.ship, &a.ship_args)?;
+    let (name, source) = read_script(&a.script)?;
+    let params = parse_pairs("--param", &a.settings.param)?;
+    let rec = run_script(&ship, &name, &source, &a.settings, &params)?;
+    if rec.end.reason == crate::sim::EndReason::ScriptError {
+        return Err(anyhow!("{}", rec.end.message));
+    }
+    let data = synth::synthesize(&rec, level, a.seed);
+    let mut comment = vec![synth::ship_comment(&ship.name, ship.l)];
+    comment.push(format!(
+        "script = \"{name}\", params = [{}], set = [{}], noise = {}, seed = {}, end = {} at {:.1} s",
+        params.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" "),
+        a.ship_args.set.join(" "),
+        a.noise,
+        a.seed,
+        rec.end.reason.as_str(),
+        rec.end.t_s
+    ));
+    let text = synth::to_csv(&comment, &data.noisy);
+    write_atomic(&a.out, text.as_bytes(), a.force).with_context(|| format!("writing {}", a.out.display()))?;
+    println!("{} samples ({:.1} s) written to {}", data.noisy.len(), rec.end.t_s, a.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `helmsman discover --ship FILE --measured FILE [--measured FILE]... [--format F]
+/// [--holdout FILE]... [--effects NAME,...] [--set K=V]... [--seed N] [--out NEW_SHIP.toml]
+/// [--report DIR] [--json]`
+#[derive(clap::Args, Debug)]
+pub struct DiscoverArgs {
+    /// Ship file (TOML): the baseline model
+    #[arg(long)]
+    pub ship: PathBuf,
+    /// Measured run used in the fit (repeatable)
+    #[arg(long, required = true)]
+    pub measured: Vec<PathBuf>,
+    /// Data format of the measured files (default: `marin` for a file whose first line starts
+    /// with "MARIN", else `csv`)
+    #[arg(long)]
+    pub format: Option<String>,
+    /// Measured run held out of the fit, for validation (repeatable)
+    #[arg(long)]
+    pub holdout: Vec<PathBuf>,
+    /// Restrict the library: effect keys of MODEL.md §10 or hull.corrections.NAME, comma-separated
+    #[arg(long, value_delimiter = ',')]
+    pub effects: Option<Vec<String>>,
+    #[command(flatten)]
+    pub ship_args: ShipArgs,
+    /// Seed of the bootstrap resamples and the noise propagation
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Write the ship with the named effects added (never the input file)
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write plots (SVG) and the report (discovery.json) into DIR
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<PathBuf>,
+    /// Replace existing output files
+    #[arg(long)]
+    pub force: bool,
+    /// Print the report as one JSON object
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Imports measured runs for `ship`, refusing files that name another ship.
+pub fn import_runs(ship: &crate::model::Ship, files: &[PathBuf], format: Option<&str>) -> Result<Vec<crate::data::Measured>> {
+    use crate::data::{import, Format, ShipLimits};
+    let limits = ShipLimits::of(ship);
+    let mut out = Vec::new();
+    let mut named: Vec<(String, String)> = Vec::new();
+    for f in files {
+        let spec = format.map(str::to_string).unwrap_or_else(|| super::data_cmd::detect_format(f).to_string());
+        let fmt = Format::resolve(&spec).map_err(|e| anyhow!(e))?;
+        let m = import(f, &fmt, &limits).map_err(|e| anyhow!(e))?;
+        let head = std::fs::read(f).map(|b| String::from_utf8_lossy(&b[..b.len().min(600)]).into_owned()).unwrap_or_default();
+        let who = synth::ship_named_in(&head).or_else(|| m.title.as_ref().and_then(|t| ["KVLCC2", "KCS", "5415"].iter().find(|n| t.contains(*n)).map(|n| n.to_string())));
+        if let Some(l) = synth::lpp_named_in(&head) {
+            if (l - ship.l).abs() > 0.02 * ship.l {
+                anyhow::bail!(
+                    "{}: the run is of {} with L = {l} m, not of {} (L = {} m): runs of different ships cannot be discovered with one ship",
+                    f.display(),
+                    who.as_deref().unwrap_or("another ship"),
+                    ship.name,
+                    ship.l
+                );
+            }
+        }
+        if let Some(w) = who {
+            if let Some((g, first)) = named.iter().find(|(n, _)| *n != w) {
+                anyhow::bail!("runs of different ships mixed: {} is of {w}, but {first} is of {g}; discover one ship at a time", f.display());
+            }
+            named.push((w, f.display().to_string()));
+        }
+        out.push(m);
+    }
+    Ok(out)
+}
+
+pub fn discover_main(a: DiscoverArgs) -> Result<ExitCode> {
+    use crate::discover::{discover, Options};
+    let ship = load_ship(&a.ship, &a.ship_args)?;
+    if let Some(out) = &a.out {
+        if out.canonicalize().ok().is_some_and(|o| a.ship.canonicalize().ok().is_some_and(|s| s == o)) {
+            anyhow::bail!("--out {} is the input ship file; discovery never overwrites it — choose another name", out.display());
+        }
+    }
+    let all: Vec<PathBuf> = a.measured.iter().chain(&a.holdout).cloned().collect();
+    let runs = import_runs(&ship, &all, a.format.as_deref())?;
+    let (fit, hold) = runs.split_at(a.measured.len());
+    let opt = Options { effects: a.effects.clone(), seed: a.seed, ..Options::default() };
+    let d = discover(&ship, fit, hold, &opt).map_err(|e| anyhow!(e))?;
+    if let Some(out) = &a.out {
+        let text = format!(
+            "# {} with the effects named by `helmsman discover` from {}.\n# Named: {}\n{}",
+            ship.name,
+            a.measured.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
+            if d.named.is_empty() { "none".to_string() } else { d.named.iter().map(|n| n.sentence.clone()).collect::<Vec<_>>().join("; ") },
+            d.ship_text
+        );
+        write_atomic(out, text.as_bytes(), a.force).with_context(|| format!("writing {}", out.display()))?;
+    }
+    if let Some(dir) = &a.report {
+        crate::discover::report::write_report(dir, &ship, &d, fit, a.force)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&d.report)?);
+    } else {
+        print!("{}", crate::discover::report::to_text(&d));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `helmsman calibrate --ship FILE --targets FILE.toml --free NAME[,NAME...] [--out NEW_SHIP.toml] [--json]`
+#[derive(clap::Args, Debug)]
+pub struct CalibrateArgs {
+    /// Ship file (TOML)
+    #[arg(long)]
+    pub ship: PathBuf,
+    /// Trial targets (TOML): manoeuvres, measures with trial values and tolerances, fit/validate
+    #[arg(long)]
+    pub targets: PathBuf,
+    /// At most three free parameters by ship-file key, e.g. hull.corrections.n_v,effects.rudder_lift.scale
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub free: Vec<String>,
+    #[command(flatten)]
+    pub ship_args: ShipArgs,
+    /// Write the calibrated ship (never the input file)
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Replace an existing --out file
+    #[arg(long)]
+    pub force: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn calibrate_main(a: CalibrateArgs) -> Result<ExitCode> {
+    use crate::discover::calibrate::{calibrate, load_targets};
+    let ship = load_ship(&a.ship, &a.ship_args)?;
+    if let Some(out) = &a.out {
+        if out.canonicalize().ok().is_some_and(|o| a.ship.canonicalize().ok().is_some_and(|s| s == o)) {
+            anyhow::bail!("--out {} is the input ship file; calibrate never overwrites it — choose another name", out.display());
+        }
+    }
+    let targets = load_targets(&a.targets).map_err(|e| anyhow!(e))?;
+    let c = calibrate(&ship, &targets, &a.free).map_err(|e| anyhow!(e))?;
+    if let Some(out) = &a.out {
+        let changes: Vec<String> = a.free.iter().zip(&c.values).map(|(k, v)| format!("{k} = {v:.4}")).collect();
+        let text = format!(
+            "# {} calibrated by `helmsman calibrate --targets {} --free {}`:\n# {}\n# (fit and validation closeness: run the same command with --json)\n{}",
+            ship.name,
+            a.targets.display(),
+            a.free.join(","),
+            changes.join(", "),
+            toml::to_string(&c.ship.file).map_err(|e| anyhow!("cannot serialise the ship: {e}"))?
+        );
+        write_atomic(out, text.as_bytes(), a.force).with_context(|| format!("writing {}", out.display()))?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&c.report)?);
+    } else {
+        let r = &c.report;
+        println!("calibrate {}: misfit {:.3} → {:.3}", ship.name, r["misfit_before"].as_f64().unwrap_or(0.0), r["misfit_after"].as_f64().unwrap_or(0.0));
+        for f in r["free"].as_array().into_iter().flatten() {
+            println!("  {} {:.4} → {:.4}", f["name"].as_str().unwrap_or(""), f["before"].as_f64().unwrap_or(0.0), f["after"].as_f64().unwrap_or(0.0));
+        }
+        for part in ["fit", "validation"] {
+            for m in r[part].as_array().into_iter().flatten() {
+                for t in m["targets"].as_array().into_iter().flatten() {
+                    println!(
+                        "  {part:<10} {:<14} {:<22} trial {:>7.3}  baseline {:>7}  calibrated {:>7}  (±{})",
+                        m["manoeuvre"].as_str().unwrap_or(""),
+                        t["measure"].as_str().unwrap_or(""),
+                        t["trial"].as_f64().unwrap_or(0.0),
+                        t["baseline"].as_f64().map_or("—".into(), |v| format!("{v:.3}")),
+                        t["calibrated"].as_f64().map_or("—".into(), |v| format!("{v:.3}")),
+                        t["tolerance"]
+                    );
+                }
+            }
+        }
+        let w = r["plausibility_warnings"].as_array().map_or(0, |a| a.len());
+        println!("  MODEL.md §7 plausibility warnings: {}", if w == 0 { "none".to_string() } else { r["plausibility_warnings"].to_string() });
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,521 @@
+//! Replay of a measured run and its comparison with the measurement.
+//!
+//! The replay drives the ship with the measured rudder and propeller speed, open loop
+//! ([`RunConfig::prescribed_rudder`], [`RunConfig::prescribed_rps`]), from the measured initial
+//! state. The comparison gives, per channel, the RMS, bias and maximum of simulation minus
+//! measurement; the time windows where the two disagree most, each labelled with its regime; and
+//! the measures of both records side by side, computed by the same functions with the same rudder
+//! orders.
+
+use super::{Measured, RudderOrders, RecordMeasures, apply_orders, interpolate};
+use crate::model::Ship;
+use crate::model::file::Formulation;
+use crate::sim::actuator::Series;
+use crate::sim::{FixedRudder, InitialState, Record, RunConfig, run};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// The compared channels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Quantity {
+    Heading,
+    YawRate,
+    Drift,
+    Roll,
+    Speed,
+    Track,
+}
+
+impl Quantity {
+    pub const ALL: [Quantity; 6] = [Quantity::Heading, Quantity::YawRate, Quantity::Drift, Quantity::Roll, Quantity::Speed, Quantity::Track];
+
+    pub fn key(self) -> &'static str {
+        match self {
+            Quantity::Heading => "heading",
+            Quantity::YawRate => "yaw_rate",
+            Quantity::Drift => "drift",
+            Quantity::Roll => "roll",
+            Quantity::Speed => "speed",
+            Quantity::Track => "track",
+        }
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Quantity::Heading => "heading ψ",
+            Quantity::YawRate => "yaw rate r",
+            Quantity::Drift => "drift β",
+            Quantity::Roll => "heel φ",
+            Quantity::Speed => "speed U",
+            Quantity::Track => "track (distance between positions)",
+        }
+    }
+
+    pub fn unit(self) -> &'static str {
+        match self {
+            Quantity::Heading | Quantity::Drift | Quantity::Roll => "deg",
+            Quantity::YawRate => "deg/s",
+            Quantity::Speed => "kn",
+            Quantity::Track => "m",
+        }
+    }
+
+    /// Integrated quantities: their error accumulates, so a window is judged by the error it adds.
+    fn accumulates(self) -> bool {
+        matches!(self, Quantity::Heading | Quantity::Track)
+    }
+}
+
+/// Measured and simulated values at the measured sample times (display units: deg, deg/s, kn, m).
+#[derive(Debug, Clone, Default)]
+pub struct Aligned {
+    pub t: Vec<f64>,
+    /// Per quantity (in [`Quantity::ALL`] order, the track as the north position): measured, simulated.
+    pub measured: Vec<Vec<f64>>,
+    pub simulated: Vec<Vec<f64>>,
+    /// Positions north/east [m].
+    pub track_measured: Vec<(f64, f64)>,
+    pub track_simulated: Vec<(f64, f64)>,
+    /// Simulation minus measurement per quantity (the track: the distance).
+    pub error: Vec<Vec<f64>>,
+    /// Position error vectors (north, east) [m].
+    pub track_error: Vec<(f64, f64)>,
+}
+
+/// Simulation-minus-measurement statistics of one channel.
+#[derive(Debug, Clone, Serialize)]
+pub struct ChannelStats {
+    pub channel: Quantity,
+    pub unit: &'static str,
+    pub rms: f64,
+    /// Mean error (for the track, the mean distance).
+    pub bias: f64,
+    /// Largest |error| and where.
+    pub max_abs: f64,
+    pub t_max_s: f64,
+}
+
+/// The regime of a stretch of the measured run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Regime {
+    Straight,
+    RudderMoving,
+    HighDrift,
+    HighHeel,
+    SteadyTurn,
+    /// Turning with the rudder held but the rate of turn still changing (a zig-zag's swing).
+    UnsteadyTurn,
+}
+
+impl Regime {
+    pub fn label(self) -> &'static str {
+        match self {
+            Regime::Straight => "straight",
+            Regime::RudderMoving => "rudder moving",
+            Regime::HighDrift => "high drift",
+            Regime::HighHeel => "high heel",
+            Regime::SteadyTurn => "steady turn",
+            Regime::UnsteadyTurn => "unsteady turn",
+        }
+    }
+}
+
+/// A stretch of time where simulation and measurement disagree most.
+#[derive(Debug, Clone, Serialize)]
+pub struct Window {
+    pub t_start_s: f64,
+    pub t_end_s: f64,
+    pub regime: Regime,
+    /// Fraction of the window's samples in that regime.
+    pub regime_share: f64,
+    /// Mean over the channels of the window's disagreement relative to that channel's mean over
+    /// all windows (1 = typical).
+    pub score: f64,
+    /// The channel that disagrees most (relative to its typical disagreement) in the window.
+    pub worst_channel: Quantity,
+    /// RMS of simulation minus measurement in the window, per channel (channel units).
+    pub rms: BTreeMap<Quantity, f64>,
+}
+
+/// One measure of the data and of the simulation.
+#[derive(Debug, Clone, Serialize)]
+pub struct MeasurePair {
+    pub measure: String,
+    pub unit: &'static str,
+    pub measured: Option<f64>,
+    pub simulated: Option<f64>,
+    pub difference: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+}
+
+/// The replay's settings and end.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReplayInfo {
+    pub duration_s: f64,
+    pub dt_s: f64,
+    pub end_reason: String,
+    pub end_t_s: f64,
+    pub end_message: String,
+    pub initial_u_mps: f64,
+    pub initial_v_mps: f64,
+    pub initial_r_degps: f64,
+    pub initial_phi_deg: f64,
+    pub initial_psi_deg: f64,
+    pub initial_rudder_deg: f64,
+    pub initial_rpm: f64,
+}
+
+/// The whole comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct Comparison {
+    pub ship: String,
+    pub measured: Measured,
+    pub orders: RudderOrders,
+    pub replay: ReplayInfo,
+    /// Width of the disagreement windows [s]: L/U0.
+    pub window_s: f64,
+    pub channels: Vec<ChannelStats>,
+    pub windows: Vec<Window>,
+    pub measures: Vec<MeasurePair>,
+    pub measures_measured: RecordMeasures,
+    pub measures_simulated: RecordMeasures,
+    #[serde(skip)]
+    pub measured_record: Record,
+    #[serde(skip)]
+    pub simulated_record: Record,
+    #[serde(skip)]
+    pub aligned: Aligned,
+}
+
+/// The measured initial state in the ship's body origin (at G in the thesis form: v_G = v + x_G r).
+pub fn initial_state(ship: &Ship, m: &Measured) -> InitialState {
+    let tr = &m.traces;
+    let v_origin = match ship.form {
+        Formulation::Thesis => tr.v[0] + ship.x_g * tr.r[0],
+        Formulation::Mmg => tr.v[0],
+    };
+    InitialState { u: tr.u[0], v: v_origin, r: tr.r[0], p: tr.p[0], phi: tr.phi[0], psi: tr.psi[0], delta: tr.delta[0] }
+}
+
+/// Simulates the measured run: measured rudder and propeller speed as inputs, open loop, from the
+/// measured initial state, for the measured duration.
+pub fn replay(ship: &Ship, m: &Measured) -> Result<Record, String> {
+    let tr = &m.traces;
+    if tr.len() < 2 {
+        return Err("a replay needs at least two samples".into());
+    }
+    let rudder = Series::new(tr.t.clone(), tr.delta.clone())?;
+    let rps = Series::new(tr.t.clone(), tr.n.clone())?;
+    let cfg = RunConfig {
+        duration_s: m.span_s(),
+        speed_mps: Some(tr.speed(0)).filter(|s| *s > 0.0),
+        initial: Some(initial_state(ship, m)),
+        prescribed_rudder: Some(rudder),
+        prescribed_rps: Some(rps),
+        ..Default::default()
+    };
+    run(ship, &mut FixedRudder(0.0), &cfg).map_err(|e| format!("the replay has no approach condition: {e}"))
+}
+
+/// Replays `m` with `ship` and compares.
+pub fn compare(ship: &Ship, m: &Measured) -> Result<Comparison, String> {
+    let orders = m.orders();
+    let mut measured_record = m.record(&orders);
+    if measured_record.lpp_m <= 0.0 {
+        measured_record.lpp_m = ship.l;
+    }
+    let mut sim = replay(ship, m)?;
+    apply_orders(&mut sim, &orders);
+    let aligned = align(m, &sim);
+    let tr = &m.traces;
+    let u0 = if tr.speed(0) > 0.0 { tr.speed(0) } else { sim.approach_speed_mps };
+    let window_s = ship.l / u0;
+    let channels = statistics(&aligned);
+    let regimes = regimes(ship, m, aligned.t.len());
+    let windows = disagreement_windows(&aligned, &regimes, window_s);
+    let mm = RecordMeasures::of(&measured_record);
+    let ms = RecordMeasures::of(&sim);
+    let measures = side_by_side(&mm, &ms);
+    let init = initial_state(ship, m);
+    let replay = ReplayInfo {
+        duration_s: m.span_s(),
+        dt_s: sim.dt_s,
+        end_reason: sim.end.reason.as_str().to_string(),
+        end_t_s: sim.end.t_s,
+        end_message: sim.end.message.clone(),
+        initial_u_mps: init.u,
+        initial_v_mps: init.v,
+        initial_r_degps: init.r.to_degrees(),
+        initial_phi_deg: init.phi.to_degrees(),
+        initial_psi_deg: init.psi.to_degrees(),
+        initial_rudder_deg: init.delta.to_degrees(),
+        initial_rpm: tr.n[0] * 60.0,
+    };
+    Ok(Comparison {
+        ship: ship.name.clone(),
+        measured: m.clone(),
+        orders,
+        replay,
+        window_s,
+        channels,
+        windows,
+        measures,
+        measures_measured: mm,
+        measures_simulated: ms,
+        measured_record,
+        simulated_record: sim,
+        aligned,
+    })
+}
+
+/// Both runs at the measured times within the simulated span.
+fn align(m: &Measured, sim: &Record) -> Aligned {
+    let tr = &m.traces;
+    let st: Vec<f64> = sim.samples.iter().map(|s| s.t).collect();
+    let field = |f: fn(&crate::sim::Sample) -> f64| sim.samples.iter().map(f).collect::<Vec<f64>>();
+    let (spsi, sr, sbeta, sphi, sspeed, sx, sy) =
+        (field(|s| s.psi), field(|s| s.r), field(|s| s.beta), field(|s| s.phi), field(|s| s.speed), field(|s| s.x), field(|s| s.y));
+    let t_end = st.last().copied().unwrap_or(0.0);
+    let k = tr.t.partition_point(|&t| t <= t_end + 1e-9);
+    let mut a = Aligned { t: tr.t[..k].to_vec(), measured: (0..6).map(|_| Vec::with_capacity(k)).collect(), simulated: (0..6).map(|_| Vec::with_capacity(k)).collect(), ..Default::default() };
+    let kn = crate::units::mps_to_kn;
+    for i in 0..k {
+        let t = tr.t[i];
+        let at = |v: &Vec<f64>| interpolate(&st, v, t);
+        let meas = [tr.psi[i].to_degrees(), tr.r[i].to_degrees(), tr.drift(i).to_degrees(), tr.phi[i].to_degrees(), kn(tr.speed(i)), tr.x[i]];
+        let (px, py) = (at(&sx), at(&sy));
+        let simv = [at(&spsi).to_degrees(), at(&sr).to_degrees(), at(&sbeta).to_degrees(), at(&sphi).to_degrees(), kn(at(&sspeed)), px];
+        for q in 0..6 {
+            a.measured[q].push(meas[q]);
+            a.simulated[q].push(simv[q]);
+        }
+        a.track_measured.push((tr.x[i], tr.y[i]));
+        a.track_simulated.push((px, py));
+        a.track_error.push((px - tr.x[i], py - tr.y[i]));
+    }
+    a.error = (0..6)
+        .map(|q| {
+            if Quantity::ALL[q] == Quantity::Track {
+                a.track_error.iter().map(|(e, f)| e.hypot(*f)).collect()
+            } else {
+                a.simulated[q].iter().zip(&a.measured[q]).map(|(s, m)| s - m).collect()
+            }
+        })
+        .collect();
+    a
+}
+
+fn statistics(a: &Aligned) -> Vec<ChannelStats> {
+    Quantity::ALL
+        .iter()
+        .enumerate()
+        .map(|(q, &c)| {
+            let e = &a.error[q];
+            let n = e.len().max(1) as f64;
+            let (imax, max_abs) = e.iter().enumerate().fold((0, 0.0f64), |(bi, bv), (i, v)| if v.abs() > bv { (i, v.abs()) } else { (bi, bv) });
+            ChannelStats {
+                channel: c,
+                unit: c.unit(),
+                rms: (e.iter().map(|v| v * v).sum::<f64>() / n).sqrt(),
+                bias: e.iter().sum::<f64>() / n,
+                max_abs,
+                t_max_s: a.t.get(imax).copied().unwrap_or(0.0),
+            }
+        })
+        .collect()
+}
+
+/// A rudder moving faster than this fraction of the steering gear's rate is "moving".
+const RUDDER_MOVING_FRACTION: f64 = 0.25;
+/// Drift beyond which the hull's cross-flow terms dominate (the MMG cubic terms; a choice) [deg].
+const HIGH_DRIFT_DEG: f64 = 10.0;
+/// Heel beyond which heel-dependent forces matter (a choice) [deg].
+const HIGH_HEEL_DEG: f64 = 5.0;
+/// Below this non-dimensional rate of turn r' = rL/U the ship goes straight (turning diameter
+/// above 40 L).
+const STRAIGHT_R_PRIME: f64 = 0.05;
+/// A turn is steady when r changes by less than this fraction over L/U.
+const STEADY_CHANGE: f64 = 0.2;
+/// Number of windows reported.
+const WINDOWS: usize = 3;
+
+/// The regime of each measured sample (the first `k`).
+fn regimes(ship: &Ship, m: &Measured, k: usize) -> Vec<Regime> {
+    let tr = &m.traces;
+    let ddelta = super::import::central_difference(&tr.t, &tr.delta);
+    let half = 0.5 * ship.l / tr.speed(0).max(1e-6);
+    (0..k)
+        .map(|i| {
+            let u = tr.speed(i).max(1e-6);
+            let r_prime = tr.r[i] * ship.l / u;
+            if ddelta[i].abs() >= RUDDER_MOVING_FRACTION * ship.rudder.rate_radps {
+                Regime::RudderMoving
+            } else if tr.phi[i].abs() >= HIGH_HEEL_DEG.to_radians() {
+                Regime::HighHeel
+            } else if tr.drift(i).abs() >= HIGH_DRIFT_DEG.to_radians() {
+                Regime::HighDrift
+            } else if r_prime.abs() < STRAIGHT_R_PRIME {
+                Regime::Straight
+            } else {
+                let r_at = |t: f64| interpolate(&tr.t, &tr.r, t);
+                let change = (r_at(tr.t[i] + half) - r_at(tr.t[i] - half)).abs();
+                if change < STEADY_CHANGE * tr.r[i].abs() { Regime::SteadyTurn } else { Regime::UnsteadyTurn }
+            }
+        })
+        .collect()
+}
+
+/// The windows of width `w` [s] (stepped by w/4) where the channels disagree most, relative to
+/// their typical disagreement; the best [`WINDOWS`] that do not overlap.
+fn disagreement_windows(a: &Aligned, regimes: &[Regime], w: f64) -> Vec<Window> {
+    let n = a.t.len();
+    if n < 4 || !(w > 0.0) {
+        return Vec::new();
+    }
+    let span = a.t[n - 1];
+    let w = w.min(span / 2.0).max(a.t[1] - a.t[0]);
+    let mut spans = Vec::new();
+    let mut ts = 0.0;
+    while ts + w <= span + 1e-9 {
+        let i0 = a.t.partition_point(|&t| t < ts - 1e-9);
+        let i1 = a.t.partition_point(|&t| t < ts + w - 1e-9);
+        if i1 > i0 + 1 {
+            spans.push((i0, i1));
+        }
+        ts += w / 4.0;
+    }
+    let rms = |v: &mut dyn Iterator<Item = f64>| {
+        let (s, k) = v.fold((0.0, 0usize), |(s, k), x| (s + x * x, k + 1));
+        (s / k.max(1) as f64).sqrt()
+    };
+    // Disagreement of each channel in each window.
+    let dis: Vec<Vec<f64>> = spans
+        .iter()
+        .map(|&(i0, i1)| {
+            Quantity::ALL
+                .iter()
+                .enumerate()
+                .map(|(q, c)| match c {
+                    Quantity::Track => {
+                        let (e0, f0) = a.track_error[i0];
+                        rms(&mut a.track_error[i0..i1].iter().map(|(e, f)| (e - e0).hypot(f - f0)))
+                    }
+                    c if c.accumulates() => {
+                        let e0 = a.error[q][i0];
+                        rms(&mut a.error[q][i0..i1].iter().map(|e| e - e0))
+                    }
+                    _ => rms(&mut a.error[q][i0..i1].iter().copied()),
+                })
+                .collect()
+        })
+        .collect();
+    let typical: Vec<f64> = (0..6).map(|q| dis.iter().map(|d| d[q]).sum::<f64>() / dis.len() as f64).collect();
+    let used: Vec<usize> = (0..6).filter(|&q| typical[q] > 1e-12).collect();
+    if used.is_empty() {
+        return Vec::new();
+    }
+    let mut scored: Vec<(f64, usize, usize)> = dis
+        .iter()
+        .enumerate()
+        .map(|(k, d)| {
+            let rel: Vec<(f64, usize)> = used.iter().map(|&q| (d[q] / typical[q], q)).collect();
+            let score = rel.iter().map(|r| r.0).sum::<f64>() / rel.len() as f64;
+            let worst = rel.iter().fold((f64::NEG_INFINITY, 0), |b, r| if r.0 > b.0 { *r } else { b }).1;
+            (score, k, worst)
+        })
+        .collect();
+    scored.sort_by(|x, y| y.0.total_cmp(&x.0));
+    let mut out: Vec<Window> = Vec::new();
+    for (score, k, worst) in scored {
+        if out.len() == WINDOWS {
+            break;
+        }
+        let (i0, i1) = spans[k];
+        let (t0, t1) = (a.t[i0], a.t[i1 - 1]);
+        if out.iter().any(|o| t0 < o.t_end_s && o.t_start_s < t1) {
+            continue;
+        }
+        let mut counts: Vec<(Regime, usize)> = Vec::new();
+        for r in &regimes[i0..i1] {
+            match counts.iter_mut().find(|c| c.0 == *r) {
+                Some(c) => c.1 += 1,
+                None => counts.push((*r, 1)),
+            }
+        }
+        let (regime, cnt) = counts.iter().copied().max_by_key(|c| c.1).unwrap_or((Regime::Straight, 0));
+        out.push(Window {
+            t_start_s: t0,
+            t_end_s: t1,
+            regime,
+            regime_share: cnt as f64 / (i1 - i0) as f64,
+            score,
+            worst_channel: Quantity::ALL[worst],
+            rms: Quantity::ALL.iter().enumerate().map(|(q, &c)| (c, rms(&mut a.error[q][i0..i1].iter().copied()))).collect(),
+        });
+    }
+    out.sort_by(|x, y| x.t_start_s.total_cmp(&y.t_start_s));
+    out
+}
+
+/// The measures of data and simulation side by side.
+pub fn side_by_side(m: &RecordMeasures, s: &RecordMeasures) -> Vec<MeasurePair> {
+    let mut out = Vec::new();
+    let mut pair = |name: String, unit: &'static str, a: Option<f64>, b: Option<f64>, note: Option<String>| {
+        out.push(MeasurePair { measure: name, unit, measured: a, simulated: b, difference: a.zip(b).map(|(a, b)| b - a), note });
+    };
+    if let Some(zm) = &m.zigzag {
+        let zs = s.zigzag.as_ref();
+        // Completed overshoots, then the unfinished one (a lower bound: the record ends first).
+        let list = |z: &crate::measures::ZigzagMeasures| {
+            let mut v: Vec<(f64, bool)> = z.overshoots_deg.iter().map(|o| (*o, false)).collect();
+            v.extend(z.unfinished_overshoot_deg.map(|u| (u, true)));
+            v
+        };
+        let lm = list(zm);
+        let ls = zs.map(list).unwrap_or_default();
+        for k in 0..lm.len().max(ls.len()) {
+            let (a, b) = (lm.get(k), ls.get(k));
+            let unfinished = a.is_some_and(|x| x.1) || b.is_some_and(|x| x.1);
+            pair(
+                format!("overshoot {}", k + 1),
+                "deg",
+                a.map(|x| x.0),
+                b.map(|x| x.0),
+                unfinished.then(|| "unfinished: the record ends while the heading still swings out (a lower bound)".to_string()),
+            );
+        }
+        pair("initial turning".into(), "L", zm.initial_turning_L, zs.and_then(|z| z.initial_turning_L), None);
+        pair("time to 2nd execute".into(), "s", zm.time_to_second_execute_s, zs.and_then(|z| z.time_to_second_execute_s), None);
+    }
+    if let Some(tm) = &m.turning {
+        let ts = s.turning.as_ref();
+        let f = |g: fn(&crate::measures::TurningMeasures) -> Option<f64>| (g(tm), ts.and_then(g));
+        for (name, unit, (a, b)) in [
+            ("advance", "L", f(|t| t.advance_L)),
+            ("transfer", "L", f(|t| t.transfer_L)),
+            ("tactical diameter", "L", f(|t| t.tactical_diameter_L)),
+            ("steady turning diameter", "L", f(|t| t.steady_diameter_L)),
+            ("steady speed V/V0", "-", f(|t| t.steady_speed_ratio)),
+            ("steady drift", "deg", f(|t| t.steady_drift_deg)),
+            ("steady rate of turn", "deg/s", f(|t| t.steady_rate_degps)),
+            ("steady heel (outward)", "deg", f(|t| t.steady_heel_deg)),
+            ("max heel", "deg", f(|t| t.max_heel_deg)),
+        ] {
+            pair(name.into(), unit, a, b, None);
+        }
+    }
+    for (k, pm) in m.pullouts.iter().enumerate() {
+        let ps = s.pullouts.get(k);
+        pair(
+            format!("pull-out residual rate ({:?})", pm.side).to_lowercase(),
+            "deg/s",
+            Some(pm.residual_rate_degps),
+            ps.map(|p| p.residual_rate_degps),
+            None,
+        );
+    }
+    out
+}

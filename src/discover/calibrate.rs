@@ -1,0 +1,256 @@
+//! `calibrate`: fit at most three bounded, named corrections (derivative factors, the rudder-lift
+//! scale, ...) so that simulated measures match a table of trial results, as the thesis did by
+//! hand (DATA.md §1). Nelder–Mead on the tolerance-weighted squared misfit, a fixed number of
+//! iterations; the parameters are mapped into their bounds, so every evaluated ship is inside them.
+
+use crate::cli::run_cmd::{read_script, run_script, RunSettings};
+use crate::measures::summary::summary;
+use crate::model::plausibility::warnings;
+use crate::model::Ship;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+use std::path::Path;
+
+/// The targets file (e.g. `ships/trials/otello.toml`).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Targets {
+    /// What the trials are (free text).
+    #[serde(default)]
+    pub description: Option<String>,
+    /// Bounds of the free parameters by name (default: [`default_bounds`]).
+    #[serde(default)]
+    pub bounds: std::collections::BTreeMap<String, [f64; 2]>,
+    pub manoeuvre: Vec<TrialManoeuvre>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrialManoeuvre {
+    pub name: String,
+    /// Script file or standard script name.
+    pub script: String,
+    #[serde(default)]
+    pub params: std::collections::BTreeMap<String, toml::Value>,
+    /// Approach speed [kn].
+    pub speed_kn: f64,
+    /// "fit" or "validate".
+    #[serde(rename = "use")]
+    pub role: String,
+    pub target: Vec<Target>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Target {
+    /// A measure key of `helmsman run --json` (`advance_L`, `overshoots_deg[0]`, ...).
+    pub measure: String,
+    pub value: f64,
+    pub tolerance: f64,
+}
+
+/// At most this many free parameters (the contract).
+pub const MAX_FREE: usize = 3;
+/// Nelder–Mead iterations.
+pub const ITERATIONS: usize = 80;
+
+/// Default bounds of a free parameter: derivative factors and scales within [0.5, 2].
+pub fn default_bounds(name: &str) -> [f64; 2] {
+    if name.starts_with("effects.rudder_offset") {
+        [-3.0, 3.0]
+    } else if name.starts_with("effects.yaw_moment") {
+        [-0.005, 0.005]
+    } else {
+        [0.5, 2.0]
+    }
+}
+
+pub fn load_targets(path: &Path) -> Result<Targets, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the targets file: {e}", path.display()))?;
+    let t: Targets = toml::from_str(&text).map_err(|e| format!("{}: {}", path.display(), e.message().trim()))?;
+    for m in &t.manoeuvre {
+        if m.role != "fit" && m.role != "validate" {
+            return Err(format!("{}: manoeuvre {}: use must be \"fit\" or \"validate\", not \"{}\"", path.display(), m.name, m.role));
+        }
+        if m.target.iter().any(|t| !(t.tolerance > 0.0)) {
+            return Err(format!("{}: manoeuvre {}: every tolerance must be positive", path.display(), m.name));
+        }
+    }
+    if !t.manoeuvre.iter().any(|m| m.role == "fit") {
+        return Err(format!("{}: no manoeuvre has use = \"fit\"", path.display()));
+    }
+    Ok(t)
+}
+
+/// A measure by key from `helmsman run --json`'s measures, `name[i]` indexing arrays.
+pub fn measure_value(measures: &serde_json::Map<String, Value>, key: &str) -> Option<f64> {
+    if let Some((name, rest)) = key.split_once('[') {
+        let i: usize = rest.trim_end_matches(']').parse().ok()?;
+        measures.get(name)?.as_array()?.get(i)?.as_f64()
+    } else {
+        measures.get(key)?.as_f64()
+    }
+}
+
+/// The simulated value of every target of `m` for `ship` (None where the measure is missing).
+fn simulate(ship: &Ship, m: &TrialManoeuvre) -> Result<Vec<Option<f64>>, String> {
+    let (name, src) = read_script(Path::new(&m.script)).map_err(|e| e.to_string())?;
+    let params: Vec<(String, String)> = m
+        .params
+        .iter()
+        .map(|(k, v)| (k.clone(), match v {
+            toml::Value::String(s) => s.clone(),
+            other => other.to_string(),
+        }))
+        .collect();
+    let settings = RunSettings { speed: Some(m.speed_kn), ..Default::default() };
+    let rec = run_script(ship, &name, &src, &settings, &params).map_err(|e| e.to_string())?;
+    let ms = summary(&rec);
+    Ok(m.target.iter().map(|t| measure_value(&ms, &t.measure)).collect())
+}
+
+/// Added to the misfit per plausibility warning the candidate ship raises.
+pub const WARNING_PENALTY: f64 = 1e4;
+
+/// Missing measures (e.g. a turn that never reaches 180°) count as this many tolerances off.
+const MISSING_PENALTY: f64 = 10.0;
+
+fn misfit(ship: &Ship, ms: &[&TrialManoeuvre]) -> f64 {
+    let sims: Vec<Result<Vec<Option<f64>>, String>> = ms.par_iter().map(|m| simulate(ship, m)).collect();
+    let mut s = 0.0;
+    for (m, r) in ms.iter().zip(sims) {
+        match r {
+            Ok(v) => {
+                for (t, x) in m.target.iter().zip(v) {
+                    let z = x.map_or(MISSING_PENALTY, |x| (x - t.value) / t.tolerance);
+                    s += z * z;
+                }
+            }
+            Err(_) => s += MISSING_PENALTY * MISSING_PENALTY * m.target.len() as f64,
+        }
+    }
+    s
+}
+
+/// The ship with the free parameters set (as `--set` overrides of its file).
+pub fn with_values(base: &Ship, free: &[String], x: &[f64]) -> Result<Ship, String> {
+    let text = toml::to_string(&base.file).map_err(|e| e.to_string())?;
+    let ov: Vec<(String, String)> = free.iter().zip(x).map(|(k, v)| (k.clone(), format!("{v}"))).collect();
+    Ship::from_toml(&base.name, &text, &ov).map_err(|e| e.to_string())
+}
+
+/// The current value of a free parameter in the ship (1 for an absent factor or scale).
+fn current_value(base: &Ship, name: &str) -> f64 {
+    if let Some(d) = name.strip_prefix("hull.corrections.") {
+        return base.derivative_info.iter().find(|i| i.name == d).map_or(1.0, |i| i.correction);
+    }
+    let e = &base.effects;
+    match name {
+        "effects.rudder_lift.scale" => e.rudder_lift_scale,
+        "effects.roll_lever.scale" => e.roll_lever_scale,
+        "effects.roll_damping.scale" => e.roll_damping_scale,
+        "effects.rudder_offset.deg" => e.rudder_offset_rad.to_degrees(),
+        "effects.yaw_moment.n0" => e.yaw_moment_n0,
+        _ => 1.0,
+    }
+}
+
+/// Result of a calibration.
+pub struct Calibration {
+    pub ship: Ship,
+    pub values: Vec<f64>,
+    pub report: Value,
+}
+
+/// Nelder–Mead in the unbounded coordinates y, x = lo + (hi − lo)(1 + sin y)/2.
+pub fn calibrate(base: &Ship, targets: &Targets, free: &[String]) -> Result<Calibration, String> {
+    if free.is_empty() || free.len() > MAX_FREE {
+        return Err(format!("--free: give one to {MAX_FREE} parameters, got {}", free.len()));
+    }
+    let bounds: Vec<[f64; 2]> = free.iter().map(|f| targets.bounds.get(f).copied().unwrap_or_else(|| default_bounds(f))).collect();
+    // Every name must be settable: try it.
+    let x0: Vec<f64> = free.iter().zip(&bounds).map(|(f, b)| current_value(base, f).clamp(b[0], b[1])).collect();
+    with_values(base, free, &x0).map_err(|e| format!("--free {}: {e}", free.join(",")))?;
+    let to_x = |y: &[f64]| -> Vec<f64> { y.iter().zip(&bounds).map(|(y, b)| b[0] + (b[1] - b[0]) * 0.5 * (1.0 + y.sin())).collect() };
+    let to_y = |x: &[f64]| -> Vec<f64> { x.iter().zip(&bounds).map(|(x, b)| (2.0 * (x - b[0]) / (b[1] - b[0]) - 1.0).clamp(-1.0, 1.0).asin()).collect() };
+    let fit: Vec<&TrialManoeuvre> = targets.manoeuvre.iter().filter(|m| m.role == "fit").collect();
+    let val: Vec<&TrialManoeuvre> = targets.manoeuvre.iter().filter(|m| m.role == "validate").collect();
+    // MODEL.md §7's plausibility warnings are constraints: a ship that raises one is not accepted
+    // (a penalty far above any misfit the targets can give).
+    let f = |y: &[f64]| -> f64 {
+        with_values(base, free, &to_x(y)).map_or(f64::INFINITY, |s| {
+            let w = warnings(&s).len() as f64;
+            misfit(&s, &fit) + WARNING_PENALTY * w
+        })
+    };
+    let n = free.len();
+    let mut simplex: Vec<Vec<f64>> = vec![to_y(&x0)];
+    for i in 0..n {
+        let mut y = simplex[0].clone();
+        y[i] += 0.3;
+        simplex.push(y);
+    }
+    let mut fv: Vec<f64> = simplex.iter().map(|y| f(y)).collect();
+    let f_start = fv[0];
+    for _ in 0..ITERATIONS {
+        let mut idx: Vec<usize> = (0..=n).collect();
+        idx.sort_by(|&a, &b| fv[a].total_cmp(&fv[b]));
+        simplex = idx.iter().map(|&i| simplex[i].clone()).collect();
+        fv = idx.iter().map(|&i| fv[i]).collect();
+        let centroid: Vec<f64> = (0..n).map(|j| simplex[..n].iter().map(|y| y[j]).sum::<f64>() / n as f64).collect();
+        let along = |t: f64| -> Vec<f64> { (0..n).map(|j| centroid[j] + t * (simplex[n][j] - centroid[j])).collect() };
+        let yr = along(-1.0);
+        let fr = f(&yr);
+        if fr < fv[0] {
+            let ye = along(-2.0);
+            let fe = f(&ye);
+            if fe < fr { (simplex[n], fv[n]) = (ye, fe) } else { (simplex[n], fv[n]) = (yr, fr) }
+        } else if fr < fv[n - 1] {
+            (simplex[n], fv[n]) = (yr, fr);
+        } else {
+            let yc = if fr < fv[n] { along(-0.5) } else { along(0.5) };
+            let fc = f(&yc);
+            if fc < fv[n].min(fr) {
+                (simplex[n], fv[n]) = (yc, fc);
+            } else {
+                for i in 1..=n {
+                    simplex[i] = (0..n).map(|j| simplex[0][j] + 0.5 * (simplex[i][j] - simplex[0][j])).collect();
+                    fv[i] = f(&simplex[i]);
+                }
+            }
+        }
+    }
+    let best = (0..=n).min_by(|&a, &b| fv[a].total_cmp(&fv[b])).unwrap_or(0);
+    let x = to_x(&simplex[best]);
+    let ship = with_values(base, free, &x)?;
+    let table = |ms: &[&TrialManoeuvre], s: &Ship| -> Vec<Value> {
+        ms.iter()
+            .map(|m| {
+                let sim = simulate(s, m).unwrap_or_else(|_| vec![None; m.target.len()]);
+                let before = simulate(base, m).unwrap_or_else(|_| vec![None; m.target.len()]);
+                json!({
+                    "manoeuvre": m.name,
+                    "speed_kn": m.speed_kn,
+                    "targets": m.target.iter().zip(sim.iter().zip(&before)).map(|(t, (a, b))| json!({
+                        "measure": t.measure, "trial": t.value, "tolerance": t.tolerance,
+                        "baseline": b, "calibrated": a,
+                        "within_tolerance": a.is_some_and(|a| (a - t.value).abs() <= t.tolerance),
+                    })).collect::<Vec<_>>(),
+                })
+            })
+            .collect()
+    };
+    let w = warnings(&ship);
+    let report = json!({
+        "ship": base.name,
+        "free": free.iter().zip(&x).zip(&x0).zip(&bounds).map(|(((k, v), v0), b)| json!({"name": k, "before": v0, "after": v, "bounds": b, "at_bound": (v - b[0]).abs() < 1e-3 * (b[1] - b[0]) || (b[1] - v).abs() < 1e-3 * (b[1] - b[0])})).collect::<Vec<_>>(),
+        "misfit_before": f_start,
+        "misfit_after": fv[best],
+        "iterations": ITERATIONS,
+        "fit": table(&fit, &ship),
+        "validation": table(&val, &ship),
+        "plausibility_warnings": w,
+    });
+    Ok(Calibration { ship, values: x, report })
+}

@@ -1,0 +1,801 @@
+//! Finding, naming and adding missing physics (DISCOVERY.md): measured runs in, the named effects
+//! with fitted parameters, confidence intervals, the identifiability audit and the gap before and
+//! after out.
+//!
+//! - [`synth`]: the truth generator (a simulated trial with sensor noise).
+//! - [`estimate`]: states and derivatives from the measured motion (a smoother of known bandwidth).
+//! - [`library`]: the candidate effects and the inverse-dynamics residual.
+//! - [`analysis`]: noise whitening, gaps, fingerprints, the audit, selection, fit, bootstrap.
+//! - [`calibrate`]: fitting named corrections to a table of trial results.
+
+pub mod analysis;
+pub mod calibrate;
+pub mod estimate;
+pub mod library;
+pub mod protocol;
+pub mod report;
+pub mod rng;
+pub mod synth;
+
+use crate::data::compare::{compare, Comparison};
+use crate::data::Measured;
+use crate::model::Ship;
+use analysis::{Problem, INCLUSION_MIN};
+use estimate::{estimate, Estimate};
+use library::{library, Candidate, Propulsion, CHANNELS};
+use rng::Rng;
+use serde_json::{json, Map, Value};
+
+/// Budgets of one discovery: counts and a seed, never seconds.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// Restrict the library to these keys (effect keys or `hull.corrections.NAME`).
+    pub effects: Option<Vec<String>>,
+    pub seed: u64,
+    /// Most effects named.
+    pub max_effects: usize,
+    /// Resamples of the stability selection.
+    pub selection_resamples: usize,
+    /// Resamples of the confidence intervals.
+    pub ci_resamples: usize,
+    /// Levenberg–Marquardt iterations per fit.
+    pub lm_iterations: usize,
+    /// Monte-Carlo replicates of the noise propagation (the whitening).
+    pub noise_replicates: usize,
+    /// Smoother half-width [s]; default 0.25 L/U0.
+    pub half_width_s: Option<f64>,
+    /// Compute the re-simulations and measures (off in the protocol's inner loops).
+    pub resimulate: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            effects: None,
+            seed: 1,
+            max_effects: 4,
+            selection_resamples: 50,
+            ci_resamples: 200,
+            lm_iterations: 20,
+            noise_replicates: 2,
+            half_width_s: None,
+            resimulate: true,
+        }
+    }
+}
+
+/// One named effect.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Named {
+    pub effect: String,
+    /// The §10 parameter names with fitted values.
+    pub params: Map<String, Value>,
+    pub ci95: Map<String, Value>,
+    pub inclusion: f64,
+    pub delta_bic: f64,
+    pub confusion_set: Vec<String>,
+    pub separating_manoeuvre: Option<String>,
+    pub sentence: String,
+    /// Internal parameter values (the fit's units).
+    #[serde(skip)]
+    pub values: Vec<f64>,
+}
+
+/// The result of `discover`.
+#[derive(Debug, Clone)]
+pub struct Discovery {
+    pub report: Value,
+    pub named: Vec<Named>,
+    pub improved: Ship,
+    /// The improved ship as ship-file text (named effects added).
+    pub ship_text: String,
+    /// The candidates that passed ΔBIC in the full data but not the stability selection.
+    pub rejected: Vec<(String, f64)>,
+    /// Grid times of each fit run, the baseline's whitened residual (stacked, 4 per sample) and
+    /// what each named effect explains of it (fingerprint × fitted change), for the plots.
+    pub grid_t: Vec<Vec<f64>>,
+    pub z_base: Vec<f64>,
+    pub explained: Vec<(String, Vec<f64>)>,
+}
+
+/// Shortest run accepted, in L/U0 beyond the smoother's two half-widths.
+pub const MIN_RUN_L_OVER_U: f64 = 3.0;
+/// The rudder must move by at least this much [deg] for a run to show a manoeuvre.
+pub const MIN_RUDDER_RANGE_DEG: f64 = 2.0;
+
+/// The separating manoeuvre of a confusion set (DISCOVERY.md step 5).
+pub fn separating_manoeuvre(set: &[String]) -> Option<String> {
+    if set.len() < 2 {
+        return None;
+    }
+    let has = |k: &str| set.iter().any(|s| s == k || (k == "hull" && s.starts_with("hull.corrections.")));
+    let text = if has("rudder_offset") && has("yaw_moment") {
+        "turning circles to both sides: a rudder bias scales with the rudder's inflow and a constant yaw moment with U², and the neutral helm differs between the sides"
+    } else if has("wind") && has("current") {
+        "a straight run on two opposite headings: a current drifts the track over ground without a force on the hull, a wind pushes and yaws it"
+    } else if has("roll_coupling") && has("hull") {
+        "heel variation: the same turn at two speeds or two loading conditions (heel ∝ U² and ∝ 1/GM), so the heel-induced yaw moment separates from the yaw-rate derivative"
+    } else if has("roll_coupling") && (has("roll_lever") || has("roll_damping")) {
+        "a roll decay or a rapid-rudder (pulse) run: the roll response separates damping and lever from heel-induced forces"
+    } else if has("rudder_lift") && has("hull") {
+        "zig-zags at two rudder angles (10°/10° and 20°/20°) and a turning circle: the rudder force scales with δ, the hull's with the drift and rate of turn it causes"
+    } else if has("steering_delay") {
+        "a rapid-rudder (pulse) manoeuvre, recorded with the rudder order: a delay shifts the response against the measured rudder"
+    } else if has("yaw_moment") || has("rudder_offset") {
+        "turning circles and pull-outs to both sides: a bias shows as an asymmetry between the sides"
+    } else {
+        "manoeuvres that excite them differently: turning circles to both sides and zig-zags at two amplitudes, at two speeds"
+    };
+    Some(text.to_string())
+}
+
+fn rms(v: &[f64]) -> f64 {
+    if v.is_empty() { 0.0 } else { (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() }
+}
+
+/// Validates a run for discovery: long enough, with a manoeuvre in it.
+pub fn check_run(ship: &Ship, m: &Measured, half_width_s: f64) -> Result<(), String> {
+    let tr = &m.traces;
+    let u0 = estimate::typical_speed(m).max(0.05);
+    let need = 2.0 * half_width_s + MIN_RUN_L_OVER_U * ship.l / u0;
+    if tr.len() < 20 || m.span_s() < need {
+        return Err(format!(
+            "{}: the run is too short to estimate anything: {:.1} s with {} samples; discovery needs at least {:.0} s ({} L/U0 beyond the smoother's two half-widths of {:.1} s) and 20 samples",
+            m.file,
+            m.span_s(),
+            tr.len(),
+            need,
+            MIN_RUN_L_OVER_U,
+            half_width_s
+        ));
+    }
+    let (lo, hi) = tr.delta.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &d| (a.min(d), b.max(d)));
+    if (hi - lo).to_degrees() < MIN_RUDDER_RANGE_DEG {
+        return Err(format!(
+            "{}: the measured file does not cover a manoeuvre of the ship: the rudder stays within {:.2}° (it must move by at least {MIN_RUDDER_RANGE_DEG}°); a straight run alone cannot show the ship's manoeuvring forces",
+            m.file,
+            (hi - lo).to_degrees()
+        ));
+    }
+    if tr.n.iter().any(|n| !(*n > 0.0)) {
+        return Err(format!("{}: the propeller speed is not positive throughout; discovery needs a running propeller (the model is a forward-speed model)", m.file));
+    }
+    if let Some(l) = m.lpp_m {
+        if (l - ship.l).abs() > 0.02 * ship.l {
+            return Err(format!(
+                "{}: the run is of a ship with L = {l} m, but {} has L = {} m: runs of different ships cannot be discovered together",
+                m.file, ship.name, ship.l
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Noise standard deviations of the residual channels: the high-frequency floor of each measured
+/// channel (raw − smoothed), propagated through the smoother and the model by Monte Carlo: the
+/// floor, circularly shifted, is added to the smoothed signals and the residual recomputed.
+fn noise_sigma(ship: &Ship, prop: Propulsion, runs: &[Measured], ests: &[Estimate], h: f64, replicates: usize, seed: u64) -> ([f64; 4], Vec<[f64; 6]>) {
+    let mut acc = [0.0; 4];
+    let mut count = 0usize;
+    let mut floors = Vec::new();
+    for (ri, (m, e)) in runs.iter().zip(ests).enumerate() {
+        let tr = &m.traces;
+        let sf = &e.smooth_full;
+        let (_, _, _) = (0, 0, 0);
+        let (nsm, _, _) = estimate::local_cubic(&tr.t, &tr.n, h);
+        let floor = |raw: &[f64], sm: &[f64]| rms(&raw.iter().zip(sm).map(|(a, b)| a - b).collect::<Vec<_>>());
+        let f = [floor(&tr.x, &sf.x), floor(&tr.y, &sf.y), floor(&tr.psi, &sf.psi), floor(&tr.phi, &sf.phi), floor(&tr.delta, &e.delta_full), floor(&tr.n, &nsm)];
+        floors.push(f);
+        let mut clean = m.clone();
+        clean.traces.x = sf.x.clone();
+        clean.traces.y = sf.y.clone();
+        clean.traces.psi = sf.psi.clone();
+        clean.traces.phi = sf.phi.clone();
+        clean.traces.delta = e.delta_full.clone();
+        clean.traces.n = nsm.clone();
+        let e_clean = estimate(ship, &clean, h);
+        let r_clean = library::residual(ship, prop, &e_clean);
+        for rep in 0..replicates {
+            let mut rng = Rng::stream(seed ^ 0x5EED, (ri * 16 + rep) as u64);
+            let mut noisy = clean.clone();
+            // The high-frequency floor itself (raw − smoothed), circularly shifted by a random
+            // offset: noise with the measured noise's own autocorrelation.
+            let len = tr.len();
+            let shift = len / 10 + rng.below((8 * len / 10).max(1));
+            let add = |v: &mut Vec<f64>, raw: &[f64], sm: &[f64]| {
+                for i in 0..len {
+                    let j = (i + shift) % len;
+                    v[i] += raw[j] - sm[j];
+                }
+            };
+            add(&mut noisy.traces.x, &tr.x, &sf.x);
+            add(&mut noisy.traces.y, &tr.y, &sf.y);
+            add(&mut noisy.traces.psi, &tr.psi, &sf.psi);
+            add(&mut noisy.traces.phi, &tr.phi, &sf.phi);
+            add(&mut noisy.traces.delta, &tr.delta, &e.delta_full);
+            add(&mut noisy.traces.n, &tr.n, &nsm);
+            let e_n = estimate(ship, &noisy, h);
+            let r_n = library::residual(ship, prop, &e_n);
+            for (a, b) in r_n.iter().zip(&r_clean) {
+                for c in 0..4 {
+                    acc[c] += (a[c] - b[c]).powi(2);
+                }
+                count += 1;
+            }
+        }
+    }
+    let mut sigma = acc.map(|s| if count > 0 { (s / count as f64).sqrt() } else { 0.0 });
+    // A channel without noise (roll off) keeps a tiny floor so that whitening stays finite.
+    let max = sigma.iter().copied().fold(0.0, f64::max);
+    for s in sigma.iter_mut() {
+        if *s < 1e-9 * max.max(1e-30) {
+            *s = if ship.roll.is_some() { max.max(1e-12) } else { 0.0 };
+        }
+    }
+    (sigma, floors)
+}
+
+/// Regime of grid sample `i` of a run (DISCOVERY.md step 3).
+fn regime(ship: &Ship, e: &Estimate, i: usize) -> &'static str {
+    let u = e.u[i].hypot(e.v[i]).max(1e-6);
+    let beta = (-e.v[i] / u).clamp(-1.0, 1.0).asin().to_degrees().abs();
+    let heel = e.phi[i].to_degrees().abs();
+    let rudder = e.delta[i].to_degrees().abs();
+    let r_prime = (e.r[i] * ship.l / u).abs();
+    // Scores against the thresholds of each regime (assumptions: 8° drift, 2° heel, 20° rudder,
+    // r' 0.4 are the "high" ends of the IMO manoeuvres).
+    let scores = [(beta / 8.0, "high drift"), (heel / 2.0, "high heel"), (rudder / 20.0, "large rudder"), (r_prime / 0.4, "high rate of turn")];
+    let best = scores.iter().fold((0.0, "straight"), |a, b| if b.0 > a.0 { *b } else { a });
+    if best.0 >= 1.0 {
+        best.1
+    } else if rudder < 2.0 && r_prime < 0.05 {
+        "straight"
+    } else {
+        "moderate turn"
+    }
+}
+
+/// The gaps of one run: per channel, windows of L/U0 where the whitened residual's RMS exceeds
+/// 1.2 or its mean exceeds three standard errors.
+fn gaps(ship: &Ship, run: &str, e: &Estimate, z: &[f64], rho: f64) -> Vec<Value> {
+    let n = e.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let dt = if n > 1 { e.t[1] - e.t[0] } else { 1.0 };
+    let u0 = e.u[0].hypot(e.v[0]).max(1e-3);
+    let w = ((ship.l / u0 / dt).round() as usize).clamp(4, n.max(4));
+    let thin = ((2.0 * e.half_width_s / dt).round() as usize).max(1);
+    let mut out = Vec::new();
+    for c in 0..4 {
+        let series: Vec<f64> = (0..n).map(|i| z[i * 4 + c]).collect();
+        if series.iter().all(|v| *v == 0.0) {
+            continue;
+        }
+        let whitened_rms = rms(&series);
+        let mean = series.iter().sum::<f64>() / n as f64;
+        let se = 1.0 / analysis::n_eff(n, rho).sqrt();
+        let (q, p) = analysis::ljung_box(&series, thin, 10);
+        let mut windows = Vec::new();
+        let mut i = 0;
+        while i < n {
+            let j = (i + w).min(n);
+            let seg = &series[i..j];
+            let wr = rms(seg);
+            let wm = seg.iter().sum::<f64>() / seg.len() as f64;
+            let wse = 1.0 / analysis::n_eff(seg.len(), rho).sqrt();
+            if wr > 1.2 || wm.abs() > 3.0 * wse {
+                // Regime: the most common among the window's samples.
+                let mut counts: Vec<(&str, usize)> = Vec::new();
+                for k in i..j {
+                    let r = regime(ship, e, k);
+                    match counts.iter_mut().find(|x| x.0 == r) {
+                        Some(x) => x.1 += 1,
+                        None => counts.push((r, 1)),
+                    }
+                }
+                let reg = counts.iter().max_by_key(|x| x.1).map_or("straight", |x| x.0);
+                match windows.last_mut() {
+                    Some(Value::Object(last)) if last["regime"] == reg && (last["t_end_s"].as_f64().unwrap_or(0.0) - e.t[i]).abs() < 1.5 * dt => {
+                        last.insert("t_end_s".into(), json!(e.t[j - 1]));
+                        let prev = last["whitened_rms"].as_f64().unwrap_or(0.0);
+                        last.insert("whitened_rms".into(), json!(prev.max(wr)));
+                    }
+                    _ => windows.push(json!({"t_start_s": e.t[i], "t_end_s": e.t[j - 1], "regime": reg, "whitened_rms": wr, "mean": wm})),
+                }
+            }
+            i = j;
+        }
+        let gap = whitened_rms > 1.2 || mean.abs() > 3.0 * se || p < 0.01;
+        if gap {
+            out.push(json!({
+                "run": run,
+                "channel": CHANNELS[c],
+                "whitened_rms": whitened_rms,
+                "mean": mean,
+                "standard_error": se,
+                "ljung_box_q": q,
+                "ljung_box_p": p,
+                "windows": windows,
+                "regime": windows.iter().filter_map(|w| w["regime"].as_str()).next().unwrap_or("whole run"),
+            }));
+        }
+    }
+    out
+}
+
+/// Signals a left-over residual may follow (its "signature").
+fn signature(e_all: &[Estimate], z: &[f64], c: usize, l: f64) -> (String, f64) {
+    let mut names: Vec<(&str, Vec<f64>)> = vec![
+        ("sway v", Vec::new()),
+        ("yaw rate r", Vec::new()),
+        ("roll rate p", Vec::new()),
+        ("heel φ", Vec::new()),
+        ("rudder δ", Vec::new()),
+        ("yaw acceleration ṙ", Vec::new()),
+        ("roll acceleration ṗ", Vec::new()),
+        ("constant", Vec::new()),
+    ];
+    for e in e_all {
+        for i in 0..e.len() {
+            let u = e.u[i].hypot(e.v[i]).max(1e-6);
+            let vals = [e.v[i] / u, e.r[i] * l / u, e.p[i] * l / u, e.phi[i], e.delta[i], e.dr[i], e.dp[i], 1.0];
+            for (k, v) in vals.iter().enumerate() {
+                names[k].1.push(*v);
+            }
+        }
+    }
+    let series: Vec<f64> = (0..z.len() / 4).map(|i| z[i * 4 + c]).collect();
+    let mut best = ("", 0.0);
+    for (n, v) in &names {
+        let cs = analysis::abs_cos(&series, v);
+        if cs > best.1 {
+            best = (n, cs);
+        }
+    }
+    (best.0.to_string(), best.1)
+}
+
+/// Runs discovery on `fit` runs (validated on `holdout`) starting from `base`.
+pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Options) -> Result<Discovery, String> {
+    if fit.is_empty() {
+        return Err("discovery needs at least one measured run".into());
+    }
+    let u0 = estimate::typical_speed(&fit[0]).max(0.05);
+    let h = opt.half_width_s.unwrap_or_else(|| estimate::default_half_width(base, u0));
+    for m in fit.iter().chain(holdout) {
+        check_run(base, m, h)?;
+    }
+    let prop = Propulsion::of(base)?;
+    let ests: Vec<Estimate> = fit.iter().map(|m| estimate(base, m, h)).collect();
+    let (sigma, floors) = noise_sigma(base, prop, fit, &ests, h, opt.noise_replicates, opt.seed);
+    let pb = Problem { ests: &ests, prop, sigma };
+    let starts = pb.run_starts();
+    let all_rows: Vec<usize> = (0..pb.samples()).collect();
+    let z_base = pb.whitened(base);
+    if !z_base.iter().all(|v| v.is_finite()) {
+        return Err("the baseline model gives non-finite forces along the measured runs (is the measured speed far outside the ship's range?)".into());
+    }
+    let rho_base = analysis::ar1(&z_base, &starts);
+
+    // Gaps of the baseline.
+    let run_name = |m: &Measured| m.file.clone();
+    let mut gap_list = Vec::new();
+    for (k, (m, e)) in fit.iter().zip(&ests).enumerate() {
+        let (s, n) = starts[k];
+        gap_list.extend(gaps(base, &run_name(m), e, &z_base[s * 4..(s + n) * 4], rho_base));
+    }
+
+    // Library and the audit at the baseline.
+    let (cands, left_out) = library(base, opt.effects.as_deref());
+    if let Some(only) = &opt.effects {
+        for k in only {
+            if !cands.iter().any(|c| &c.key == k) && !left_out.iter().any(|(l, _)| l == k) {
+                return Err(format!(
+                    "--effects {k}: not in the library (the keys are {} and hull.corrections.NAME for the ship's derivatives; test_roll_rate_yaw is deliberately not in it)",
+                    library::EFFECT_KEYS.join(", ")
+                ));
+            }
+        }
+    }
+    let base_vals: Vec<Vec<f64>> = cands.iter().map(|c| c.base.clone()).collect();
+    let g0 = analysis::fingerprints(&pb, base, &cands, &base_vals, &z_base);
+    let aud = analysis::audit(&cands, &g0);
+    let keys: Vec<String> = cands.iter().map(|c| c.key.clone()).collect();
+
+    // Forward selection, each addition followed by the nonlinear fit of all selected effects and
+    // new fingerprints at the fitted ship (DISCOVERY.md steps 6–8).
+    let mut sel: Vec<usize> = Vec::new();
+    let mut vals = base_vals.clone();
+    let mut ship_cur = base.clone();
+    let mut z_cur = z_base.clone();
+    let mut g_cur = g0.clone();
+    let mut dbic: Vec<f64> = Vec::new();
+    let mut first_bic = Vec::new();
+    let mut jac_final: Vec<Vec<f64>> = Vec::new();
+    for round in 0..opt.max_effects {
+        // Linearised at the current fit: the residual z_cur plus what the selected effects now
+        // explain is what the baseline leaves; test adding each remaining effect.
+        let allowed: Vec<bool> = (0..cands.len()).map(|i| !sel.contains(&i)).collect();
+        let mut best: Option<(usize, f64)> = None;
+        let cols_sel: Vec<&Vec<f64>> = sel.iter().flat_map(|&s| g_cur[s].iter()).collect();
+        let (_, rss_sel, _) = analysis::lstsq(&cols_sel, &z_cur, &all_rows);
+        let n = all_rows.len() * 4;
+        let mut bics = vec![f64::NAN; cands.len()];
+        for e in 0..cands.len() {
+            if !allowed[e] || g_cur[e].iter().all(|c| c.iter().all(|x| *x == 0.0)) {
+                continue;
+            }
+            let cols: Vec<&Vec<f64>> = cols_sel.iter().copied().chain(g_cur[e].iter()).collect();
+            let (_, rss, res) = analysis::lstsq(&cols, &z_cur, &all_rows);
+            let rho = analysis::ar1(&res, &starts);
+            let ne = analysis::n_eff(n, rho);
+            let d = ne * (rss_sel / rss.max(1e-300)).ln() - g_cur[e].len() as f64 * ne.ln();
+            bics[e] = d;
+            if d.is_finite() && best.is_none_or(|b| d > b.1) {
+                best = Some((e, d));
+            }
+        }
+        if round == 0 {
+            first_bic = bics.clone();
+        }
+        let Some((e, d)) = best.filter(|b| b.1 > analysis::DELTA_BIC_MIN) else { break };
+        sel.push(e);
+        dbic.push(d);
+        let set: Vec<&Candidate> = sel.iter().map(|&i| &cands[i]).collect();
+        let x0: Vec<Vec<f64>> = sel.iter().map(|&i| vals[i].clone()).collect();
+        let (x, z, j) = analysis::lm_fit(&pb, base, &set, &x0, opt.lm_iterations);
+        for (k, &i) in sel.iter().enumerate() {
+            vals[i] = x[k].clone();
+        }
+        ship_cur = base.clone();
+        for &i in &sel {
+            cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
+        }
+        z_cur = z;
+        jac_final = j;
+        g_cur = analysis::fingerprints(&pb, &ship_cur, &cands, &vals, &z_cur);
+    }
+
+    // Stability selection: block bootstrap of the problem linearised at the fit (the baseline
+    // residual reconstructed as z_fit + G_sel (θ̂ − θ_base)), greedy selection in every resample.
+    let dt_grid = ests.iter().find(|e| e.len() > 1).map_or(1.0, |e| e.t[1] - e.t[0]);
+    let block = ((10.0 * base.scale.max(1.0).sqrt().recip() / dt_grid).round() as usize).max(2);
+    let mut z_lin = z_cur.clone();
+    for &i in &sel {
+        for (j, col) in g_cur[i].iter().enumerate() {
+            let d = vals[i][j] - base_vals[i][j];
+            for (zz, g) in z_lin.iter_mut().zip(col) {
+                *zz += g * d;
+            }
+        }
+    }
+    let mut counts = vec![0usize; cands.len()];
+    let allowed = vec![true; cands.len()];
+    for b in 0..opt.selection_resamples {
+        let mut rng = Rng::stream(opt.seed, 1000 + b as u64);
+        let rows = analysis::block_resample(&starts, block, &mut rng);
+        let (s, _, _) = analysis::greedy(&g_cur, &z_lin, &rows, &allowed, opt.max_effects);
+        for i in s {
+            counts[i] += 1;
+        }
+    }
+    let inclusion: Vec<f64> = counts.iter().map(|&c| c as f64 / opt.selection_resamples.max(1) as f64).collect();
+
+    // Keep the selected effects that are stable; refit if some were dropped.
+    // An effect whose fit ends on a bound of its range (e.g. a steering delay of 0 s, a factor
+    // at its limit) has not been identified: the data want something the effect cannot give.
+    let at_bound = |i: usize| {
+        cands[i].params.iter().zip(&vals[i]).any(|(p, v)| {
+            let tol = 1e-4 * (p.hi - p.lo);
+            (v - p.lo).abs() < tol || (p.hi - v).abs() < tol
+        })
+    };
+    let kept: Vec<usize> = sel.iter().copied().filter(|&i| inclusion[i] >= INCLUSION_MIN && !at_bound(i)).collect();
+    let rejected: Vec<(String, f64)> = sel.iter().filter(|i| !kept.contains(i)).map(|&i| (keys[i].clone(), inclusion[i])).collect();
+    let rejected_at_bound: Vec<String> = sel.iter().filter(|&&i| at_bound(i)).map(|&i| keys[i].clone()).collect();
+    if kept.len() != sel.len() {
+        vals = base_vals.clone();
+        ship_cur = base.clone();
+        z_cur = z_base.clone();
+        jac_final = Vec::new();
+        if !kept.is_empty() {
+            let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
+            let x0: Vec<Vec<f64>> = kept.iter().map(|&i| base_vals[i].clone()).collect();
+            let (x, z, j) = analysis::lm_fit(&pb, base, &set, &x0, opt.lm_iterations);
+            for (k, &i) in kept.iter().enumerate() {
+                vals[i] = x[k].clone();
+                cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
+            }
+            z_cur = z;
+            jac_final = j;
+        }
+    }
+
+    // Confidence intervals: block bootstrap of the linearised fit at the solution.
+    let kcols = jac_final.len();
+    let mut boot: Vec<Vec<f64>> = vec![Vec::new(); kcols];
+    if kcols > 0 {
+        let cols: Vec<&Vec<f64>> = jac_final.iter().collect();
+        for b in 0..opt.ci_resamples {
+            let mut rng = Rng::stream(opt.seed, 5000 + b as u64);
+            let rows = analysis::block_resample(&starts, block, &mut rng);
+            // Residual bootstrap around the fit: z* = J θ̂-part + resampled residual blocks.
+            let (d, _, _) = analysis::lstsq(&cols, &z_cur, &rows);
+            for (k, v) in d.iter().enumerate() {
+                boot[k].push(*v);
+            }
+        }
+    }
+    let mut named = Vec::new();
+    let mut col = 0;
+    for (rank, &i) in kept.iter().enumerate() {
+        let c = &cands[i];
+        let np = c.params.len();
+        let mut lo_hi = Vec::new();
+        for j in 0..np {
+            let mut d = boot.get(col + j).cloned().unwrap_or_default();
+            d.sort_by(f64::total_cmp);
+            let q = |p: f64| if d.is_empty() { 0.0 } else { d[((p * (d.len() - 1) as f64).round() as usize).min(d.len() - 1)] };
+            // Bootstrap spread of the estimate: θ̂ + (quantiles of the resampled shift),
+            // symmetric about θ̂ (a percentile interval of the shift, basic bootstrap).
+            lo_hi.push((vals[i][j] - q(0.975) + q(0.5), vals[i][j] - q(0.025) + q(0.5)));
+        }
+        col += np;
+        let phys = c.physical(&vals[i]);
+        // Intervals in physical units: map the corners (componentwise for wind and current).
+        let mut ci = Map::new();
+        if c.key == "wind" || c.key == "current" {
+            let mut speeds = Vec::new();
+            let mut dirs = Vec::new();
+            for a in [lo_hi[0].0, lo_hi[0].1] {
+                for b in [lo_hi[1].0, lo_hi[1].1] {
+                    let p = c.physical(&[a, b]);
+                    speeds.push(p[0].1);
+                    dirs.push(p[1].1);
+                }
+            }
+            let dir0 = phys[1].1;
+            let dev: Vec<f64> = dirs.iter().map(|d| ((d - dir0 + 540.0).rem_euclid(360.0)) - 180.0).collect();
+            ci.insert(phys[0].0.clone(), json!([speeds.iter().copied().fold(f64::INFINITY, f64::min), speeds.iter().copied().fold(0.0, f64::max)]));
+            ci.insert(phys[1].0.clone(), json!([dir0 + dev.iter().copied().fold(0.0, f64::min), dir0 + dev.iter().copied().fold(0.0, f64::max)]));
+        } else {
+            for (j, (n, _)) in phys.iter().enumerate() {
+                ci.insert(n.clone(), json!([lo_hi[j].0, lo_hi[j].1]));
+            }
+        }
+        let params: Map<String, Value> = phys.iter().map(|(n, v)| (n.clone(), json!(v))).collect();
+        let set = analysis::confusion_set(i, &aud.cos, &keys);
+        let sentence = format!(
+            "{}: {}",
+            c.key,
+            phys.iter()
+                .map(|(n, v)| {
+                    let r = ci.get(n).and_then(|x| x.as_array()).map(|a| (a[0].as_f64().unwrap_or(0.0), a[1].as_f64().unwrap_or(0.0)));
+                    match r {
+                        Some((a, b)) => format!("{n} = {v:.4} (95 % {a:.4} … {b:.4})"),
+                        None => format!("{n} = {v:.4}"),
+                    }
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let pos = sel.iter().position(|&s| s == i).unwrap_or(rank);
+        named.push(Named {
+            effect: c.key.clone(),
+            params,
+            ci95: ci,
+            inclusion: inclusion[i],
+            delta_bic: dbic.get(pos).copied().unwrap_or(f64::NAN),
+            separating_manoeuvre: separating_manoeuvre(&set),
+            confusion_set: set,
+            sentence,
+            values: vals[i].clone(),
+        });
+    }
+
+    // What is left.
+    let rho_after = analysis::ar1(&z_cur, &starts);
+    let mut unexplained = Vec::new();
+    let mut residual_rms = Vec::new();
+    for c in 0..4 {
+        let before: Vec<f64> = (0..z_base.len() / 4).map(|i| z_base[i * 4 + c]).collect();
+        let after: Vec<f64> = (0..z_cur.len() / 4).map(|i| z_cur[i * 4 + c]).collect();
+        residual_rms.push(json!({"channel": CHANNELS[c], "whitened_rms_before": rms(&before), "whitened_rms_after": rms(&after)}));
+        if after.iter().all(|v| *v == 0.0) {
+            continue;
+        }
+        let thin = ((2.0 * h / dt_grid).round() as usize).max(1);
+        let (q, p) = analysis::ljung_box(&after, thin, 10);
+        let mean = after.iter().sum::<f64>() / after.len() as f64;
+        let se = 1.0 / analysis::n_eff(after.len(), rho_after).sqrt();
+        let wr = rms(&after);
+        if wr > 1.2 || mean.abs() > 3.0 * se || p < 0.01 {
+            let (sig, cs) = signature(&ests, &z_cur, c, base.l);
+            let mut windows = Vec::new();
+            for (k, (m, e)) in fit.iter().zip(&ests).enumerate() {
+                let (s, n) = starts[k];
+                for g in gaps(base, &run_name(m), e, &z_cur[s * 4..(s + n) * 4], rho_after) {
+                    if g["channel"] == CHANNELS[c] {
+                        windows.push(json!({"run": g["run"], "windows": g["windows"]}));
+                    }
+                }
+            }
+            unexplained.push(json!({
+                "channel": CHANNELS[c],
+                "whitened_rms": wr,
+                "mean": mean,
+                "ljung_box_q": q,
+                "ljung_box_p": p,
+                "signature": format!("follows {sig} (|cos| {cs:.2})"),
+                "follows": sig,
+                "follows_cos": cs,
+                "windows": windows,
+            }));
+        }
+    }
+
+    // The improved ship as a file.
+    let mut overrides: Vec<(String, String)> = Vec::new();
+    for n in &named {
+        let c = cands.iter().find(|c| c.key == n.effect).expect("named from the library");
+        overrides.extend(c.overrides(&n.values));
+    }
+    let base_text = toml::to_string(&base.file).map_err(|e| format!("cannot serialise the ship: {e}"))?;
+    let improved_file = Ship::from_toml(&base.name, &base_text, &overrides).map_err(|e| format!("the improved ship does not validate: {e}"))?;
+    let ship_text = toml::to_string(&improved_file.file).map_err(|e| format!("cannot serialise the improved ship: {e}"))?;
+    // The improved ship for the re-simulation: the fitted values exactly (the file round-trip
+    // may clamp, e.g. a steering delay at 0).
+    let improved = ship_cur.clone();
+
+    let mut report = Map::new();
+    report.insert("ship".into(), json!(base.name));
+    report.insert("runs".into(), json!(fit.iter().map(run_name).collect::<Vec<_>>()));
+    report.insert("holdout_runs".into(), json!(holdout.iter().map(run_name).collect::<Vec<_>>()));
+    report.insert(
+        "estimation".into(),
+        json!({
+            "smoother": "local cubic regression, tricube kernel",
+            "half_width_s": h,
+            "grid_step_s": dt_grid,
+            "samples": pb.samples(),
+            "residual_units": "accelerations u̇ [m/s²], v̇ [m/s²], ṙ [rad/s²], ṗ [rad/s²] (labelled X, Y, N, K)",
+            "noise_sigma": CHANNELS.iter().zip(sigma).map(|(c, s)| (c.to_string(), json!(s))).collect::<Map<_, _>>(),
+            "raw_noise_floor": fit.iter().zip(&floors).map(|(m, f)| json!({"run": run_name(m), "x_m": f[0], "y_m": f[1], "heading_deg": f[2].to_degrees(), "roll_deg": f[3].to_degrees(), "rudder_deg": f[4].to_degrees(), "rpm": f[5] * 60.0})).collect::<Vec<_>>(),
+            "ar1_baseline": rho_base,
+            "ar1_after": rho_after,
+            "n_eff_baseline": analysis::n_eff(pb.samples() * 4, rho_base),
+        }),
+    );
+    report.insert("library".into(), json!(keys));
+    report.insert("left_out".into(), json!(left_out.iter().map(|(k, r)| json!({"effect": k, "reason": r})).collect::<Vec<_>>()));
+    report.insert("gaps".into(), json!(gap_list));
+    report.insert("audit".into(), serde_json::to_value(&aud).unwrap_or(Value::Null));
+    report.insert(
+        "first_step_delta_bic".into(),
+        json!(keys.iter().zip(&first_bic).filter(|(_, b)| b.is_finite()).map(|(k, b)| json!({"effect": k, "delta_bic": b})).collect::<Vec<_>>()),
+    );
+    report.insert("selected".into(), json!(sel.iter().zip(&dbic).map(|(&i, d)| json!({"effect": keys[i], "delta_bic": d, "inclusion": inclusion[i]})).collect::<Vec<_>>()));
+    report.insert("rejected_at_bound".into(), json!(rejected_at_bound));
+    report.insert("rejected_by_stability".into(), json!(rejected.iter().map(|(k, p)| json!({"effect": k, "inclusion": p})).collect::<Vec<_>>()));
+    report.insert("inclusion".into(), json!(keys.iter().zip(&inclusion).filter(|(_, p)| **p > 0.0).map(|(k, p)| (k.clone(), json!(p))).collect::<Map<_, _>>()));
+    report.insert("named".into(), serde_json::to_value(&named).unwrap_or(Value::Null));
+    report.insert("unexplained".into(), json!(unexplained));
+    report.insert("residual".into(), json!(residual_rms));
+    report.insert(
+        "budgets".into(),
+        json!({"seed": opt.seed, "max_effects": opt.max_effects, "selection_resamples": opt.selection_resamples, "ci_resamples": opt.ci_resamples, "lm_iterations": opt.lm_iterations, "noise_replicates": opt.noise_replicates, "block_samples": block}),
+    );
+    if opt.resimulate {
+        let fit_part = resimulate(base, &improved, &floors_of(base, fit, h));
+        for (k, v) in fit_part {
+            report.insert(k, v);
+        }
+        let hold_part = resimulate(base, &improved, &floors_of(base, holdout, h));
+        report.insert("holdout".into(), Value::Object(hold_part));
+    }
+    let explained = kept
+        .iter()
+        .map(|&i| {
+            let mut v = vec![0.0; z_base.len()];
+            for (j, col) in g0[i].iter().enumerate() {
+                let d = vals[i][j] - base_vals[i][j];
+                for (a, g) in v.iter_mut().zip(col) {
+                    *a += g * d;
+                }
+            }
+            (keys[i].clone(), v)
+        })
+        .collect();
+    let grid_t = ests.iter().map(|e| e.t.clone()).collect();
+    Ok(Discovery { report: Value::Object(report), named, improved, ship_text, rejected, grid_t, z_base, explained })
+}
+
+/// The runs as the replays see them (velocities and rates smoothed, see
+/// [`estimate::smoothed_measured`]) and the noise floors of the compared channels (deg, deg/s,
+/// deg, deg, kn, m): raw − smoothed for the measured heading, heel and track; for the estimated
+/// rate, drift and speed the spread of the estimate when the floor is added once more.
+fn floors_of(ship: &Ship, runs: &[Measured], h: f64) -> Vec<(Measured, [f64; 6])> {
+    runs.iter()
+        .map(|m| {
+            let e = estimate(ship, m, h);
+            let sf = &e.smooth_full;
+            let tr = &m.traces;
+            let n = tr.len();
+            let mut noisy = m.clone();
+            let shift = n / 3;
+            for i in 0..n {
+                let j = (i + shift) % n;
+                noisy.traces.x[i] += tr.x[j] - sf.x[j];
+                noisy.traces.y[i] += tr.y[j] - sf.y[j];
+                noisy.traces.psi[i] += tr.psi[j] - sf.psi[j];
+            }
+            let e2 = estimate(ship, &noisy, h);
+            let s2 = &e2.smooth_full;
+            let d = |f: &dyn Fn(usize) -> f64| rms(&(0..n).map(f).collect::<Vec<_>>());
+            let floors = [
+                d(&|i| (tr.psi[i] - sf.psi[i]).to_degrees()),
+                d(&|i| (s2.r[i] - sf.r[i]).to_degrees()),
+                d(&|i| (s2.beta[i] - sf.beta[i]).to_degrees()),
+                d(&|i| (tr.phi[i] - sf.phi[i]).to_degrees()),
+                d(&|i| crate::units::mps_to_kn(s2.speed[i] - sf.speed[i])),
+                d(&|i| (tr.x[i] - sf.x[i]).hypot(tr.y[i] - sf.y[i])),
+            ];
+            (estimate::smoothed_measured(m, &e), floors)
+        })
+        .collect()
+}
+
+/// Replays every run with the baseline and the improved ship: RMS before/after, the noise
+/// floor, the gap closed, and the measures (data, baseline, improved).
+pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 6])]) -> Map<String, Value> {
+    let mut before = Map::new();
+    let mut after = Map::new();
+    let mut noise = Map::new();
+    let mut closed = Map::new();
+    let mut measures = Map::new();
+    let mut errors = Vec::new();
+    for (m, fl) in runs {
+        let name = m.file.clone();
+        let (cb, ci): (Result<Comparison, String>, Result<Comparison, String>) = (compare(base, m), compare(improved, m));
+        match (cb, ci) {
+            (Ok(b), Ok(i)) => {
+                let (mut rb, mut ra, mut rn, mut rg) = (Map::new(), Map::new(), Map::new(), Map::new());
+                for (k, (sb, si)) in b.channels.iter().zip(&i.channels).enumerate() {
+                    let key = format!("{}_{}", sb.channel.key(), sb.unit.replace('/', "p"));
+                    rb.insert(key.clone(), json!(sb.rms));
+                    ra.insert(key.clone(), json!(si.rms));
+                    rn.insert(key.clone(), json!(fl[k]));
+                    rg.insert(key, if sb.rms > 0.0 { json!(1.0 - si.rms / sb.rms) } else { Value::Null });
+                }
+                before.insert(name.clone(), Value::Object(rb));
+                after.insert(name.clone(), Value::Object(ra));
+                noise.insert(name.clone(), Value::Object(rn));
+                closed.insert(name.clone(), Value::Object(rg));
+                let ms: Vec<Value> = b
+                    .measures
+                    .iter()
+                    .map(|p| {
+                        let imp = i.measures.iter().find(|q| q.measure == p.measure).and_then(|q| q.simulated);
+                        json!({"measure": p.measure, "unit": p.unit, "data": p.measured, "baseline": p.simulated, "improved": imp})
+                    })
+                    .collect();
+                measures.insert(name, json!(ms));
+                if b.replay.end_reason != "duration" || i.replay.end_reason != "duration" {
+                    errors.push(json!({"run": m.file, "baseline_end": b.replay.end_reason, "improved_end": i.replay.end_reason}));
+                }
+            }
+            (b, i) => errors.push(json!({"run": m.file, "baseline": b.err(), "improved": i.err()})),
+        }
+    }
+    let mut out = Map::new();
+    out.insert("rms_before".into(), Value::Object(before));
+    out.insert("rms_after".into(), Value::Object(after));
+    out.insert("noise_rms".into(), Value::Object(noise));
+    out.insert("gap_closed".into(), Value::Object(closed));
+    out.insert("measures".into(), Value::Object(measures));
+    if !errors.is_empty() {
+        out.insert("replay_notes".into(), json!(errors));
+    }
+    out
+}

@@ -1,0 +1,117 @@
+//! What `discover` shows: the text summary and the `--report DIR` plots (the residual against the
+//! fingerprint of each named effect; measured, baseline and improved traces).
+
+use super::library::CHANNELS;
+use super::Discovery;
+use crate::data::compare::compare;
+use crate::data::plot::time_series_svg;
+use crate::data::Measured;
+use crate::io::atomic::write_atomic;
+use crate::model::Ship;
+use anyhow::{anyhow, Context as _, Result};
+use serde_json::Value;
+use std::fmt::Write as _;
+use std::path::Path;
+
+fn f(v: &Value) -> String {
+    v.as_f64().map_or("—".into(), |x| format!("{x:.3}"))
+}
+
+/// The human-readable summary.
+pub fn to_text(d: &Discovery) -> String {
+    let r = &d.report;
+    let mut s = String::new();
+    let _ = writeln!(s, "discover: {} — {} run(s), {} held out", r["ship"].as_str().unwrap_or(""), r["runs"].as_array().map_or(0, |a| a.len()), r["holdout_runs"].as_array().map_or(0, |a| a.len()));
+    let _ = writeln!(s, "gaps (whitened residual of the baseline):");
+    for g in r["gaps"].as_array().into_iter().flatten() {
+        let _ = writeln!(s, "  {} {}: whitened RMS {}, mean {} (regime: {})", g["run"].as_str().unwrap_or(""), g["channel"].as_str().unwrap_or(""), f(&g["whitened_rms"]), f(&g["mean"]), g["regime"].as_str().unwrap_or(""));
+    }
+    let sets = r["audit"]["confusion_sets"].as_array().cloned().unwrap_or_default();
+    let _ = writeln!(s, "identifiability audit: condition number {}, {} confusion set(s)", f(&r["audit"]["condition_number"]), sets.len());
+    for c in &sets {
+        let _ = writeln!(s, "  |cos| > 0.9: {}", c.as_array().into_iter().flatten().filter_map(|x| x.as_str()).collect::<Vec<_>>().join(", "));
+    }
+    if d.named.is_empty() {
+        let _ = writeln!(s, "named: none (no effect reaches ΔBIC > 10 and 80 % inclusion)");
+    }
+    for n in &d.named {
+        let _ = writeln!(s, "named: {}", n.sentence);
+        let _ = writeln!(s, "       ΔBIC {:.1}, inclusion {:.2}, confusion set [{}]", n.delta_bic, n.inclusion, n.confusion_set.join(", "));
+        if let Some(m) = &n.separating_manoeuvre {
+            let _ = writeln!(s, "       separate them with: {m}");
+        }
+    }
+    for (k, p) in &d.rejected {
+        let _ = writeln!(s, "not named (unstable): {k}, inclusion {p:.2}");
+    }
+    for u in r["unexplained"].as_array().into_iter().flatten() {
+        let _ = writeln!(s, "unexplained: {} whitened RMS {}, {}", u["channel"].as_str().unwrap_or(""), f(&u["whitened_rms"]), u["signature"].as_str().unwrap_or(""));
+    }
+    let table = |s: &mut String, part: &Value, label: &str| {
+        if let Some(b) = part["rms_before"].as_object() {
+            for (run, ch) in b {
+                let _ = writeln!(s, "{label} {run}: RMS before → after (noise) gap closed");
+                for (k, v) in ch.as_object().into_iter().flatten() {
+                    let a = &part["rms_after"][run][k];
+                    let n = &part["noise_rms"][run][k];
+                    let g = &part["gap_closed"][run][k];
+                    let _ = writeln!(s, "  {k:<18} {} → {} ({}) {}", f(v), f(a), f(n), f(g));
+                }
+            }
+        }
+    };
+    table(&mut s, r, "fit");
+    table(&mut s, &r["holdout"], "holdout");
+    s
+}
+
+/// Writes the plots and discovery.json into `dir`.
+pub fn write_report(dir: &Path, base: &Ship, d: &Discovery, fit: &[Measured], force: bool) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let put = |name: &str, text: &str| write_atomic(&dir.join(name), text.as_bytes(), force).with_context(|| format!("writing {}", dir.join(name).display()));
+    put("discovery.json", &serde_json::to_string_pretty(&d.report)?)?;
+    // Residual against the fingerprint of each named effect, per run and channel.
+    let mut s0 = 0;
+    for (k, t) in d.grid_t.iter().enumerate() {
+        let n = t.len();
+        for (effect, ex) in &d.explained {
+            for c in 0..4 {
+                let res: Vec<f64> = (0..n).map(|i| d.z_base[(s0 + i) * 4 + c]).collect();
+                let fp: Vec<f64> = (0..n).map(|i| ex[(s0 + i) * 4 + c]).collect();
+                if fp.iter().all(|v| v.abs() < 1e-12) {
+                    continue;
+                }
+                let svg = time_series_svg(
+                    &format!("run {}: {} residual (black) and the {effect} fingerprint × fit (red)", k + 1, CHANNELS[c]),
+                    "whitened residual",
+                    t,
+                    &res,
+                    &fp,
+                    &[],
+                )
+                .map_err(|e| anyhow!(e))?;
+                put(&format!("run{}_{}_{}.svg", k + 1, effect.replace('.', "_"), CHANNELS[c]), &svg)?;
+            }
+        }
+        s0 += n;
+    }
+    // Measured against baseline and improved.
+    for (k, m) in fit.iter().enumerate() {
+        for (label, ship) in [("baseline", base), ("improved", &d.improved)] {
+            let c = compare(ship, m).map_err(|e| anyhow!(e))?;
+            for (q, stats) in c.channels.iter().enumerate() {
+                let svg = time_series_svg(
+                    &format!("run {}: {} measured (black), {label} (red)", k + 1, stats.channel.label()),
+                    stats.unit,
+                    &c.aligned.t,
+                    &c.aligned.measured[q],
+                    &c.aligned.simulated[q],
+                    &[],
+                )
+                .map_err(|e| anyhow!(e))?;
+                put(&format!("run{}_{}_{}.svg", k + 1, stats.channel.key(), label), &svg)?;
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,333 @@
+//! Measured data (issue 5): the MARIN KVLCC2 records import and show DATA.md §3's measures; a
+//! simulated run written as CSV and replayed compares with itself; the baseline KVLCC2 replay of
+//! the 10°/10° zig-zag under-predicts the second overshoot; every class of bad input is an error
+//! that names the file, the line and the column.
+//!
+//! The MARIN files live in `../shared/data/kvlcc2-marin/` beside the crate (CI copies `shared/`
+//! there). If they are missing these tests fail; they do not skip.
+
+use helmsman::data::compare::{Quantity, compare};
+use helmsman::data::{Format, Measured, RecordMeasures, ShipLimits, import};
+use helmsman::measures::{TurningMeasures, ZigzagMeasures};
+use helmsman::model::Ship;
+use helmsman::sim::{Context, Events, HelmError, Helmsman, Observation, Orders, RunConfig, run};
+use std::path::PathBuf;
+use std::process::Command;
+
+fn crate_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A MARIN file; panics (does not skip) when shared/ is not beside the crate.
+fn marin(name: &str) -> PathBuf {
+    let dir = crate_dir().join("../shared/data/kvlcc2-marin");
+    assert!(
+        dir.is_dir(),
+        "{} is missing: the MARIN data must be in ../shared/data/kvlcc2-marin beside the crate (CI copies shared/ there); these tests do not skip",
+        dir.display()
+    );
+    let p = dir.join(format!("MARIN_FREE_KVLCC2_{name}_m.dat"));
+    assert!(p.is_file(), "{} is missing", p.display());
+    p
+}
+
+fn ship(path: &str) -> Ship {
+    Ship::load(&crate_dir().join(path), &[]).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn import_marin(name: &str) -> Measured {
+    import(&marin(name), &Format::marin(), &ShipLimits::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn measures(m: &Measured) -> RecordMeasures {
+    RecordMeasures::of(&m.record(&m.orders()))
+}
+
+fn close(what: &str, got: Option<f64>, want: f64, tol: f64) {
+    let g = got.unwrap_or_else(|| panic!("{what}: no value"));
+    assert!((g - want).abs() <= tol, "{what}: got {g:.4}, want {want} ± {tol}");
+}
+
+fn has_repair(m: &Measured, kind: &str, text: &str) {
+    assert!(
+        m.repairs.iter().any(|r| r.kind == kind && r.detail.contains(text)),
+        "no repair {kind} mentioning {text:?} in {:#?}",
+        m.repairs
+    );
+}
+
+#[test]
+fn marin_turning_circle_shows_the_reference_indices() {
+    let m = import_marin("tc_35");
+    assert_eq!(m.rows, 15288);
+    assert_eq!(m.lpp_m, Some(320.0));
+    has_repair(&m, "rudder_sign_flipped", "δ > 0 turns the ship to port");
+    has_repair(&m, "time_rebuilt", "13541 of 15287 steps have Δt ≤ 0");
+    has_repair(&m, "blank_rows_skipped", "skipped 4231 rows");
+    let t: TurningMeasures = measures(&m).turning.expect("a turn");
+    // DATA.md §3: execute = first sample, approach-course axes.
+    assert_eq!(t.execute_time_s, 0.0);
+    assert_eq!(t.rudder_deg, -35.0);
+    close("advance", t.advance_L, 3.122, 0.01);
+    close("transfer", t.transfer_L, 1.202, 0.01);
+    close("tactical diameter", t.tactical_diameter_L, 3.067, 0.01);
+    // The steady values depend on where "steady" starts and on V0 (here the speed at the first
+    // sample); DATA.md gives V/V0 0.367, drift 19.6°, max heel 0.89°.
+    close("steady V/V0", t.steady_speed_ratio, 0.367, 0.005);
+    close("steady drift", t.steady_drift_deg, 19.6, 0.5);
+    close("max heel", t.max_heel_deg, 0.89, 0.01);
+}
+
+fn overshoots_with_unfinished(z: &ZigzagMeasures) -> Vec<f64> {
+    z.overshoots_deg.iter().copied().chain(z.unfinished_overshoot_deg).collect()
+}
+
+#[test]
+fn marin_zigzags_show_the_reference_overshoots() {
+    let z10 = measures(&import_marin("zz_10")).zigzag.expect("a zig-zag");
+    assert_eq!(z10.execute_times_s.len(), 3);
+    let o = overshoots_with_unfinished(&z10);
+    assert_eq!(o.len(), 2, "{o:?}");
+    for (got, want) in o.iter().zip([9.33, 15.17]) {
+        close("10/10 overshoot", Some(*got), want, 0.1);
+    }
+    let z20 = measures(&import_marin("zz_20")).zigzag.expect("a zig-zag");
+    assert_eq!(z20.execute_times_s.len(), 4);
+    // The record ends while the heading still swings out after the 4th execute (r = −0.025 °/s
+    // in the last row): the measures keep the third overshoot apart as unfinished, a lower
+    // bound; DATA.md's 14.36° is that value.
+    assert_eq!(z20.overshoots_deg.len(), 2, "{:?}", z20.overshoots_deg);
+    assert!(z20.unfinished_overshoot_deg.is_some());
+    let o = overshoots_with_unfinished(&z20);
+    for (got, want) in o.iter().zip([15.66, 12.74, 14.36]) {
+        close("20/20 overshoot", Some(*got), want, 0.1);
+    }
+}
+
+#[test]
+fn marin_zigzag_orders_follow_the_test_rule() {
+    let m = import_marin("zz_10");
+    let o = m.orders();
+    let sources: Vec<&str> = o.orders.iter().map(|k| k.source.as_str()).collect();
+    assert_eq!(sources, ["rudder movement", "zig-zag rule", "zig-zag rule"]);
+    let degs: Vec<f64> = o.orders.iter().map(|k| k.rudder_deg).collect();
+    assert_eq!(degs, [-10.0, 10.0, -10.0], "port first, nominal 10°");
+    // The steering gear follows each counter order within a few seconds.
+    for k in &o.orders[1..] {
+        let lag = k.rudder_lag_s.expect("a lag");
+        assert!((-0.5..3.0).contains(&lag), "lag {lag}");
+    }
+}
+
+/// A 20°/20° zig-zag to starboard first, orders at the control steps.
+struct Zigzag {
+    order: f64,
+    psi0: f64,
+}
+
+impl Helmsman for Zigzag {
+    fn step(&mut self, _ctx: &Context, obs: &Observation, _ev: &mut Events) -> Result<Orders, HelmError> {
+        let (x, dev) = (20f64.to_radians(), obs.now.psi - self.psi0);
+        if self.order > 0.0 && dev >= x || self.order < 0.0 && dev <= -x {
+            self.order = -self.order;
+        }
+        Ok(Orders { rudder_rad: self.order, ..Orders::default() })
+    }
+}
+
+/// A fresh directory for one test (tests run in parallel); the test removes it.
+fn temp_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("helmsman-measured-{}-{test}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+#[test]
+fn a_simulated_run_written_as_csv_replays_to_itself() {
+    let s = ship("ships/kvlcc2_marin.toml");
+    let cfg = RunConfig { duration_s: 400.0, ..Default::default() };
+    let rec = run(&s, &mut Zigzag { order: 20f64.to_radians(), psi0: 0.0 }, &cfg).expect("approach");
+    let dir = temp_dir("round-trip");
+    let path = dir.join("zigzag.csv");
+    std::fs::write(&path, helmsman::io::record_csv::to_csv(&rec)).expect("write");
+    let format = Format::load(&crate_dir().join("formats/helmsman_record.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let m = import(&path, &format, &ShipLimits::of(&s)).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(m.rows, rec.samples.len());
+    let c = compare(&s, &m).expect("replay");
+    assert_eq!(c.replay.end_reason, "duration");
+    // To rounding: the record is written with round-trip precision; what is left is the rudder
+    // replayed as a linear interpolation between samples.
+    let tol = |q: Quantity| match q {
+        Quantity::Heading | Quantity::Drift | Quantity::Roll => 1e-3,
+        Quantity::YawRate => 1e-4,
+        Quantity::Speed => 1e-4,
+        Quantity::Track => 1e-2,
+    };
+    for ch in &c.channels {
+        assert!(ch.max_abs <= tol(ch.channel), "{:?}: max |sim − measured| {} > {}", ch.channel, ch.max_abs, tol(ch.channel));
+    }
+    // Same orders on both sides, so the same measures.
+    let zm = c.measures_measured.zigzag.as_ref().expect("zig-zag");
+    assert!(zm.overshoots_deg.len() >= 2, "{:?}", zm.overshoots_deg);
+    for p in &c.measures {
+        if let Some(d) = p.difference {
+            assert!(d.abs() < 1e-3, "{}: {:?} vs {:?}", p.measure, p.measured, p.simulated);
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn baseline_kvlcc2_replay_under_predicts_the_10_10_second_overshoot() {
+    let s = ship("ships/kvlcc2_marin.toml");
+    let c = compare(&s, &import_marin("zz_10")).expect("replay");
+    assert_eq!(c.replay.end_reason, "duration");
+    let second = c.measures.iter().find(|p| p.measure == "overshoot 2").expect("a second overshoot");
+    let d = second.difference.expect("both");
+    // DATA.md §3: the MMG standard set gives about 10° against the measured 15.17°.
+    assert!((-9.0..=-3.0).contains(&d), "simulated − measured second overshoot {d:.2}° ({:?} vs {:?})", second.simulated, second.measured);
+    // The comparison names its windows and regimes.
+    assert_eq!(c.windows.len(), 3);
+    assert!(c.windows.iter().all(|w| w.t_end_s > w.t_start_s && w.regime_share > 0.0));
+}
+
+#[test]
+fn bad_input_is_an_error_naming_file_line_and_column() {
+    let dir = crate_dir().join("tests/bad_measured");
+    let csv = Format::builtin("csv").expect("built in");
+    let kvlcc2 = ShipLimits::of(&ship("ships/kvlcc2_marin.toml"));
+    let none = ShipLimits::default();
+    // (fixture, format file or built-in, ship limits, expected pieces of the message)
+    let cases: &[(&str, Option<&str>, &ShipLimits, &[&str])] = &[
+        ("missing_channel.csv", None, &none, &["missing_channel.csv:1:", "missing channel: no column for rudder"]),
+        ("time_not_increasing.csv", None, &none, &["time_not_increasing.csv:14:", "`t_s` (time)", "time not increasing: 10.5 s after 11 s"]),
+        ("gap.csv", None, &none, &["gap.csv:17:", "`t_s` (time)", "a gap of 11.000 s"]),
+        ("nan.csv", None, &none, &["nan.csv:9:", "`heading_deg` (heading)", "`nan` is not a finite number"]),
+        ("not_a_number.csv", None, &none, &["not_a_number.csv:11:", "`roll_deg` (roll)", "`0.1o` is not a number"]),
+        ("short_row.csv", None, &none, &["short_row.csv:22:", "`rudder_deg` (rudder)", "the row has 5 fields"]),
+        ("bad_unit_header.csv", None, &none, &["bad_unit_header.csv:1:", "`heading_grad` (heading)", "unit `grad` does not parse as an angle unit"]),
+        ("good.csv", Some("bad_unit.toml"), &none, &["bad_unit.toml:7:", "channel `heading`", "unit `degrees_per_fortnight` does not parse as an angle unit"]),
+        ("heading_jump.csv", None, &none, &["heading_jump.csv:20:", "`heading_deg` (heading)", "implausible value: the heading jumps 80.0°"]),
+        ("rudder_beyond_max.csv", None, &kvlcc2, &["rudder_beyond_max.csv:12:", "`rudder_deg` (rudder)", "rudder 40.0° is beyond the ship's maximum", "35.0°"]),
+        ("marin_missing_row.dat", Some("marin"), &none, &["marin_missing_row.dat:20:", "`1` (time)", "disagrees with the rebuilt", "a row is missing"]),
+        ("marin_empty_row.dat", Some("marin"), &none, &["marin_empty_row.dat:31:", "an empty row inside the data"]),
+    ];
+    for (fixture, format, limits, expect) in cases {
+        let f = match format {
+            None => csv.clone(),
+            Some(name) => match Format::builtin(name) {
+                Some(f) => f,
+                None => match Format::load(&dir.join(name)) {
+                    Ok(f) => f,
+                    Err(e) => {
+                        let msg = e.to_string();
+                        for piece in *expect {
+                            assert!(msg.contains(piece), "{fixture} with {name}: {msg:?} lacks {piece:?}");
+                        }
+                        continue;
+                    }
+                },
+            },
+        };
+        let msg = match import(&dir.join(fixture), &f, limits) {
+            Ok(_) => panic!("{fixture}: imported without error"),
+            Err(e) => e.to_string(),
+        };
+        for piece in *expect {
+            assert!(msg.contains(piece), "{fixture}: {msg:?} lacks {piece:?}");
+        }
+    }
+    // The good fixture imports: nothing wrong with the data themselves.
+    let m = import(&dir.join("good.csv"), &csv, &kvlcc2).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(m.rows, 30);
+}
+
+#[test]
+fn gps_trial_example_format_moves_the_antenna_to_midship() {
+    let f = Format::load(&crate_dir().join("formats/gps_trial.toml")).unwrap_or_else(|e| panic!("{e}"));
+    // Heading 030° at 8 m/s, the antenna 62 m forward of midship; positions by the local
+    // meridional and prime-vertical radii (WGS 84) at 57.7° N.
+    let (lat0, lon0, psi, u) = (57.7f64.to_radians(), 11.9f64.to_radians(), 30f64.to_radians(), 8.0);
+    let e2 = 0.006_694_379_990_14;
+    let w = (1.0 - e2 * lat0.sin().powi(2)).sqrt();
+    let (m_r, n_r) = (6_378_137.0 * (1.0 - e2) / w.powi(3), 6_378_137.0 / w);
+    let mut text = String::from("# a synthetic trial\nUTC seconds;Latitude;Longitude;Gyro;SOG;COG;Heel;Rudder;Shaft;ROT\n");
+    for i in 0..60 {
+        let t = 1000.0 + i as f64;
+        let (n, e) = (u * (t - 1000.0) * psi.cos() + 62.0 * psi.cos(), u * (t - 1000.0) * psi.sin() + 62.0 * psi.sin());
+        let (lat, lon) = (lat0 + n / m_r, lon0 + e / (n_r * lat0.cos()));
+        text.push_str(&format!("{t};{:.9};{:.9};30.0;{:.4};30.0;-1.5;0.0;80;0\n", lat.to_degrees(), lon.to_degrees(), u / 0.514_444));
+    }
+    let dir = temp_dir("gps-trial");
+    let path = dir.join("trial.csv");
+    std::fs::write(&path, text).expect("write");
+    let m = import(&path, &f, &ShipLimits::default()).unwrap_or_else(|e| panic!("{e}"));
+    for kind in ["lat_lon_to_local", "antenna_to_midship", "positions_relative_to_start", "time_rebased"] {
+        assert!(m.repairs.iter().any(|r| r.kind == kind), "{kind} missing from {:#?}", m.repairs);
+    }
+    let tr = &m.traces;
+    let last = tr.len() - 1;
+    // The midship point ran 8 m/s × 59 s along 030° from its own start.
+    assert!((tr.x[last] - 472.0 * psi.cos()).abs() < 0.05 && (tr.y[last] - 472.0 * psi.sin()).abs() < 0.05, "{} {}", tr.x[last], tr.y[last]);
+    assert!((tr.u[0] - u).abs() < 1e-3 && tr.v[0].abs() < 1e-3);
+    assert!((tr.phi[0].to_degrees() - 1.5).abs() < 1e-12, "the heel's sign is flipped by the format");
+    assert_eq!(m.lpp_m, Some(190.5));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+fn helmsman(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_helmsman")).args(args).current_dir(crate_dir()).output().expect("runs")
+}
+
+#[test]
+fn compare_writes_plots_atomically_and_keeps_existing_files() {
+    let zz = marin("zz_20");
+    let zz = zz.to_str().expect("utf-8 path");
+    let dir = temp_dir("compare-out");
+    let out = dir.join("out");
+    let out_s = out.to_str().expect("utf-8 path");
+    let args = ["compare", "--ship", "ships/kvlcc2_marin.toml", "--measured", zz, "--out", out_s];
+    let first = helmsman(&args);
+    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+    let text = String::from_utf8_lossy(&first.stdout);
+    assert!(text.contains("overshoot 2") && text.contains("where they disagree most"), "{text}");
+    for name in ["heading.svg", "yaw_rate.svg", "drift.svg", "roll.svg", "speed.svg", "track.svg", "comparison.json", "measured.csv", "simulated.csv"] {
+        let p = out.join(name);
+        assert!(p.is_file(), "{} not written", p.display());
+        if name.ends_with(".svg") {
+            let svg = std::fs::read_to_string(&p).expect("read");
+            assert!(svg.contains("<svg") && svg.contains("<text") && svg.contains("<rect"), "{name} is not a labelled plot");
+        }
+    }
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).expect("read")).expect("json");
+    assert_eq!(json["channels"].as_array().map(Vec::len), Some(6));
+    // A second run refuses to replace the files …
+    let before = std::fs::read(out.join("heading.svg")).expect("read");
+    let second = helmsman(&args);
+    assert_eq!(second.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert!(err.contains("already exist") && err.contains("--force"), "{err}");
+    assert_eq!(std::fs::read(out.join("heading.svg")).expect("read"), before);
+    // … unless told to.
+    let mut forced = args.to_vec();
+    forced.push("--force");
+    assert!(helmsman(&forced).status.success());
+    assert!(std::fs::read_dir(&out).expect("dir").all(|e| !e.expect("entry").file_name().to_string_lossy().contains(".tmp-")), "a temporary file was left");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn import_json_lists_channels_repairs_and_measures() {
+    let p = marin("zz_10");
+    let out = helmsman(&["import", "--format", "marin", p.to_str().expect("utf-8 path"), "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["rows"], 3844);
+    assert!(v["channels"].as_array().is_some_and(|c| c.iter().any(|c| c["channel"] == "rudder" && c["note"] == "sign flipped")));
+    assert!(v["repairs"].as_array().is_some_and(|r| r.iter().any(|r| r["kind"] == "time_rebuilt")));
+    let o = v["measures"]["zigzag"]["overshoots_deg"].as_array().expect("overshoots");
+    assert!((o[0].as_f64().unwrap() - 9.33).abs() < 0.1);
+    let bad = helmsman(&["import", "--format", "csv", "tests/bad_measured/nan.csv"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("nan.csv:9: column `heading_deg` (heading)"));
+}

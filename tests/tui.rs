@@ -1,0 +1,491 @@
+//! The workbench driven the way people use it (issue 4): keys in, state out, with the
+//! simulation running on the test's thread in virtual time (`tui::headless`), and screen
+//! snapshots of ratatui's `TestBackend` at 80×24 and 160×48 in `snapshots/`.
+
+use helmsman::cli::run_cmd::{run_script, RunSettings};
+use helmsman::cli::STANDARD_SHIPS;
+use helmsman::model::Ship;
+use helmsman::script::standard_script;
+use helmsman::sim::EndReason;
+use helmsman::tui::app::{App, AppConfig, Effect, Event, Focus, HelmMode, MarkerKind, Overlay};
+use helmsman::tui::catalog::{Catalog, Entry};
+use helmsman::tui::headless::{drive, Input};
+use helmsman::tui::sim_thread::{RunError, TimeFactor};
+use helmsman::tui::theme::Theme;
+use helmsman::tui::{keys, ui};
+use ratatui::backend::TestBackend;
+use ratatui::style::Color;
+use ratatui::Terminal;
+
+/// A 35° starboard turning circle to 400° heading change (a test script: the snapshot does not
+/// follow edits of the standard `turning.rhai`).
+const TURN35: &str = "// turn35.rhai — hold 35° starboard rudder until the heading has changed by 400°.
+let rudder = param(\"rudder\", 35.0);
+fn step(s) {
+    if s.heading_change >= 400.0 { stop(\"turned 400°\"); }
+    rudder
+}
+";
+
+/// Steers 10° to starboard, then reads a channel that does not exist (a runtime error).
+const BROKEN: &str = "// broken.rhai — a runtime error after a minute.
+let rudder = param(\"rudder\", 10.0);
+fn step(s) {
+    if s.t > 60.0 {
+        return s.rudder_angle;
+    }
+    rudder
+}
+";
+
+/// Does not parse.
+const SYNTAX: &str = "// syntax.rhai\nfn step(s) {\n    let x = (1 + ;\n    0.0\n}\n";
+
+fn catalog() -> Catalog {
+    let mut c = Catalog::embedded();
+    c.scripts.push(Entry::embedded("turn35.rhai", TURN35));
+    c.scripts.push(Entry::embedded("broken.rhai", BROKEN));
+    c.scripts.push(Entry::embedded("syntax.rhai", SYNTAX));
+    c
+}
+
+fn script_index(c: &Catalog, name: &str) -> usize {
+    c.embedded_script(name).unwrap_or_else(|| panic!("no script {name}"))
+}
+
+/// The default workbench (Otello, zig-zag, 100×, playing) with a change to its start.
+fn app_with(change: impl FnOnce(&Catalog, &mut AppConfig)) -> App {
+    let c = catalog();
+    let mut cfg = AppConfig::default_for(&c);
+    change(&c, &mut cfg);
+    App::new(c, cfg)
+}
+
+fn app() -> App {
+    app_with(|_, _| {})
+}
+
+/// Plays the inputs; panics with the driver's message if a step cannot be done.
+fn run(app: &mut App, inputs: Vec<Input>) -> helmsman::tui::headless::Report {
+    drive(app, inputs).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn keys(k: &str) -> Input {
+    Input::keys(k)
+}
+
+fn until(f: impl Fn(&App) -> bool + 'static) -> Input {
+    Input::until(f)
+}
+
+fn started() -> Input {
+    until(|a| a.run.is_some())
+}
+
+/// A finished run of the app's current choices, as fast as possible.
+fn finish(app: &mut App) {
+    run(app, vec![keys("4"), Input::Idle]);
+    assert!(app.run.as_ref().is_some_and(|r| r.ended), "the run ended");
+}
+
+fn terminal(app: &App, w: u16, h: u16) -> Terminal<TestBackend> {
+    let mut t = Terminal::new(TestBackend::new(w, h)).expect("test terminal");
+    t.draw(|f| ui::render(app, f)).expect("draw");
+    t
+}
+
+fn screen(app: &App, w: u16, h: u16) -> String {
+    terminal(app, w, h).backend().to_string()
+}
+
+/// Snapshots of the screen at 80×24 and 160×48 as `snapshots/tui__NAME_WxH.snap`.
+fn snapshot(name: &str, app: &App) {
+    for (w, h) in [(80, 24), (160, 48)] {
+        let mut a = app.clone();
+        a.update(Event::Resize(w, h));
+        let text = screen(&a, w, h);
+        insta::with_settings!({ snapshot_path => "../snapshots", prepend_module_to_snapshot => false, omit_expression => true }, {
+            insta::assert_snapshot!(format!("tui__{name}_{w}x{h}"), text);
+        });
+    }
+}
+
+fn ship_named(file: &str) -> Ship {
+    let (n, text) = STANDARD_SHIPS.iter().find(|(n, _)| *n == file).expect("built-in ship");
+    Ship::from_toml(n, text, &[]).expect("ship")
+}
+
+// ---------------------------------------------------------------------------------------------
+// Screens
+
+#[test]
+fn start_screen() {
+    let mut a = app();
+    run(&mut a, vec![started(), Input::Stop]);
+    let r = a.run.as_ref().expect("started");
+    assert_eq!(r.record.samples.len(), 1, "nothing simulated yet");
+    assert!(a.playing);
+    snapshot("start", &a);
+}
+
+#[test]
+fn finished_zigzag_screen_shows_the_measures_of_helmsman_run() {
+    let mut a = app();
+    finish(&mut a);
+    let r = a.run.as_ref().unwrap();
+    assert_eq!(r.record.end.reason, EndReason::ScriptStop);
+    // The same run as `helmsman run --ship otello_ballast.toml --script zigzag.rhai`.
+    let ship = ship_named("otello_ballast.toml");
+    let rec = run_script(&ship, "zigzag.rhai", standard_script("zigzag.rhai").unwrap(), &RunSettings::default(), &[]).unwrap();
+    let z = helmsman::measures::zigzag(&rec).unwrap();
+    assert_eq!(r.measures.zigzag.as_ref().unwrap().overshoots_deg, z.overshoots_deg);
+    assert_eq!(r.record.samples.len(), rec.samples.len());
+    let text = screen(&a, 80, 24);
+    assert!(text.contains(&format!("{:.2}°", z.overshoots_deg[0])), "first overshoot on screen:\n{text}");
+    assert!(r.measures.verdict.as_ref().is_some_and(|v| v.manoeuvre == "10°/10° zig-zag"));
+    snapshot("zigzag_finished", &a);
+}
+
+#[test]
+fn finished_turn_screen() {
+    let mut a = app_with(|c, cfg| cfg.script = script_index(c, "turn35.rhai"));
+    finish(&mut a);
+    let r = a.run.as_ref().unwrap();
+    let t = r.measures.turning.as_ref().expect("turning measures");
+    assert!(t.advance_L.unwrap() > 1.0 && t.tactical_diameter_L.unwrap() > 1.0);
+    assert!(r.measures.verdict.as_ref().is_some_and(|v| v.manoeuvre == "35° turning circle"));
+    let text = screen(&a, 160, 48);
+    assert!(text.contains("TD") && text.contains("advance"), "{text}");
+    snapshot("turn_finished", &a);
+}
+
+#[test]
+fn help_overlay_lists_every_key() {
+    let mut a = app();
+    run(&mut a, vec![started(), Input::Stop]);
+    a.update(Event::Key(keys::parse("?").unwrap()[0]));
+    assert_eq!(a.overlay, Overlay::Help);
+    let text = screen(&a, 160, 48);
+    for b in keys::BINDINGS {
+        assert!(text.contains(b.help), "help lists `{}`", b.help);
+    }
+    snapshot("help", &a);
+    a.update(Event::Key(keys::parse("esc").unwrap()[0]));
+    assert_eq!(a.overlay, Overlay::None);
+}
+
+#[test]
+fn script_error_screen_keeps_the_workbench_running() {
+    let mut a = app_with(|c, cfg| cfg.script = script_index(c, "broken.rhai"));
+    finish(&mut a);
+    let r = a.run.as_ref().unwrap();
+    assert_eq!(r.record.end.reason, EndReason::ScriptError);
+    let (title, text) = a.error_text().expect("an error to show");
+    assert_eq!(title, "Script error");
+    assert!(text.starts_with("broken.rhai:5:"), "{text}");
+    assert!(text.contains("return s.rudder_angle;") && text.contains('^'), "source line and caret: {text}");
+    assert!(!a.quit);
+    snapshot("script_error", &a);
+    // Esc hides the error view; picking another script runs it.
+    run(&mut a, vec![keys("esc")]);
+    assert!(!a.shows_error());
+    let zz = script_index(&a.catalog, "zigzag.rhai");
+    let ups = " up".repeat(a.script - zz);
+    run(&mut a, vec![keys(&format!("o{ups} enter 4")), Input::Idle]);
+    assert_eq!(a.script, zz);
+    assert_eq!(a.run.as_ref().unwrap().record.end.reason, EndReason::ScriptStop);
+    assert!(a.error_text().is_none());
+}
+
+#[test]
+fn syntax_error_shows_file_line_column_and_caret() {
+    let mut a = app_with(|c, cfg| cfg.script = script_index(c, "syntax.rhai"));
+    run(&mut a, vec![Input::Idle]);
+    assert!(matches!(a.failure, Some(RunError::Script(_))));
+    let text = screen(&a, 80, 24);
+    assert!(text.contains("syntax.rhai:3:"), "{text}");
+    assert!(text.contains("let x = (1 + ;"), "{text}");
+    assert!(text.contains("Script error"), "{text}");
+}
+
+#[test]
+fn too_small_a_window_says_how_big_it_must_be() {
+    let mut a = app();
+    run(&mut a, vec![started(), Input::Stop]);
+    for (w, h) in [(79, 24), (80, 23), (40, 10)] {
+        a.update(Event::Resize(w, h));
+        let text = screen(&a, w, h);
+        assert!(text.contains("at least 80×24"), "{w}×{h}:\n{text}");
+        assert!(text.contains(&format!("{w}×{h}")), "{text}");
+    }
+    assert!(screen(&a, 80, 24).contains("Track"));
+}
+
+#[test]
+fn named_colours_only_and_none_with_no_color() {
+    let mut a = app();
+    finish(&mut a);
+    let cells = |a: &App| {
+        let t = terminal(a, 160, 48);
+        t.backend().buffer().content().to_vec()
+    };
+    for c in cells(&a) {
+        for col in [c.fg, c.bg] {
+            assert!(!matches!(col, Color::Rgb(..) | Color::Indexed(_)), "{col:?} is not a named ANSI colour");
+        }
+    }
+    a.theme = Theme::monochrome();
+    for c in cells(&a) {
+        assert_eq!((c.fg, c.bg), (Color::Reset, Color::Reset), "no colour with NO_COLOR: {:?}", c.symbol());
+    }
+}
+
+#[test]
+fn halfblock_marker_draws_no_braille() {
+    let mut a = app_with(|_, cfg| cfg.marker = MarkerKind::Halfblock);
+    finish(&mut a);
+    let text = screen(&a, 160, 48);
+    assert!(!text.chars().any(|c| ('\u{2800}'..='\u{28ff}').contains(&c)), "no Braille:\n{text}");
+    assert!(text.chars().any(|c| matches!(c, '▀' | '▄' | '█')), "half blocks:\n{text}");
+    let b = app();
+    let mut b = b;
+    finish(&mut b);
+    assert!(screen(&b, 160, 48).chars().any(|c| ('\u{2801}'..='\u{28ff}').contains(&c)), "Braille by default");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Behaviour: keys in, state out
+
+#[test]
+fn select_a_ship_and_run_it() {
+    let mut a = app();
+    let kvlcc2 = a.catalog.embedded_ship("kvlcc2_model.toml").unwrap();
+    let downs = " down".repeat(kvlcc2 - a.ship);
+    run(&mut a, vec![started(), keys(&format!("s{downs}"))]);
+    assert_eq!(a.overlay, Overlay::Ships { selected: kvlcc2 });
+    run(&mut a, vec![keys("enter 4"), Input::Idle]);
+    assert_eq!(a.ship, kvlcc2);
+    assert_eq!(a.overlay, Overlay::None);
+    let r = a.run.as_ref().unwrap();
+    assert_eq!(r.info.ship, ship_named("kvlcc2_model.toml").name);
+    assert!(r.ended && r.measures.zigzag.is_some());
+}
+
+#[test]
+fn esc_closes_a_list_without_changing_anything() {
+    let mut a = app();
+    run(&mut a, vec![started(), keys("s down down esc"), Input::Stop]);
+    assert_eq!(a.overlay, Overlay::None);
+    assert_eq!(a.ship, a.catalog.embedded_ship("otello_ballast.toml").unwrap());
+}
+
+#[test]
+fn change_a_parameter_in_place() {
+    let mut a = app();
+    run(&mut a, vec![started(), keys("p"), Input::Stop]);
+    assert_eq!(a.focus, Focus::Params { selected: 0, editing: None });
+    assert_eq!(a.param_list()[0], ("rudder".to_string(), "10.0".to_string()));
+    let mut a = app();
+    run(&mut a, vec![started(), keys("p enter"), Input::Stop]);
+    assert_eq!(a.focus, Focus::Params { selected: 0, editing: Some("10.0".into()) });
+    let mut a = app();
+    run(&mut a, vec![started(), keys("p enter C-u 2 0 enter 4"), Input::Idle]);
+    assert_eq!(a.params, vec![("rudder".to_string(), "20".to_string())]);
+    let r = a.run.as_ref().unwrap();
+    assert!(r.info.params.iter().any(|(k, v)| k == "rudder" && v.parse::<f64>() == Ok(20.0)), "{:?}", r.info.params);
+    let z = r.measures.zigzag.as_ref().unwrap();
+    assert!((z.rudder_deg - 20.0).abs() < 1e-9, "a 20° zig-zag: {}", z.rudder_deg);
+    assert_eq!(r.measures.verdict.as_ref().map(|v| v.manoeuvre), Some("20°/20° zig-zag"));
+}
+
+#[test]
+fn a_bad_parameter_value_is_an_error_not_a_crash() {
+    let mut a = app();
+    run(&mut a, vec![started(), keys("p enter C-u - 5 enter"), Input::Idle]);
+    let (_, text) = a.error_text().expect("an error");
+    assert!(text.contains("rudder must be a positive angle"), "{text}");
+    assert!(!a.quit);
+}
+
+#[test]
+fn run_pause_step_and_play() {
+    let mut a = app();
+    run(&mut a, vec![until(|a| a.time() >= 30.0), keys("space"), Input::Idle]);
+    assert!(!a.playing);
+    let r = a.run.as_ref().unwrap();
+    let (t, n, dt) = (r.time(), r.record.samples.len(), r.info.control_dt_s);
+    assert!(!r.ended && t >= 30.0);
+
+    let mut b = app();
+    run(&mut b, vec![until(|a| a.time() >= 30.0), keys("space"), Input::Idle, keys(". ."), Input::Idle]);
+    let r = b.run.as_ref().unwrap();
+    assert_eq!(r.record.samples.len(), n + 2, "two control steps");
+    assert!((r.time() - (t + 2.0 * dt)).abs() < 1e-9, "{} vs {}", r.time(), t + 2.0 * dt);
+    assert!(!b.playing);
+
+    let mut c = app();
+    run(&mut c, vec![until(|a| a.time() >= 30.0), keys("space"), Input::Idle, keys("space"), until(move |a| a.time() >= t + 20.0), Input::Stop]);
+    assert!(c.playing && c.time() >= t + 20.0);
+}
+
+#[test]
+fn step_starts_paused_runs() {
+    let mut a = app_with(|_, cfg| cfg.autoplay = false);
+    run(&mut a, vec![started(), keys(". . ."), Input::Idle]);
+    let r = a.run.as_ref().unwrap();
+    assert_eq!(r.record.samples.len(), 4);
+    assert!(!a.playing);
+}
+
+#[test]
+fn restart_and_time_factors() {
+    let mut a = app();
+    run(&mut a, vec![until(|a| a.time() >= 20.0), keys("r"), started(), Input::Stop]);
+    assert_eq!(a.run_id, 2);
+    assert_eq!(a.time(), 0.0);
+    for (k, f) in [("1", TimeFactor::X1), ("2", TimeFactor::X10), ("3", TimeFactor::X100), ("4", TimeFactor::Max), ("f", TimeFactor::X1)] {
+        a.update(Event::Key(keys::parse(k).unwrap()[0]));
+        assert_eq!(a.factor, f);
+    }
+}
+
+#[test]
+fn a_finished_run_restarts_on_space() {
+    let mut a = app();
+    finish(&mut a);
+    run(&mut a, vec![keys("space"), started(), Input::Stop]);
+    assert_eq!(a.run_id, 2);
+    assert!(a.playing && !a.run.as_ref().unwrap().ended);
+}
+
+fn manual_turn(keys_: &'static str) -> App {
+    let mut a = app();
+    run(&mut a, vec![started(), keys("m"), started(), keys(keys_), until(|a| a.time() >= 150.0), Input::Stop]);
+    assert_eq!(a.helm, HelmMode::Manual);
+    assert_eq!(a.factor, TimeFactor::X1, "a person steers in real time");
+    a
+}
+
+#[test]
+fn manual_helm_turns_the_ship_to_the_side_steered() {
+    let a = manual_turn("right right right");
+    let r = a.run.as_ref().unwrap();
+    assert!(r.info.script.is_none());
+    let (first, last) = (r.record.samples[0], *r.record.samples.last().unwrap());
+    assert!((last.delta_c.to_degrees() - 15.0).abs() < 1e-9, "15° starboard ordered");
+    assert!((last.psi - first.psi).to_degrees() > 20.0, "turned to starboard: {:.1}°", (last.psi - first.psi).to_degrees());
+    assert!(last.y > 0.0, "east of the start");
+
+    let b = manual_turn("left left left S-left");
+    let r = b.run.as_ref().unwrap();
+    let (first, last) = (r.record.samples[0], *r.record.samples.last().unwrap());
+    assert!((last.delta_c.to_degrees() + 16.0).abs() < 1e-9);
+    assert!((last.psi - first.psi).to_degrees() < -20.0, "turned to port");
+    assert!(last.y < 0.0, "west of the start");
+}
+
+#[test]
+fn manual_helm_clamps_the_rudder_and_sets_the_rpm() {
+    let mut a = app();
+    run(&mut a, vec![started(), keys("m"), started(), keys(&"right ".repeat(20)), keys("+ +"), until(|a| a.time() >= 30.0), Input::Stop]);
+    let r = a.run.as_ref().unwrap();
+    let max = r.info.max_rudder_rad.to_degrees();
+    assert_eq!(a.manual.rudder_deg, max, "clamped to the steering gear's limit");
+    let n0 = r.info.n0_rps * 60.0;
+    let step = (0.05 * n0).round().max(1.0);
+    assert_eq!(a.manual.rpm, Some(n0 + 2.0 * step));
+    let last = r.record.samples.last().unwrap();
+    assert!(last.n_c * 60.0 > n0, "rpm order raised");
+    // Back to the script: the arrows no longer steer.
+    run(&mut a, vec![keys("m"), started(), keys("right"), Input::Stop]);
+    assert_eq!(a.helm, HelmMode::Script);
+    assert!(a.status.as_deref().is_some_and(|s| s.contains("manual helm")));
+}
+
+#[test]
+fn pin_a_run_and_compare_the_next() {
+    let mut a = app();
+    finish(&mut a);
+    let first = a.run.as_ref().unwrap().measures.zigzag.as_ref().unwrap().overshoots_deg[0];
+    run(&mut a, vec![keys("x")]);
+    let label = a.pinned.as_ref().expect("pinned").label.clone();
+    assert!(label.contains("zigzag.rhai"), "{label}");
+    run(&mut a, vec![keys("p enter C-u 1 5 enter 4"), Input::Idle]);
+    assert!(a.pinned.is_some(), "the pin stays over the next run");
+    let text = screen(&a, 80, 24);
+    assert!(text.contains(&format!("({first:.2}°)")), "the pinned value beside the new one:\n{text}");
+    assert!(screen(&a, 160, 48).contains("pinned"));
+    run(&mut a, vec![keys("x")]);
+    assert!(a.pinned.is_none());
+}
+
+#[test]
+fn save_and_edit_are_effects_for_the_shell() {
+    let mut a = app();
+    finish(&mut a);
+    let rep = run(&mut a, vec![keys("w e")]);
+    assert!(matches!(rep.effects[0], Effect::Save));
+    assert!(matches!(&rep.effects[1], Effect::CopyScript { name, .. } if name == "zigzag.rhai"));
+
+    // What the shell does for them.
+    let dir = std::env::temp_dir().join(format!("helmsman-tui-save-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let paths = helmsman::tui::save(&a, &dir).unwrap();
+    let again = helmsman::tui::save(&a, &dir).unwrap();
+    assert_ne!(paths, again, "never overwrites");
+    let csv = std::fs::read_to_string(&paths[0]).unwrap();
+    assert_eq!(csv.lines().count(), a.run.as_ref().unwrap().record.samples.len() + 1, "a header and a row per sample");
+    let svg = std::fs::read_to_string(&paths[1]).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("Track") && svg.contains("Heading"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_edited_script_file_is_rerun() {
+    let dir = std::env::temp_dir().join(format!("helmsman-tui-edit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("mine.rhai");
+    std::fs::write(&path, "fn step(s) { 5.0 }\n").unwrap();
+    let mut a = app_with(|_, _| {});
+    let i = a.catalog.find_or_add_script(&path).unwrap();
+    a.script = i;
+    run(&mut a, vec![keys("r"), until(|a| a.time() > 10.0), Input::Stop]);
+    let id = a.run_id;
+    std::fs::write(&path, "fn step(s) { -5.0 }\n").unwrap();
+    run(&mut a, vec![Input::Event(Event::ScriptChanged(path.clone())), until(|a| a.time() > 10.0), Input::Stop]);
+    assert_eq!(a.run_id, id + 1);
+    assert!((a.run.as_ref().unwrap().record.samples.last().unwrap().delta_c.to_degrees() + 5.0).abs() < 1e-9);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn quit_with_q_or_ctrl_c() {
+    for k in ["q", "C-c"] {
+        let mut a = app();
+        run(&mut a, vec![started(), keys(k)]);
+        assert!(a.quit, "{k} quits");
+    }
+    // Ctrl-C quits even while a value is being typed.
+    let mut a = app();
+    run(&mut a, vec![started(), keys("p enter C-c")]);
+    assert!(a.quit);
+}
+
+#[test]
+fn tab_cycles_the_small_layouts_lower_pane() {
+    let mut a = app();
+    finish(&mut a);
+    let titles = ["Heading", "Roll", "RPM", "Speed", "Log"];
+    for t in titles.iter().cycle().skip(1).take(5) {
+        a.update(Event::Key(keys::parse("tab").unwrap()[0]));
+        let text = screen(&a, 80, 24);
+        assert!(text.contains(&format!("─ {t} ")) || text.contains(&format!("┌ {t} ")), "{t}:\n{text}");
+    }
+}
+
+#[test]
+fn stale_messages_of_a_replaced_run_are_ignored() {
+    let mut a = app();
+    run(&mut a, vec![until(|a| a.time() > 5.0), keys("r"), until(|a| a.run.is_some()), Input::Stop]);
+    assert_eq!(a.run.as_ref().unwrap().id, a.run_id);
+}
