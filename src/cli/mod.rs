@@ -41,6 +41,8 @@ pub enum Command {
         #[command(flatten)]
         ship_args: ShipArgs,
     },
+    /// The terminal workbench (also what `helmsman` without a command starts).
+    Tui(crate::tui::TuiArgs),
     /// Run a manoeuvre script headless: summary, --json measures, --out record CSV.
     Run(run_cmd::RunArgs),
     /// The IMO standard manoeuvres and the MSC.137(76) criteria table.
@@ -73,7 +75,16 @@ pub fn main() -> ExitCode {
 
 fn dispatch(cli: Cli) -> Result<ExitCode> {
     match cli.command {
-        None => default_run(),
+        None => {
+            use std::io::IsTerminal;
+            if std::io::stdin().is_terminal() && std::io::stdout().is_terminal() {
+                crate::tui::tui_main(crate::tui::TuiArgs::default())
+            } else {
+                // Not on a terminal (a pipe, a batch job): the same default manoeuvre, headless.
+                default_run()
+            }
+        }
+        Some(Command::Tui(a)) => crate::tui::tui_main(a),
         Some(Command::Run(a)) => run_cmd::run_main(a),
         Some(Command::Imo(a)) => run_cmd::imo_main(a),
         Some(Command::Sweep(a)) => run_cmd::sweep_main(a),
@@ -136,7 +147,7 @@ pub fn load_ship(path: &Path, args: &ShipArgs) -> Result<Ship> {
     Ship::load(path, &overrides).map_err(|e| anyhow!(e))
 }
 
-/// `helmsman` without a command: the embedded default manoeuvre.
+/// `helmsman` without a command and without a terminal: the embedded default manoeuvre, headless.
 fn default_run() -> Result<ExitCode> {
     run_cmd::run_main(run_cmd::RunArgs {
         ship: PathBuf::from(DEFAULT_SHIP),
