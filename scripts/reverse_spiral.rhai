@@ -40,19 +40,20 @@ if rates_text != "" {
 
 fn round3(x) { (x * 1000.0).round() / 1000.0 }
 
-// The manoeuvre's state: top-level variables that init sets and step updates.
-let lu = 1.0;        // L/U0 [s]
-let dt = 0.0;        // control step in t'
-let limit = 0.0;     // the steering gear's maximum [deg]
+// The manoeuvre's state: top-level variables that init sets and step updates (the ones step
+// reads every time come last: a name is looked up from the most recent variable back).
 let rates = [];      // commanded rates [deg/s]
 let hold_s = 0.0;    // hold of each rate [s]
 let k = 0;           // current rate
-let rate = 0.0;      // rates[k]
 let start = 0.0;     // start of its hold
-let average_from = 0.0;  // start of the last 20 % of the hold
-let integral = 0.0;
 let sum = 0.0;       // rudder sum over the last 20 %
 let count = 0;
+let average_from = 0.0;  // start of the last 20 % of the hold
+let dt = 0.0;        // control step in t'
+let lu = 1.0;        // L/U0 [s]
+let limit = 0.0;     // the steering gear's maximum [deg]
+let rate = 0.0;      // rates[k]
+let integral = 0.0;
 
 fn init(s) {
     lu = s.L / (s.approach_speed * KNOT);
@@ -97,12 +98,12 @@ fn step(s) {
     // The PI rate autopilot, non-dimensional.
     let e = (rate - s.yaw_rate) * lu;                      // [deg of r']
     let order = kp * e + ki * integral;
-    if order < limit && order > -limit {
+    if order > limit {
+        limit
+    } else if order < -limit {
+        -limit
+    } else {
         integral += e * dt;
         order
-    } else if order > 0.0 {
-        limit
-    } else {
-        -limit
     }
 }

@@ -230,3 +230,29 @@ pub fn smoothed_measured(m: &Measured, e: &Estimate) -> Measured {
     out.traces.p = sf.p.clone();
     out
 }
+
+/// The run from its first sample at or after `t0` on (times from 0, positions from the new first
+/// sample): a replay started where the smoothed state is an interior, unbiased estimate.
+pub fn trimmed(m: &Measured, t0: f64) -> Measured {
+    let tr = &m.traces;
+    let k = tr.t.partition_point(|&t| t < t0).min(tr.len().saturating_sub(2));
+    let mut out = m.clone();
+    let cut = |v: &Vec<f64>| v[k..].to_vec();
+    let o = &mut out.traces;
+    let (ts, xs, ys) = (tr.t[k], tr.x[k], tr.y[k]);
+    o.t = tr.t[k..].iter().map(|t| t - ts).collect();
+    o.x = tr.x[k..].iter().map(|x| x - xs).collect();
+    o.y = tr.y[k..].iter().map(|y| y - ys).collect();
+    o.psi = cut(&tr.psi);
+    o.phi = cut(&tr.phi);
+    o.delta = cut(&tr.delta);
+    o.n = cut(&tr.n);
+    o.u = cut(&tr.u);
+    o.v = cut(&tr.v);
+    o.r = cut(&tr.r);
+    o.p = cut(&tr.p);
+    o.delta_order = tr.delta_order.as_ref().map(|d| d[k..].to_vec());
+    o.wind = tr.wind.as_ref().map(|(a, b)| (a[k..].to_vec(), b[k..].to_vec()));
+    out.rows = o.t.len();
+    out
+}

@@ -715,7 +715,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
 /// [`estimate::smoothed_measured`]) and the noise floors of the compared channels (deg, deg/s,
 /// deg, deg, kn, m): raw − smoothed for the measured heading, heel and track; for the estimated
 /// rate, drift and speed the spread of the estimate when the floor is added once more.
-fn floors_of(ship: &Ship, runs: &[Measured], h: f64) -> Vec<(Measured, [f64; 6])> {
+fn floors_of(ship: &Ship, runs: &[Measured], h: f64) -> Vec<(Measured, [f64; 7])> {
     runs.iter()
         .map(|m| {
             let e = estimate(ship, m, h);
@@ -740,6 +740,7 @@ fn floors_of(ship: &Ship, runs: &[Measured], h: f64) -> Vec<(Measured, [f64; 6])
                 d(&|i| (tr.phi[i] - sf.phi[i]).to_degrees()),
                 d(&|i| crate::units::mps_to_kn(s2.speed[i] - sf.speed[i])),
                 d(&|i| (tr.x[i] - sf.x[i]).hypot(tr.y[i] - sf.y[i])),
+                h,
             ];
             (estimate::smoothed_measured(m, &e), floors)
         })
@@ -748,7 +749,7 @@ fn floors_of(ship: &Ship, runs: &[Measured], h: f64) -> Vec<(Measured, [f64; 6])
 
 /// Replays every run with the baseline and the improved ship: RMS before/after, the noise
 /// floor, the gap closed, and the measures (data, baseline, improved).
-pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 6])]) -> Map<String, Value> {
+pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 7])]) -> Map<String, Value> {
     let mut before = Map::new();
     let mut after = Map::new();
     let mut noise = Map::new();
@@ -757,7 +758,13 @@ pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 6])]) -
     let mut errors = Vec::new();
     for (m, fl) in runs {
         let name = m.file.clone();
-        let (cb, ci): (Result<Comparison, String>, Result<Comparison, String>) = (compare(base, m), compare(improved, m));
+        // RMS from the replay started one half-width in (an interior state estimate; the one
+        // at the first sample is one-sided and an unstable ship amplifies its error); the
+        // measures from the whole run (they need the first execute).
+        let h = fl[6];
+        let mt = estimate::trimmed(m, h);
+        let (cb, ci): (Result<Comparison, String>, Result<Comparison, String>) = (compare(base, &mt), compare(improved, &mt));
+        let (wb, wi) = (compare(base, m), compare(improved, m));
         match (cb, ci) {
             (Ok(b), Ok(i)) => {
                 let (mut rb, mut ra, mut rn, mut rg) = (Map::new(), Map::new(), Map::new(), Map::new());
@@ -772,11 +779,11 @@ pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 6])]) -
                 after.insert(name.clone(), Value::Object(ra));
                 noise.insert(name.clone(), Value::Object(rn));
                 closed.insert(name.clone(), Value::Object(rg));
-                let ms: Vec<Value> = b
-                    .measures
+                let (bm, im) = (wb.as_ref().map(|c| c.measures.clone()).unwrap_or_default(), wi.as_ref().map(|c| c.measures.clone()).unwrap_or_default());
+                let ms: Vec<Value> = bm
                     .iter()
                     .map(|p| {
-                        let imp = i.measures.iter().find(|q| q.measure == p.measure).and_then(|q| q.simulated);
+                        let imp = im.iter().find(|q| q.measure == p.measure).and_then(|q| q.simulated);
                         json!({"measure": p.measure, "unit": p.unit, "data": p.measured, "baseline": p.simulated, "improved": imp})
                     })
                     .collect();
@@ -788,7 +795,19 @@ pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 6])]) -
             (b, i) => errors.push(json!({"run": m.file, "baseline": b.err(), "improved": i.err()})),
         }
     }
+    // Replay validation (DISCOVERY.md step 8): did heading or yaw-rate RMS grow anywhere?
+    let mut grew = Vec::new();
+    for (run, ch) in &before {
+        for k in ["heading_deg", "yaw_rate_degps"] {
+            if let (Some(b), Some(a)) = (ch[k].as_f64(), after.get(run).and_then(|x| x[k].as_f64())) {
+                if a > b {
+                    grew.push(json!({"run": run, "channel": k, "rms_before": b, "rms_after": a}));
+                }
+            }
+        }
+    }
     let mut out = Map::new();
+    out.insert("replay_validation".into(), json!({"heading_or_yaw_rate_rms_grew": !grew.is_empty(), "where": grew}));
     out.insert("rms_before".into(), Value::Object(before));
     out.insert("rms_after".into(), Value::Object(after));
     out.insert("noise_rms".into(), Value::Object(noise));
