@@ -2,12 +2,12 @@
 //! Otello manoeuvre at the default steps with the full record and the measures.
 //! Targets on one core in release: ≤ 100 ns and ≤ 5 ms.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{Criterion, criterion_group, criterion_main};
 use helmsman::measures::{turning, zigzag};
-use helmsman::model::approach::solve_approach;
-use helmsman::model::dynamics::{forces, state_derivative, Controls, MassMatrix, State};
 use helmsman::model::Ship;
-use helmsman::sim::{run, Context, Events, HelmError, Helmsman, Observation, Orders, RunConfig};
+use helmsman::model::approach::solve_approach;
+use helmsman::model::dynamics::{Controls, MassMatrix, State, forces, state_derivative};
+use helmsman::sim::{Context, Events, HelmError, Helmsman, Observation, Orders, RunConfig, run};
 use std::hint::black_box;
 use std::path::Path;
 
@@ -24,7 +24,11 @@ impl Helmsman for ZigZag {
 
 fn bench(c: &mut Criterion) {
     // The wind effect on, so the evaluation includes every component the Otello has.
-    let ship = Ship::load(Path::new("ships/otello_ballast.toml"), &[("effects.wind.speed_mps".into(), "7".into()), ("effects.wind.from_deg".into(), "45".into())]).unwrap();
+    let ship = Ship::load(
+        Path::new("ships/otello_ballast.toml"),
+        &[("effects.wind.speed_mps".into(), "7".into()), ("effects.wind.from_deg".into(), "45".into())],
+    )
+    .unwrap();
     let a = solve_approach(&ship, None).unwrap();
     let mm = MassMatrix::new(&ship);
     let state = State { u: a.speed_mps * 0.9, v: -0.8, r: 0.004, p: 0.001, phi: 0.02, psi: 0.3, ..State::default() };

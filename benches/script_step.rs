@@ -6,8 +6,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use helmsman::model::Ship;
 use helmsman::model::approach::solve_approach;
 use helmsman::script::{RecordedInputs, ScriptHelmsman, standard_script, standard_scripts};
-use std::collections::BTreeMap;
 use helmsman::sim::{Context, Events, Helmsman, Observation, RunConfig, Snapshot, run};
+use std::collections::BTreeMap;
 use std::hint::black_box;
 use std::path::Path;
 

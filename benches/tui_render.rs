@@ -3,13 +3,13 @@
 //! and without a pinned run. The view redraws at most 20 times a second, so a frame well under
 //! a millisecond keeps the workbench's CPU use small even while it plays.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{Criterion, criterion_group, criterion_main};
 use helmsman::tui::app::{App, AppConfig, Event};
 use helmsman::tui::catalog::Catalog;
-use helmsman::tui::headless::{drive, Input};
+use helmsman::tui::headless::{Input, drive};
 use helmsman::tui::ui;
-use ratatui::backend::TestBackend;
 use ratatui::Terminal;
+use ratatui::backend::TestBackend;
 use std::hint::black_box;
 
 fn finished_app() -> App {

@@ -19,7 +19,12 @@ fn main() {
         all.extend(cases(&format!("{root}/{ship}")).unwrap_or_else(|e| panic!("{e}")));
     }
     // Wind on a second ship with windage.
-    all.extend(cases(&format!("{root}/ships/aida_ballast.toml")).unwrap_or_else(|e| panic!("{e}")).into_iter().filter(|c| c.label == "wind"));
+    all.extend(
+        cases(&format!("{root}/ships/aida_ballast.toml"))
+            .unwrap_or_else(|e| panic!("{e}"))
+            .into_iter()
+            .filter(|c| c.label == "wind"),
+    );
     all.push(thesis_case(&format!("{root}/ships/otello_ballast.toml")));
     let jobs: Vec<(usize, u64)> = (0..all.len()).flat_map(|i| (1..=seeds).map(move |s| (i, s))).collect();
     eprintln!("{} cases × {seeds} seeds = {} discoveries", all.len(), jobs.len());

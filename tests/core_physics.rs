@@ -1,9 +1,11 @@
 //! The 4-DOF core against published numbers (DATA.md), symmetry, conservation, convergence and
 //! limiting cases. Expected values come from DATA.md and the literature, never from this code.
 
-use helmsman::measures::{turning, zigzag, TurningMeasures};
+use helmsman::measures::{TurningMeasures, turning, zigzag};
 use helmsman::model::Ship;
-use helmsman::sim::{run, Context, EndReason, Events, FixedRudder, HelmError, Helmsman, Observation, Orders, Record, RunConfig};
+use helmsman::sim::{
+    Context, EndReason, Events, FixedRudder, HelmError, Helmsman, Observation, Orders, Record, RunConfig, run,
+};
 use std::path::Path;
 
 fn ship(path: &str, sets: &[(&str, &str)]) -> Ship {
@@ -29,7 +31,8 @@ fn kvlcc2_turn(sets: &[(&str, &str)], rudder_deg: f64) -> TurningMeasures {
     turn(&s, rudder_deg, cfg).1
 }
 
-const MARIN_RPM: [(&str, &str); 3] = [("approach.rpm", "618.66"), ("approach.solve", "none"), ("resistance.r0_prime", "0.01546")];
+const MARIN_RPM: [(&str, &str); 3] =
+    [("approach.rpm", "618.66"), ("approach.solve", "none"), ("resistance.r0_prime", "0.01546")];
 
 #[test]
 fn kvlcc2_starboard_turn_at_marin_rpm_matches_reference() {
@@ -75,7 +78,8 @@ fn lee_formulas_reproduce_the_thesis_esso_osaka_column() {
         ("n_vrr", 0.0832, 0.00005),
         ("n_rrr", -0.0015, 0.00005),
     ];
-    let mut sets: Vec<(&str, &str)> = vec![("hull.derivatives.stern_shape_sr", "0.2493"), ("hull.derivatives.x_vr_over_my", "-0.25")];
+    let mut sets: Vec<(&str, &str)> =
+        vec![("hull.derivatives.stern_shape_sr", "0.2493"), ("hull.derivatives.x_vr_over_my", "-0.25")];
     let keys: Vec<String> = want.iter().map(|(n, _, _)| format!("hull.derivatives.{n}")).collect();
     sets.extend(keys.iter().map(|k| (k.as_str(), "\"lee\"")));
     let s = ship("ships/esso_osaka.toml", &sets);
@@ -165,7 +169,12 @@ fn measures_converge_in_the_time_step() {
     let rel = |a: f64, b: f64| ((a - b) / a).abs();
     for (a, b, c, what) in [
         (t1.advance_m.unwrap(), t2.advance_m.unwrap(), t3.advance_m.unwrap(), "advance"),
-        (t1.tactical_diameter_m.unwrap(), t2.tactical_diameter_m.unwrap(), t3.tactical_diameter_m.unwrap(), "tactical diameter"),
+        (
+            t1.tactical_diameter_m.unwrap(),
+            t2.tactical_diameter_m.unwrap(),
+            t3.tactical_diameter_m.unwrap(),
+            "tactical diameter",
+        ),
     ] {
         assert!(rel(a, b) < 1e-4, "{what}: dt halved changes {a} → {b}");
         assert!(rel(a, c) < 5e-3, "{what}: both halved changes {a} → {c}");
@@ -193,12 +202,16 @@ fn each_end_reason_triggers() {
     assert_eq!(rec.end.reason, EndReason::LowSpeed, "{}", rec.end.message);
 
     let capsizing = ship("ships/otello_ballast.toml", &[("roll.capsize_deg", "1.0")]);
-    let rec = run(&capsizing, &mut FixedRudder(35f64.to_radians()), &RunConfig { duration_s: 600.0, ..Default::default() }).unwrap();
+    let rec =
+        run(&capsizing, &mut FixedRudder(35f64.to_radians()), &RunConfig { duration_s: 600.0, ..Default::default() })
+            .unwrap();
     assert_eq!(rec.end.reason, EndReason::Capsize, "{}", rec.end.message);
     assert!(rec.end.message.contains("capsize"));
 
     let blowing_up = ship("ships/otello_ballast.toml", &[("hull.derivatives.n_r", "1e300")]);
-    let rec = run(&blowing_up, &mut FixedRudder(10f64.to_radians()), &RunConfig { duration_s: 600.0, ..Default::default() }).unwrap();
+    let rec =
+        run(&blowing_up, &mut FixedRudder(10f64.to_radians()), &RunConfig { duration_s: 600.0, ..Default::default() })
+            .unwrap();
     assert_eq!(rec.end.reason, EndReason::NonFinite, "{}", rec.end.message);
 
     let rec = run(&kv, &mut FixedRudder(0.0), &RunConfig { duration_s: 5.0, ..Default::default() }).unwrap();
@@ -211,7 +224,8 @@ fn each_end_reason_triggers() {
 #[test]
 fn unmodified_pctc_turn_ends_with_a_clear_reason() {
     let s = ship("ships/otello_ballast.toml", &[("hull.corrections.y_vvv", "1.0")]);
-    let rec = run(&s, &mut FixedRudder(15f64.to_radians()), &RunConfig { duration_s: 1500.0, ..Default::default() }).unwrap();
+    let rec =
+        run(&s, &mut FixedRudder(15f64.to_radians()), &RunConfig { duration_s: 1500.0, ..Default::default() }).unwrap();
     assert_eq!(rec.end.reason, EndReason::DriftOutOfRange, "ended {:?}: {}", rec.end.reason, rec.end.message);
     assert!(rec.end.message.contains("drift"));
 }
@@ -222,10 +236,16 @@ fn unmodified_pctc_turn_ends_with_a_clear_reason() {
 #[test]
 fn esso_osaka_turn_depends_on_the_rudder_hull_interaction_as_model_md_says() {
     let cfg = RunConfig { duration_s: 1500.0, ..Default::default() };
-    for (sets, ad, dt) in [(vec![], 3.23, 3.29), (vec![("rudder.a_h", "0.312"), ("rudder.x_h_prime", "-0.464")], 3.66, 3.66)] {
+    for (sets, ad, dt) in
+        [(vec![], 3.23, 3.29), (vec![("rudder.a_h", "0.312"), ("rudder.x_h_prime", "-0.464")], 3.66, 3.66)]
+    {
         let s = ship("ships/esso_osaka.toml", &sets);
         let (_, m) = turn(&s, 35.0, cfg.clone());
         assert!((m.advance_L.unwrap() - ad).abs() <= 0.005, "{sets:?}: advance {:.4} L vs {ad}", m.advance_L.unwrap());
-        assert!((m.tactical_diameter_L.unwrap() - dt).abs() <= 0.005, "{sets:?}: tactical diameter {:.4} L vs {dt}", m.tactical_diameter_L.unwrap());
+        assert!(
+            (m.tactical_diameter_L.unwrap() - dt).abs() <= 0.005,
+            "{sets:?}: tactical diameter {:.4} L vs {dt}",
+            m.tactical_diameter_L.unwrap()
+        );
     }
 }

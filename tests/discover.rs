@@ -8,10 +8,10 @@
 //! Cases marked `#[ignore]` are known misses of this implementation (see the reason); run them
 //! with `cargo test --release --test discover -- --ignored`.
 
-use helmsman::cli::run_cmd::{read_script, run_script, RunSettings};
-use helmsman::data::{import::import_text, Format, Measured, ShipLimits};
+use helmsman::cli::run_cmd::{RunSettings, read_script, run_script};
+use helmsman::data::{Format, Measured, ShipLimits, import::import_text};
 use helmsman::discover::synth::{self, NoiseLevel};
-use helmsman::discover::{discover, Discovery, Options};
+use helmsman::discover::{Discovery, Options, discover};
 use helmsman::model::Ship;
 use std::path::Path;
 use std::process::Command;
@@ -30,7 +30,8 @@ fn trial(truth: &Ship, base: &Ship, script: &str, params: &[(&str, &str)], seed:
     let rec = run_script(truth, &n, &src, &RunSettings::default(), &p).expect("synthetic run");
     let data = synth::synthesize(&rec, NoiseLevel::Nominal, seed);
     let text = synth::to_csv(&[synth::ship_comment(&truth.name, truth.l)], &data.noisy);
-    import_text(name, &text, &Format::builtin("csv").expect("csv format"), &ShipLimits::of(base)).unwrap_or_else(|e| panic!("{e}"))
+    import_text(name, &text, &Format::builtin("csv").expect("csv format"), &ShipLimits::of(base))
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The standard manoeuvre set: (fit runs, held-out runs).
@@ -43,7 +44,14 @@ fn standard_set(truth: &Ship, base: &Ship, seed: u64, turns: bool) -> (Vec<Measu
     let mut hold = Vec::new();
     if turns {
         let tc = |side: &str, s: u64, n: &str| {
-            trial(truth, base, "turning.rhai", &[("rudder", "20"), ("side", side), ("until_heading", "360"), ("pullout", "true")], s, n)
+            trial(
+                truth,
+                base,
+                "turning.rhai",
+                &[("rudder", "20"), ("side", side), ("until_heading", "360"), ("pullout", "true")],
+                s,
+                n,
+            )
         };
         fit.push(tc("starboard", seed + 300, "tc20s"));
         hold.push(tc("port", seed + 400, "tc20p"));
@@ -61,7 +69,10 @@ fn run_case(truth_set: &[(&str, &str)], base_set: &[(&str, &str)], turns: bool) 
     let d = discover(&base, &fit, &hold, &opt).unwrap_or_else(|e| panic!("{e}"));
     eprintln!(
         "truth {truth_set:?}: named {:?}",
-        d.named.iter().map(|n| (n.effect.clone(), n.params.clone(), n.inclusion, n.delta_bic, n.confusion_set.clone())).collect::<Vec<_>>()
+        d.named
+            .iter()
+            .map(|n| (n.effect.clone(), n.params.clone(), n.inclusion, n.delta_bic, n.confusion_set.clone()))
+            .collect::<Vec<_>>()
     );
     d
 }
@@ -69,9 +80,19 @@ fn run_case(truth_set: &[(&str, &str)], base_set: &[(&str, &str)], turns: bool) 
 /// The pass rules "named" and "fitted" (large sizes: within 10 %), and honest confusion sets.
 fn assert_named(d: &Discovery, effect: &str, param: &str, truth: f64) {
     let first = d.named.first().unwrap_or_else(|| panic!("nothing named; expected {effect}"));
-    assert!(first.effect == effect || first.confusion_set.iter().any(|e| e == effect), "first named {} (set {:?}), expected {effect}", first.effect, first.confusion_set);
+    assert!(
+        first.effect == effect || first.confusion_set.iter().any(|e| e == effect),
+        "first named {} (set {:?}), expected {effect}",
+        first.effect,
+        first.confusion_set
+    );
     for n in &d.named[1..] {
-        assert!(!(n.inclusion >= 0.8 && !first.confusion_set.contains(&n.effect)), "also named {} with inclusion {}", n.effect, n.inclusion);
+        assert!(
+            !(n.inclusion >= 0.8 && !first.confusion_set.contains(&n.effect)),
+            "also named {} with inclusion {}",
+            n.effect,
+            n.inclusion
+        );
     }
     if first.effect == effect {
         let v = first.params[param].as_f64().expect("a fitted value");
@@ -183,7 +204,15 @@ fn null_unchanged_ship() {
 #[test]
 fn null_added_mass_and_inertia_perturbed() {
     // ±5 % in parameters outside the library: added masses and yaw inertia (k_zz).
-    let d = run_case(&[("hull.added_mass.m_x_prime", "0.012347"), ("hull.added_mass.m_y_prime", "0.148787"), ("hull.k_zz", "0.2625")], &[], true);
+    let d = run_case(
+        &[
+            ("hull.added_mass.m_x_prime", "0.012347"),
+            ("hull.added_mass.m_y_prime", "0.148787"),
+            ("hull.k_zz", "0.2625"),
+        ],
+        &[],
+        true,
+    );
     assert!(d.named.len() <= 1, "named {:?}", d.named.iter().map(|n| &n.effect).collect::<Vec<_>>());
 }
 
@@ -202,7 +231,11 @@ fn confusable_pair_is_reported_as_a_set() {
 #[ignore = "known miss: the roll-rate yaw moment is partly absorbed by rudder_lift (named with inclusion 1.0); the unexplained N residual is reported (follows roll rate p)"]
 fn outside_the_library() {
     let d = run_case(&[("effects.test_roll_rate_yaw.n_p", "0.1")], &[], true);
-    assert!(d.named.iter().all(|n| n.inclusion < 0.8), "named {:?}", d.named.iter().map(|n| &n.effect).collect::<Vec<_>>());
+    assert!(
+        d.named.iter().all(|n| n.inclusion < 0.8),
+        "named {:?}",
+        d.named.iter().map(|n| &n.effect).collect::<Vec<_>>()
+    );
     let un = d.report["unexplained"].as_array().unwrap();
     assert!(un.iter().any(|u| u["channel"] == "N"), "no unexplained N residual: {un:?}");
 }
@@ -220,7 +253,11 @@ fn outside_the_library_leaves_an_unexplained_residual() {
 fn thesis_as_truth() {
     // Data from otello_ballast with Y'_vvv × −1 and rudder lift 1.3; the loop starts from the raw
     // Lee estimate (no flip, no lift scale). Zig-zags only: the raw ship's turns run away.
-    let d = run_case(&[("hull.corrections.y_vvv", "-1"), ("effects.rudder_lift.scale", "1.3")], &[("hull.corrections.y_vvv", "1")], false);
+    let d = run_case(
+        &[("hull.corrections.y_vvv", "-1"), ("effects.rudder_lift.scale", "1.3")],
+        &[("hull.corrections.y_vvv", "1")],
+        false,
+    );
     let get = |e: &str, p: &str| d.named.iter().find(|n| n.effect == e).and_then(|n| n.params[p].as_f64());
     let y = get("hull.corrections.y_vvv", "factor").expect("y_vvv named");
     let l = get("rudder_lift", "scale").expect("rudder_lift named");
@@ -246,7 +283,8 @@ fn tmp(name: &str) -> std::path::PathBuf {
 fn synth_writes_what_import_reads_and_refuses_to_overwrite() {
     let out = tmp("zz.csv");
     let o = out.to_str().unwrap();
-    let (ok, err) = helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--seed", "3", "--out", o, "--force"]);
+    let (ok, err) =
+        helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--seed", "3", "--out", o, "--force"]);
     assert!(ok, "{err}");
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.contains("t_s,x_m,y_m,heading_deg,roll_deg,rudder_deg,rpm,yaw_rate_degps,roll_rate_degps"));
@@ -256,7 +294,18 @@ fn synth_writes_what_import_reads_and_refuses_to_overwrite() {
     assert!(ok, "{err}");
     // Deterministic: the same seed gives the same file.
     let again = tmp("zz2.csv");
-    helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--seed", "3", "--out", again.to_str().unwrap(), "--force"]);
+    helmsman(&[
+        "synth",
+        "--ship",
+        OTELLO,
+        "--script",
+        "zigzag.rhai",
+        "--seed",
+        "3",
+        "--out",
+        again.to_str().unwrap(),
+        "--force",
+    ]);
     assert_eq!(std::fs::read_to_string(&again).unwrap(), text);
 }
 
@@ -281,7 +330,8 @@ fn bad_input_different_ships_mixed() {
     let kv = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
     helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--out", a.to_str().unwrap(), "--force"]);
     helmsman(&["synth", "--ship", kv, "--script", "zigzag.rhai", "--out", b.to_str().unwrap(), "--force"]);
-    let (ok, err) = helmsman(&["discover", "--ship", OTELLO, "--measured", a.to_str().unwrap(), "--measured", b.to_str().unwrap()]);
+    let (ok, err) =
+        helmsman(&["discover", "--ship", OTELLO, "--measured", a.to_str().unwrap(), "--measured", b.to_str().unwrap()]);
     assert!(!ok && err.contains("different ships"), "{err}");
 }
 
@@ -289,12 +339,14 @@ fn bad_input_different_ships_mixed() {
 fn discover_never_overwrites_the_input_ship() {
     let a = tmp("zz_out.csv");
     helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--out", a.to_str().unwrap(), "--force"]);
-    let (ok, err) = helmsman(&["discover", "--ship", OTELLO, "--measured", a.to_str().unwrap(), "--out", OTELLO, "--force"]);
+    let (ok, err) =
+        helmsman(&["discover", "--ship", OTELLO, "--measured", a.to_str().unwrap(), "--out", OTELLO, "--force"]);
     assert!(!ok && err.contains("never overwrites"), "{err}");
 }
 
 #[test]
 fn calibrated_otello_raises_no_plausibility_warning() {
-    let s = Ship::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/ships/otello_ballast_calibrated.toml")), &[]).unwrap();
+    let s = Ship::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/ships/otello_ballast_calibrated.toml")), &[])
+        .unwrap();
     assert!(helmsman::model::plausibility::warnings(&s).is_empty());
 }

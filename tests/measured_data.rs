@@ -164,7 +164,13 @@ fn a_simulated_run_written_as_csv_replays_to_itself() {
         Quantity::Track => 1e-2,
     };
     for ch in &c.channels {
-        assert!(ch.max_abs <= tol(ch.channel), "{:?}: max |sim − measured| {} > {}", ch.channel, ch.max_abs, tol(ch.channel));
+        assert!(
+            ch.max_abs <= tol(ch.channel),
+            "{:?}: max |sim − measured| {} > {}",
+            ch.channel,
+            ch.max_abs,
+            tol(ch.channel)
+        );
     }
     // Same orders on both sides, so the same measures.
     let zm = c.measures_measured.zigzag.as_ref().expect("zig-zag");
@@ -185,7 +191,12 @@ fn baseline_kvlcc2_replay_under_predicts_the_10_10_second_overshoot() {
     let second = c.measures.iter().find(|p| p.measure == "overshoot 2").expect("a second overshoot");
     let d = second.difference.expect("both");
     // DATA.md §3: the MMG standard set gives about 10° against the measured 15.17°.
-    assert!((-9.0..=-3.0).contains(&d), "simulated − measured second overshoot {d:.2}° ({:?} vs {:?})", second.simulated, second.measured);
+    assert!(
+        (-9.0..=-3.0).contains(&d),
+        "simulated − measured second overshoot {d:.2}° ({:?} vs {:?})",
+        second.simulated,
+        second.measured
+    );
     // The comparison names its windows and regimes.
     assert_eq!(c.windows.len(), 3);
     assert!(c.windows.iter().all(|w| w.t_end_s > w.t_start_s && w.regime_share > 0.0));
@@ -200,16 +211,51 @@ fn bad_input_is_an_error_naming_file_line_and_column() {
     // (fixture, format file or built-in, ship limits, expected pieces of the message)
     let cases: &[(&str, Option<&str>, &ShipLimits, &[&str])] = &[
         ("missing_channel.csv", None, &none, &["missing_channel.csv:1:", "missing channel: no column for rudder"]),
-        ("time_not_increasing.csv", None, &none, &["time_not_increasing.csv:14:", "`t_s` (time)", "time not increasing: 10.5 s after 11 s"]),
+        (
+            "time_not_increasing.csv",
+            None,
+            &none,
+            &["time_not_increasing.csv:14:", "`t_s` (time)", "time not increasing: 10.5 s after 11 s"],
+        ),
         ("gap.csv", None, &none, &["gap.csv:17:", "`t_s` (time)", "a gap of 11.000 s"]),
         ("nan.csv", None, &none, &["nan.csv:9:", "`heading_deg` (heading)", "`nan` is not a finite number"]),
         ("not_a_number.csv", None, &none, &["not_a_number.csv:11:", "`roll_deg` (roll)", "`0.1o` is not a number"]),
         ("short_row.csv", None, &none, &["short_row.csv:22:", "`rudder_deg` (rudder)", "the row has 5 fields"]),
-        ("bad_unit_header.csv", None, &none, &["bad_unit_header.csv:1:", "`heading_grad` (heading)", "unit `grad` does not parse as an angle unit"]),
-        ("good.csv", Some("bad_unit.toml"), &none, &["bad_unit.toml:7:", "channel `heading`", "unit `degrees_per_fortnight` does not parse as an angle unit"]),
-        ("heading_jump.csv", None, &none, &["heading_jump.csv:20:", "`heading_deg` (heading)", "implausible value: the heading jumps 80.0°"]),
-        ("rudder_beyond_max.csv", None, &kvlcc2, &["rudder_beyond_max.csv:12:", "`rudder_deg` (rudder)", "rudder 40.0° is beyond the ship's maximum", "35.0°"]),
-        ("marin_missing_row.dat", Some("marin"), &none, &["marin_missing_row.dat:20:", "`1` (time)", "disagrees with the rebuilt", "a row is missing"]),
+        (
+            "bad_unit_header.csv",
+            None,
+            &none,
+            &["bad_unit_header.csv:1:", "`heading_grad` (heading)", "unit `grad` does not parse as an angle unit"],
+        ),
+        (
+            "good.csv",
+            Some("bad_unit.toml"),
+            &none,
+            &["bad_unit.toml:7:", "channel `heading`", "unit `degrees_per_fortnight` does not parse as an angle unit"],
+        ),
+        (
+            "heading_jump.csv",
+            None,
+            &none,
+            &["heading_jump.csv:20:", "`heading_deg` (heading)", "implausible value: the heading jumps 80.0°"],
+        ),
+        (
+            "rudder_beyond_max.csv",
+            None,
+            &kvlcc2,
+            &[
+                "rudder_beyond_max.csv:12:",
+                "`rudder_deg` (rudder)",
+                "rudder 40.0° is beyond the ship's maximum",
+                "35.0°",
+            ],
+        ),
+        (
+            "marin_missing_row.dat",
+            Some("marin"),
+            &none,
+            &["marin_missing_row.dat:20:", "`1` (time)", "disagrees with the rebuilt", "a row is missing"],
+        ),
         ("marin_empty_row.dat", Some("marin"), &none, &["marin_empty_row.dat:31:", "an empty row inside the data"]),
     ];
     for (fixture, format, limits, expect) in cases {
@@ -251,12 +297,18 @@ fn gps_trial_example_format_moves_the_antenna_to_midship() {
     let e2 = 0.006_694_379_990_14;
     let w = (1.0 - e2 * lat0.sin().powi(2)).sqrt();
     let (m_r, n_r) = (6_378_137.0 * (1.0 - e2) / w.powi(3), 6_378_137.0 / w);
-    let mut text = String::from("# a synthetic trial\nUTC seconds;Latitude;Longitude;Gyro;SOG;COG;Heel;Rudder;Shaft;ROT\n");
+    let mut text =
+        String::from("# a synthetic trial\nUTC seconds;Latitude;Longitude;Gyro;SOG;COG;Heel;Rudder;Shaft;ROT\n");
     for i in 0..60 {
         let t = 1000.0 + i as f64;
         let (n, e) = (u * (t - 1000.0) * psi.cos() + 62.0 * psi.cos(), u * (t - 1000.0) * psi.sin() + 62.0 * psi.sin());
         let (lat, lon) = (lat0 + n / m_r, lon0 + e / (n_r * lat0.cos()));
-        text.push_str(&format!("{t};{:.9};{:.9};30.0;{:.4};30.0;-1.5;0.0;80;0\n", lat.to_degrees(), lon.to_degrees(), u / 0.514_444));
+        text.push_str(&format!(
+            "{t};{:.9};{:.9};30.0;{:.4};30.0;-1.5;0.0;80;0\n",
+            lat.to_degrees(),
+            lon.to_degrees(),
+            u / 0.514_444
+        ));
     }
     let dir = temp_dir("gps-trial");
     let path = dir.join("trial.csv");
@@ -268,7 +320,12 @@ fn gps_trial_example_format_moves_the_antenna_to_midship() {
     let tr = &m.traces;
     let last = tr.len() - 1;
     // The midship point ran 8 m/s × 59 s along 030° from its own start.
-    assert!((tr.x[last] - 472.0 * psi.cos()).abs() < 0.05 && (tr.y[last] - 472.0 * psi.sin()).abs() < 0.05, "{} {}", tr.x[last], tr.y[last]);
+    assert!(
+        (tr.x[last] - 472.0 * psi.cos()).abs() < 0.05 && (tr.y[last] - 472.0 * psi.sin()).abs() < 0.05,
+        "{} {}",
+        tr.x[last],
+        tr.y[last]
+    );
     assert!((tr.u[0] - u).abs() < 1e-3 && tr.v[0].abs() < 1e-3);
     assert!((tr.phi[0].to_degrees() - 1.5).abs() < 1e-12, "the heel's sign is flipped by the format");
     assert_eq!(m.lpp_m, Some(190.5));
@@ -291,15 +348,29 @@ fn compare_writes_plots_atomically_and_keeps_existing_files() {
     assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
     let text = String::from_utf8_lossy(&first.stdout);
     assert!(text.contains("overshoot 2") && text.contains("where they disagree most"), "{text}");
-    for name in ["heading.svg", "yaw_rate.svg", "drift.svg", "roll.svg", "speed.svg", "track.svg", "comparison.json", "measured.csv", "simulated.csv"] {
+    for name in [
+        "heading.svg",
+        "yaw_rate.svg",
+        "drift.svg",
+        "roll.svg",
+        "speed.svg",
+        "track.svg",
+        "comparison.json",
+        "measured.csv",
+        "simulated.csv",
+    ] {
         let p = out.join(name);
         assert!(p.is_file(), "{} not written", p.display());
         if name.ends_with(".svg") {
             let svg = std::fs::read_to_string(&p).expect("read");
-            assert!(svg.contains("<svg") && svg.contains("<text") && svg.contains("<rect"), "{name} is not a labelled plot");
+            assert!(
+                svg.contains("<svg") && svg.contains("<text") && svg.contains("<rect"),
+                "{name} is not a labelled plot"
+            );
         }
     }
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).expect("read")).expect("json");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).expect("read")).expect("json");
     assert_eq!(json["channels"].as_array().map(Vec::len), Some(6));
     // A second run refuses to replace the files …
     let before = std::fs::read(out.join("heading.svg")).expect("read");
@@ -312,7 +383,14 @@ fn compare_writes_plots_atomically_and_keeps_existing_files() {
     let mut forced = args.to_vec();
     forced.push("--force");
     assert!(helmsman(&forced).status.success());
-    assert!(std::fs::read_dir(&out).expect("dir").all(|e| !e.expect("entry").file_name().to_string_lossy().contains(".tmp-")), "a temporary file was left");
+    assert!(
+        std::fs::read_dir(&out).expect("dir").all(|e| !e
+            .expect("entry")
+            .file_name()
+            .to_string_lossy()
+            .contains(".tmp-")),
+        "a temporary file was left"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -323,7 +401,11 @@ fn import_json_lists_channels_repairs_and_measures() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(v["rows"], 3844);
-    assert!(v["channels"].as_array().is_some_and(|c| c.iter().any(|c| c["channel"] == "rudder" && c["note"] == "sign flipped")));
+    assert!(
+        v["channels"]
+            .as_array()
+            .is_some_and(|c| c.iter().any(|c| c["channel"] == "rudder" && c["note"] == "sign flipped"))
+    );
     assert!(v["repairs"].as_array().is_some_and(|r| r.iter().any(|r| r["kind"] == "time_rebuilt")));
     let o = v["measures"]["zigzag"]["overshoots_deg"].as_array().expect("overshoots");
     assert!((o[0].as_f64().unwrap() - 9.33).abs() < 0.1);

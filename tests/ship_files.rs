@@ -5,8 +5,8 @@
 //!     MODEL.md §4); (c) each fixture in `tests/bad_ships/` — a copy of [`BASE`] with one defect —
 //!     is rejected with an error naming the file, the line and the field or problem.
 
-use helmsman::model::approach::solve_approach;
 use helmsman::model::Ship;
+use helmsman::model::approach::solve_approach;
 use std::path::{Path, PathBuf};
 
 fn manifest_path(rel: &str) -> PathBuf {
@@ -41,7 +41,14 @@ fn m_y_prime(s: &Ship) -> f64 {
 fn every_ship_file_loads_and_validates() {
     let files = toml_files(&manifest_path("ships"));
     let names: Vec<String> = files.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
-    for expected in ["otello_ballast.toml", "aida_ballast.toml", "aida_loaded.toml", "faust.toml", "esso_osaka.toml", "kvlcc2_model.toml"] {
+    for expected in [
+        "otello_ballast.toml",
+        "aida_ballast.toml",
+        "aida_loaded.toml",
+        "faust.toml",
+        "esso_osaka.toml",
+        "kvlcc2_model.toml",
+    ] {
         assert!(names.iter().any(|n| n == expected), "ships/{expected} is missing (found {names:?})");
     }
     let errors: Vec<String> = files.iter().filter_map(|p| Ship::load(p, &[]).err().map(|e| e.to_string())).collect();
@@ -58,7 +65,14 @@ fn every_ship_file_has_an_approach_condition() {
         };
         match solve_approach(&ship, None) {
             Ok(a) if a.n_rps.is_finite() && a.n_rps > 0.0 && a.c_tp.is_finite() && a.c_tp > 0.0 => {
-                println!("{}: U0 {:.3} m/s, n {:.2} rpm, C_tP {:.4}, P_D {:.0} kW", path.display(), a.speed_mps, a.n_rps * 60.0, a.c_tp, a.power_w / 1e3)
+                println!(
+                    "{}: U0 {:.3} m/s, n {:.2} rpm, C_tP {:.4}, P_D {:.0} kW",
+                    path.display(),
+                    a.speed_mps,
+                    a.n_rps * 60.0,
+                    a.c_tp,
+                    a.power_w / 1e3
+                )
             }
             Ok(a) => errors.push(format!("{}: implausible approach {a:?}", path.display())),
             Err(e) => errors.push(format!("{}: {e}", path.display())),
@@ -245,7 +259,13 @@ fn bad_ships_are_rejected_with_file_line_and_field() {
             }
         }
     }
-    assert!(failures.is_empty(), "{} of {} bad ships not rejected as expected:\n{}", failures.len(), BAD_SHIPS.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} bad ships not rejected as expected:\n{}",
+        failures.len(),
+        BAD_SHIPS.len(),
+        failures.join("\n")
+    );
     assert!(BAD_SHIPS.len() >= 15);
 }
 

@@ -9,8 +9,8 @@
 use helmsman::measures::summary::summary;
 use helmsman::measures::{spiral_loop, spiral_points, turning, zigzag};
 use helmsman::model::Ship;
-use helmsman::script::{standard_scripts, RecordedInputs, ScriptHelmsman};
-use helmsman::sim::{run, EndReason, Record, RunConfig};
+use helmsman::script::{RecordedInputs, ScriptHelmsman, standard_scripts};
+use helmsman::sim::{EndReason, Record, RunConfig, run};
 use serde_json::Value;
 use std::fmt::Write;
 use std::path::Path;
@@ -25,7 +25,8 @@ fn run_script(ship: &Ship, script: &str, params: &[(&str, &str)]) -> Record {
     let (_, src) = standard_scripts().iter().find(|(n, _)| *n == script).expect("standard script");
     let params: Vec<(String, String)> = params.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
     let inputs = (script == "sequence.rhai").then(|| {
-        let mut i = RecordedInputs::from_csv(&std::fs::read_to_string("tests/fixtures/rudder_sequence.csv").unwrap()).unwrap();
+        let mut i =
+            RecordedInputs::from_csv(&std::fs::read_to_string("tests/fixtures/rudder_sequence.csv").unwrap()).unwrap();
         // The recording is in full-scale seconds; a model plays it Froude-scaled.
         let k = ship.scale.sqrt();
         i.t.iter_mut().for_each(|t| *t /= k);
@@ -61,12 +62,26 @@ fn snapshot_text(rec: &Record) -> String {
     for (k, v) in summary(rec) {
         let _ = writeln!(s, "{k} = {}", round_json(&v));
     }
-    let _ = writeln!(s, "marks: {}", rec.marks.iter().map(|m| format!("{}@{}", m.label, sig5(m.t_s))).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(
+        s,
+        "marks: {}",
+        rec.marks.iter().map(|m| format!("{}@{}", m.label, sig5(m.t_s))).collect::<Vec<_>>().join(", ")
+    );
     let _ = writeln!(s, "t_s x_m y_m heading_deg roll_deg speed_mps drift_deg rudder_deg rpm");
     let mut next = 0.0;
     for smp in &rec.samples {
         if smp.t + 1e-9 >= next {
-            let row = [smp.t, smp.x, smp.y, smp.psi.to_degrees(), smp.phi.to_degrees(), smp.speed, smp.beta.to_degrees(), smp.delta.to_degrees(), smp.n * 60.0];
+            let row = [
+                smp.t,
+                smp.x,
+                smp.y,
+                smp.psi.to_degrees(),
+                smp.phi.to_degrees(),
+                smp.speed,
+                smp.beta.to_degrees(),
+                smp.delta.to_degrees(),
+                smp.n * 60.0,
+            ];
             let _ = writeln!(s, "{}", row.iter().map(|v| sig5(*v)).collect::<Vec<_>>().join(" "));
             next += 10.0;
         }
@@ -118,7 +133,8 @@ fn zigzag_overshoots_are_positive_and_executes_alternate() {
 fn a_starboard_turn_turns_to_starboard_and_heels_inwards_first() {
     for ship_name in SHIPS {
         let rec = run_script(&ship(ship_name), "turning.rhai", &[("rudder", "35"), ("side", "starboard")]);
-        let hold: Vec<_> = rec.samples.iter().filter(|s| s.t > 30.0 / ship(ship_name).scale.sqrt() && s.delta_c > 0.0).collect();
+        let hold: Vec<_> =
+            rec.samples.iter().filter(|s| s.t > 30.0 / ship(ship_name).scale.sqrt() && s.delta_c > 0.0).collect();
         assert!(!hold.is_empty() && hold.iter().all(|s| s.r > 0.0), "{ship_name}: r > 0 in the held turn");
         let first_heel = rec.samples.iter().find(|s| s.phi.abs() > 1e-4).expect("heels");
         assert!(first_heel.phi > 0.0, "{ship_name}: the first heel is inwards (to starboard)");
@@ -150,7 +166,11 @@ fn spiral_points_are_monotone_outside_the_loop() {
 fn kvlcc2_turning_script_matches_the_published_turn() {
     let rec = run_script(&ship("kvlcc2_model"), "turning.rhai", &params_for("turning.rhai"));
     let m = turning(&rec).unwrap();
-    for (what, got, want) in [("advance", m.advance_L, 3.079), ("transfer", m.transfer_L, 1.331), ("tactical diameter", m.tactical_diameter_L, 3.118)] {
+    for (what, got, want) in [
+        ("advance", m.advance_L, 3.079),
+        ("transfer", m.transfer_L, 1.331),
+        ("tactical diameter", m.tactical_diameter_L, 3.118),
+    ] {
         let got = got.unwrap();
         assert!(((got - want) / want).abs() < 0.01, "{what}: {got} vs {want}");
     }

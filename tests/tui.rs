@@ -2,20 +2,20 @@
 //! simulation running on the test's thread in virtual time (`tui::headless`), and screen
 //! snapshots of ratatui's `TestBackend` at 80×24 and 160×48 in `snapshots/`.
 
-use helmsman::cli::run_cmd::{run_script, RunSettings};
 use helmsman::cli::STANDARD_SHIPS;
+use helmsman::cli::run_cmd::{RunSettings, run_script};
 use helmsman::model::Ship;
 use helmsman::script::standard_script;
 use helmsman::sim::EndReason;
 use helmsman::tui::app::{App, AppConfig, Effect, Event, Focus, HelmMode, MarkerKind, Overlay};
 use helmsman::tui::catalog::{Catalog, Entry};
-use helmsman::tui::headless::{drive, Input};
+use helmsman::tui::headless::{Input, drive};
 use helmsman::tui::sim_thread::{RunError, TimeFactor};
 use helmsman::tui::theme::Theme;
 use helmsman::tui::{keys, ui};
+use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use ratatui::style::Color;
-use ratatui::Terminal;
 
 /// A 35° starboard turning circle to 400° heading change (a test script: the snapshot does not
 /// follow edits of the standard `turning.rhai`).
@@ -136,7 +136,8 @@ fn finished_zigzag_screen_shows_the_measures_of_helmsman_run() {
     assert_eq!(r.record.end.reason, EndReason::ScriptStop);
     // The same run as `helmsman run --ship otello_ballast.toml --script zigzag.rhai`.
     let ship = ship_named("otello_ballast.toml");
-    let rec = run_script(&ship, "zigzag.rhai", standard_script("zigzag.rhai").unwrap(), &RunSettings::default(), &[]).unwrap();
+    let rec = run_script(&ship, "zigzag.rhai", standard_script("zigzag.rhai").unwrap(), &RunSettings::default(), &[])
+        .unwrap();
     let z = helmsman::measures::zigzag(&rec).unwrap();
     assert_eq!(r.measures.zigzag.as_ref().unwrap().overshoots_deg, z.overshoots_deg);
     assert_eq!(r.record.samples.len(), rec.samples.len());
@@ -324,7 +325,17 @@ fn run_pause_step_and_play() {
     assert!(!b.playing);
 
     let mut c = app();
-    run(&mut c, vec![until(|a| a.time() >= 30.0), keys("space"), Input::Idle, keys("space"), until(move |a| a.time() >= t + 20.0), Input::Stop]);
+    run(
+        &mut c,
+        vec![
+            until(|a| a.time() >= 30.0),
+            keys("space"),
+            Input::Idle,
+            keys("space"),
+            until(move |a| a.time() >= t + 20.0),
+            Input::Stop,
+        ],
+    );
     assert!(c.playing && c.time() >= t + 20.0);
 }
 
@@ -343,7 +354,13 @@ fn restart_and_time_factors() {
     run(&mut a, vec![until(|a| a.time() >= 20.0), keys("r"), started(), Input::Stop]);
     assert_eq!(a.run_id, 2);
     assert_eq!(a.time(), 0.0);
-    for (k, f) in [("1", TimeFactor::X1), ("2", TimeFactor::X10), ("3", TimeFactor::X100), ("4", TimeFactor::Max), ("f", TimeFactor::X1)] {
+    for (k, f) in [
+        ("1", TimeFactor::X1),
+        ("2", TimeFactor::X10),
+        ("3", TimeFactor::X100),
+        ("4", TimeFactor::Max),
+        ("f", TimeFactor::X1),
+    ] {
         a.update(Event::Key(keys::parse(k).unwrap()[0]));
         assert_eq!(a.factor, f);
     }
@@ -373,7 +390,11 @@ fn manual_helm_turns_the_ship_to_the_side_steered() {
     assert!(r.info.script.is_none());
     let (first, last) = (r.record.samples[0], *r.record.samples.last().unwrap());
     assert!((last.delta_c.to_degrees() - 15.0).abs() < 1e-9, "15° starboard ordered");
-    assert!((last.psi - first.psi).to_degrees() > 20.0, "turned to starboard: {:.1}°", (last.psi - first.psi).to_degrees());
+    assert!(
+        (last.psi - first.psi).to_degrees() > 20.0,
+        "turned to starboard: {:.1}°",
+        (last.psi - first.psi).to_degrees()
+    );
     assert!(last.y > 0.0, "east of the start");
 
     let b = manual_turn("left left left S-left");
@@ -387,7 +408,18 @@ fn manual_helm_turns_the_ship_to_the_side_steered() {
 #[test]
 fn manual_helm_clamps_the_rudder_and_sets_the_rpm() {
     let mut a = app();
-    run(&mut a, vec![started(), keys("m"), started(), keys(&"right ".repeat(20)), keys("+ +"), until(|a| a.time() >= 30.0), Input::Stop]);
+    run(
+        &mut a,
+        vec![
+            started(),
+            keys("m"),
+            started(),
+            keys(&"right ".repeat(20)),
+            keys("+ +"),
+            until(|a| a.time() >= 30.0),
+            Input::Stop,
+        ],
+    );
     let r = a.run.as_ref().unwrap();
     let max = r.info.max_rudder_rad.to_degrees();
     assert_eq!(a.manual.rudder_deg, max, "clamped to the steering gear's limit");

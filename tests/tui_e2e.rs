@@ -2,7 +2,7 @@
 //! without ship or script files, read through a terminal emulator (vt100). The screen is polled
 //! with a generous timeout, never after a fixed sleep.
 
-use portable_pty::{native_pty_system, Child, CommandBuilder, MasterPty, PtySize};
+use portable_pty::{Child, CommandBuilder, MasterPty, PtySize, native_pty_system};
 use std::io::{Read, Write};
 use std::num::NonZeroU16;
 use std::path::{Path, PathBuf};
@@ -61,7 +61,15 @@ impl Tty {
                 }
             }
         });
-        Tty { parser: vt100::Parser::new(nz(rows), nz(cols), 0), rx, writer, master: pair.master, child, eof: false, bytes: 0 }
+        Tty {
+            parser: vt100::Parser::new(nz(rows), nz(cols), 0),
+            rx,
+            writer,
+            master: pair.master,
+            child,
+            eof: false,
+            bytes: 0,
+        }
     }
 
     /// Takes in what the program wrote, waiting at most `wait` for the first bytes.

@@ -3,7 +3,7 @@
 
 use super::{ShipArgs, load_ship};
 use crate::data::compare::{Comparison, compare};
-use crate::data::{Format, Measured, RudderOrders, RecordMeasures, ShipLimits, import, plot};
+use crate::data::{Format, Measured, RecordMeasures, RudderOrders, ShipLimits, import, plot};
 use crate::io::atomic::write_atomic;
 use crate::io::record_csv;
 use anyhow::{Context as _, Result, anyhow, bail};
@@ -82,7 +82,10 @@ fn resolve_format(spec: &str, maps: &[String]) -> Result<Format> {
 
 /// Guesses the format of a file: `marin` if its first line starts with "MARIN", else `csv`.
 pub fn detect_format(path: &Path) -> &'static str {
-    let first = std::fs::read(path).ok().map(|b| String::from_utf8_lossy(&b[..b.len().min(200)]).into_owned()).unwrap_or_default();
+    let first = std::fs::read(path)
+        .ok()
+        .map(|b| String::from_utf8_lossy(&b[..b.len().min(200)]).into_owned())
+        .unwrap_or_default();
     if first.trim_start().starts_with("MARIN") { "marin" } else { "csv" }
 }
 
@@ -119,7 +122,13 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 fn import_text(r: &ImportReport) -> String {
     let m = r.measured;
     let mut s = String::new();
-    let _ = writeln!(s, "{} — format {}{}", m.file, m.format, m.title.as_ref().map(|t| format!(": \"{t}\"")).unwrap_or_default());
+    let _ = writeln!(
+        s,
+        "{} — format {}{}",
+        m.file,
+        m.format,
+        m.title.as_ref().map(|t| format!(": \"{t}\"")).unwrap_or_default()
+    );
     let _ = writeln!(s, "{} rows; time 0–{:.2} s, Δt {} s ({:.3} Hz)", m.rows, r.t_end_s, m.dt_s, r.rate_hz);
     if let Some(l) = m.lpp_m {
         let _ = writeln!(s, "L = {l} m");
@@ -222,7 +231,8 @@ fn measures_text(m: &RecordMeasures, heading: &str) -> String {
 
 /// The files `compare --out DIR` writes.
 fn out_files(c: &Comparison) -> Result<Vec<(String, Vec<u8>)>> {
-    let mut files: Vec<(String, Vec<u8>)> = plot::comparison_plots(c).map_err(|e| anyhow!(e))?.into_iter().map(|(n, s)| (n, s.into_bytes())).collect();
+    let mut files: Vec<(String, Vec<u8>)> =
+        plot::comparison_plots(c).map_err(|e| anyhow!(e))?.into_iter().map(|(n, s)| (n, s.into_bytes())).collect();
     files.push(("comparison.json".into(), serde_json::to_string_pretty(c)?.into_bytes()));
     files.push(("measured.csv".into(), record_csv::to_csv(&c.measured_record).into_bytes()));
     files.push(("simulated.csv".into(), record_csv::to_csv(&c.simulated_record).into_bytes()));
@@ -234,7 +244,8 @@ fn out_files(c: &Comparison) -> Result<Vec<(String, Vec<u8>)>> {
 fn write_out(dir: &Path, files: &[(String, Vec<u8>)], force: bool) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     if !force {
-        let existing: Vec<String> = files.iter().filter(|(n, _)| dir.join(n).exists()).map(|(n, _)| n.clone()).collect();
+        let existing: Vec<String> =
+            files.iter().filter(|(n, _)| dir.join(n).exists()).map(|(n, _)| n.clone()).collect();
         if !existing.is_empty() {
             bail!("{}: {} already exist(s); not replacing (use --force)", dir.display(), existing.join(", "));
         }
@@ -294,9 +305,22 @@ fn compare_text(c: &Comparison) -> String {
         let _ = writeln!(s, "  repair: {}", rp.detail);
     }
     let _ = writeln!(s, "simulation − measurement:");
-    let _ = writeln!(s, "  {:<10} {:>6} {:>11} {:>11} {:>11} {:>9}", "channel", "unit", "RMS", "bias", "max |err|", "at [s]");
+    let _ = writeln!(
+        s,
+        "  {:<10} {:>6} {:>11} {:>11} {:>11} {:>9}",
+        "channel", "unit", "RMS", "bias", "max |err|", "at [s]"
+    );
     for ch in &c.channels {
-        let _ = writeln!(s, "  {:<10} {:>6} {:>11.4} {:>+11.4} {:>11.4} {:>9.1}", ch.channel.key(), ch.unit, ch.rms, ch.bias, ch.max_abs, ch.t_max_s);
+        let _ = writeln!(
+            s,
+            "  {:<10} {:>6} {:>11.4} {:>+11.4} {:>11.4} {:>9.1}",
+            ch.channel.key(),
+            ch.unit,
+            ch.rms,
+            ch.bias,
+            ch.max_abs,
+            ch.t_max_s
+        );
     }
     let _ = writeln!(s, "where they disagree most (windows of L/U0 = {:.1} s):", c.window_s);
     for w in &c.windows {
@@ -314,7 +338,8 @@ fn compare_text(c: &Comparison) -> String {
         );
     }
     let _ = writeln!(s, "measures (same functions, same rudder orders):");
-    let _ = writeln!(s, "  {:<34} {:>6} {:>10} {:>10} {:>10}", "measure", "unit", "measured", "simulated", "sim − meas");
+    let _ =
+        writeln!(s, "  {:<34} {:>6} {:>10} {:>10} {:>10}", "measure", "unit", "measured", "simulated", "sim − meas");
     for p in &c.measures {
         let _ = writeln!(
             s,

@@ -1,10 +1,10 @@
 //! `helmsman synth`, `helmsman discover` and `helmsman calibrate` (DISCOVERY.md, issue 6).
 
-use super::run_cmd::{read_script, run_script, RunSettings};
-use super::{load_ship, parse_pairs, ShipArgs};
+use super::run_cmd::{RunSettings, read_script, run_script};
+use super::{ShipArgs, load_ship, parse_pairs};
 use crate::discover::synth::{self, NoiseLevel};
 use crate::io::atomic::write_atomic;
-use anyhow::{anyhow, Context as _, Result};
+use anyhow::{Context as _, Result, anyhow};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -103,8 +103,12 @@ pub struct DiscoverArgs {
 }
 
 /// Imports measured runs for `ship`, refusing files that name another ship.
-pub fn import_runs(ship: &crate::model::Ship, files: &[PathBuf], format: Option<&str>) -> Result<Vec<crate::data::Measured>> {
-    use crate::data::{import, Format, ShipLimits};
+pub fn import_runs(
+    ship: &crate::model::Ship,
+    files: &[PathBuf],
+    format: Option<&str>,
+) -> Result<Vec<crate::data::Measured>> {
+    use crate::data::{Format, ShipLimits, import};
     let limits = ShipLimits::of(ship);
     let mut out = Vec::new();
     let mut named: Vec<(String, String)> = Vec::new();
@@ -112,8 +116,13 @@ pub fn import_runs(ship: &crate::model::Ship, files: &[PathBuf], format: Option<
         let spec = format.map(str::to_string).unwrap_or_else(|| super::data_cmd::detect_format(f).to_string());
         let fmt = Format::resolve(&spec).map_err(|e| anyhow!(e))?;
         let m = import(f, &fmt, &limits).map_err(|e| anyhow!(e))?;
-        let head = std::fs::read(f).map(|b| String::from_utf8_lossy(&b[..b.len().min(600)]).into_owned()).unwrap_or_default();
-        let who = synth::ship_named_in(&head).or_else(|| m.title.as_ref().and_then(|t| ["KVLCC2", "KCS", "5415"].iter().find(|n| t.contains(*n)).map(|n| n.to_string())));
+        let head =
+            std::fs::read(f).map(|b| String::from_utf8_lossy(&b[..b.len().min(600)]).into_owned()).unwrap_or_default();
+        let who = synth::ship_named_in(&head).or_else(|| {
+            m.title
+                .as_ref()
+                .and_then(|t| ["KVLCC2", "KCS", "5415"].iter().find(|n| t.contains(*n)).map(|n| n.to_string()))
+        });
         if let Some(l) = synth::lpp_named_in(&head) {
             if (l - ship.l).abs() > 0.02 * ship.l {
                 anyhow::bail!(
@@ -127,7 +136,10 @@ pub fn import_runs(ship: &crate::model::Ship, files: &[PathBuf], format: Option<
         }
         if let Some(w) = who {
             if let Some((g, first)) = named.iter().find(|(n, _)| *n != w) {
-                anyhow::bail!("runs of different ships mixed: {} is of {w}, but {first} is of {g}; discover one ship at a time", f.display());
+                anyhow::bail!(
+                    "runs of different ships mixed: {} is of {w}, but {first} is of {g}; discover one ship at a time",
+                    f.display()
+                );
             }
             named.push((w, f.display().to_string()));
         }
@@ -137,11 +149,14 @@ pub fn import_runs(ship: &crate::model::Ship, files: &[PathBuf], format: Option<
 }
 
 pub fn discover_main(a: DiscoverArgs) -> Result<ExitCode> {
-    use crate::discover::{discover, Options};
+    use crate::discover::{Options, discover};
     let ship = load_ship(&a.ship, &a.ship_args)?;
     if let Some(out) = &a.out {
         if out.canonicalize().ok().is_some_and(|o| a.ship.canonicalize().ok().is_some_and(|s| s == o)) {
-            anyhow::bail!("--out {} is the input ship file; discovery never overwrites it — choose another name", out.display());
+            anyhow::bail!(
+                "--out {} is the input ship file; discovery never overwrites it — choose another name",
+                out.display()
+            );
         }
     }
     let all: Vec<PathBuf> = a.measured.iter().chain(&a.holdout).cloned().collect();
@@ -154,7 +169,11 @@ pub fn discover_main(a: DiscoverArgs) -> Result<ExitCode> {
             "# {} with the effects named by `helmsman discover` from {}.\n# Named: {}\n{}",
             ship.name,
             a.measured.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
-            if d.named.is_empty() { "none".to_string() } else { d.named.iter().map(|n| n.sentence.clone()).collect::<Vec<_>>().join("; ") },
+            if d.named.is_empty() {
+                "none".to_string()
+            } else {
+                d.named.iter().map(|n| n.sentence.clone()).collect::<Vec<_>>().join("; ")
+            },
             d.ship_text
         );
         write_atomic(out, text.as_bytes(), a.force).with_context(|| format!("writing {}", out.display()))?;
@@ -199,7 +218,10 @@ pub fn calibrate_main(a: CalibrateArgs) -> Result<ExitCode> {
     let ship = load_ship(&a.ship, &a.ship_args)?;
     if let Some(out) = &a.out {
         if out.canonicalize().ok().is_some_and(|o| a.ship.canonicalize().ok().is_some_and(|s| s == o)) {
-            anyhow::bail!("--out {} is the input ship file; calibrate never overwrites it — choose another name", out.display());
+            anyhow::bail!(
+                "--out {} is the input ship file; calibrate never overwrites it — choose another name",
+                out.display()
+            );
         }
     }
     let targets = load_targets(&a.targets).map_err(|e| anyhow!(e))?;
@@ -220,9 +242,19 @@ pub fn calibrate_main(a: CalibrateArgs) -> Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&c.report)?);
     } else {
         let r = &c.report;
-        println!("calibrate {}: misfit {:.3} → {:.3}", ship.name, r["misfit_before"].as_f64().unwrap_or(0.0), r["misfit_after"].as_f64().unwrap_or(0.0));
+        println!(
+            "calibrate {}: misfit {:.3} → {:.3}",
+            ship.name,
+            r["misfit_before"].as_f64().unwrap_or(0.0),
+            r["misfit_after"].as_f64().unwrap_or(0.0)
+        );
         for f in r["free"].as_array().into_iter().flatten() {
-            println!("  {} {:.4} → {:.4}", f["name"].as_str().unwrap_or(""), f["before"].as_f64().unwrap_or(0.0), f["after"].as_f64().unwrap_or(0.0));
+            println!(
+                "  {} {:.4} → {:.4}",
+                f["name"].as_str().unwrap_or(""),
+                f["before"].as_f64().unwrap_or(0.0),
+                f["after"].as_f64().unwrap_or(0.0)
+            );
         }
         for part in ["fit", "validation"] {
             for m in r[part].as_array().into_iter().flatten() {
@@ -240,7 +272,10 @@ pub fn calibrate_main(a: CalibrateArgs) -> Result<ExitCode> {
             }
         }
         let w = r["plausibility_warnings"].as_array().map_or(0, |a| a.len());
-        println!("  MODEL.md §7 plausibility warnings: {}", if w == 0 { "none".to_string() } else { r["plausibility_warnings"].to_string() });
+        println!(
+            "  MODEL.md §7 plausibility warnings: {}",
+            if w == 0 { "none".to_string() } else { r["plausibility_warnings"].to_string() }
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

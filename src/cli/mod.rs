@@ -7,7 +7,7 @@ pub mod ship_report;
 
 use crate::model::Ship;
 use crate::units::kn_to_mps;
-use anyhow::{anyhow, Result};
+use anyhow::{Result, anyhow};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

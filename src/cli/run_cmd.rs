@@ -1,17 +1,17 @@
 //! Headless manoeuvres: `helmsman run`, `helmsman imo`, `helmsman sweep` (issue: Rhai scripts).
 
-use super::{load_ship, parse_pairs, ShipArgs};
+use super::{ShipArgs, load_ship, parse_pairs};
 use crate::io::atomic::write_atomic;
 use crate::io::record_csv;
 use crate::measures::summary::summary;
-use crate::measures::{turning, zigzag, CriteriaBuilder, Criterion};
+use crate::measures::{CriteriaBuilder, Criterion, turning, zigzag};
 use crate::model::Ship;
-use crate::script::{standard_script, RecordedInputs, ScriptHelmsman};
-use crate::sim::{run, Record, RunConfig};
+use crate::script::{RecordedInputs, ScriptHelmsman, standard_script};
+use crate::sim::{Record, RunConfig, run};
 use crate::units::{kn_to_mps, rpm_to_rps};
-use anyhow::{anyhow, bail, Context as _, Result};
+use anyhow::{Context as _, Result, anyhow, bail};
 use rayon::prelude::*;
-use serde_json::{json, Value};
+use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -77,7 +77,13 @@ pub fn read_script(path: &Path) -> Result<(String, String)> {
 }
 
 /// One run from its settings: compiles the script, runs, returns the record.
-pub fn run_script(ship: &Ship, script_name: &str, source: &str, s: &RunSettings, params: &[(String, String)]) -> Result<Record> {
+pub fn run_script(
+    ship: &Ship,
+    script_name: &str,
+    source: &str,
+    s: &RunSettings,
+    params: &[(String, String)],
+) -> Result<Record> {
     let inputs = match &s.input {
         Some(p) => {
             let text = std::fs::read_to_string(p).with_context(|| format!("cannot read --input {}", p.display()))?;
@@ -116,11 +122,17 @@ pub fn run_json(ship: &Ship, script: &str, params: &[(String, String)], rec: &Re
 fn human_summary(ship: &Ship, script: &str, rec: &Record) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let _ = writeln!(s, "{} — {}: ended `{}` at {:.1} s {}", ship.name, script, rec.end.reason, rec.end.t_s, rec.end.message);
+    let _ = writeln!(
+        s,
+        "{} — {}: ended `{}` at {:.1} s {}",
+        ship.name, script, rec.end.reason, rec.end.t_s, rec.end.message
+    );
     for (k, v) in summary(rec) {
         let v = match v {
             Value::Number(n) => n.as_f64().map_or(n.to_string(), |f| format!("{f:.4}")),
-            Value::Array(a) => a.iter().map(|x| x.as_f64().map_or(x.to_string(), |f| format!("{f:.2}"))).collect::<Vec<_>>().join(", "),
+            Value::Array(a) => {
+                a.iter().map(|x| x.as_f64().map_or(x.to_string(), |f| format!("{f:.2}"))).collect::<Vec<_>>().join(", ")
+            }
             other => other.to_string(),
         };
         let _ = writeln!(s, "  {k:<26} {v}");
@@ -137,7 +149,8 @@ pub fn run_main(a: RunArgs) -> Result<ExitCode> {
     let params = parse_pairs("--param", &a.settings.param)?;
     let rec = run_script(&ship, &name, &source, &a.settings, &params)?;
     if let Some(out) = &a.out {
-        write_atomic(out, record_csv::to_csv(&rec).as_bytes(), a.force).with_context(|| format!("writing {}", out.display()))?;
+        write_atomic(out, record_csv::to_csv(&rec).as_bytes(), a.force)
+            .with_context(|| format!("writing {}", out.display()))?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&run_json(&ship, &name, &params, &rec))?);
@@ -170,8 +183,16 @@ pub struct ImoArgs {
 
 /// The IMO standard set (MSC.137(76)): manoeuvre name, script, parameters.
 pub const IMO_SET: [(&str, &str, &[(&str, &str)]); 6] = [
-    ("turning_35_starboard", "turning.rhai", &[("rudder", "35"), ("side", "starboard"), ("until_heading", "540"), ("pullout", "true")]),
-    ("turning_35_port", "turning.rhai", &[("rudder", "35"), ("side", "port"), ("until_heading", "540"), ("pullout", "true")]),
+    (
+        "turning_35_starboard",
+        "turning.rhai",
+        &[("rudder", "35"), ("side", "starboard"), ("until_heading", "540"), ("pullout", "true")],
+    ),
+    (
+        "turning_35_port",
+        "turning.rhai",
+        &[("rudder", "35"), ("side", "port"), ("until_heading", "540"), ("pullout", "true")],
+    ),
     ("zigzag_10_starboard", "zigzag.rhai", &[("rudder", "10"), ("first", "starboard")]),
     ("zigzag_10_port", "zigzag.rhai", &[("rudder", "10"), ("first", "port")]),
     ("zigzag_20_starboard", "zigzag.rhai", &[("rudder", "20"), ("first", "starboard")]),
@@ -205,18 +226,33 @@ pub fn imo_main(a: ImoArgs) -> Result<ExitCode> {
         manoeuvres.insert(name.to_string(), json!({ "end": rec.end.reason.as_str(), "measures": summary(rec) }));
     }
     let all_pass = criteria.iter().all(|(_, c)| c.pass);
-    let l_over_v = results.first().and_then(|(_, r)| r.as_ref().ok()).map(|r| CriteriaBuilder::for_record(r).l_over_v_s());
+    let l_over_v =
+        results.first().and_then(|(_, r)| r.as_ref().ok()).map(|r| CriteriaBuilder::for_record(r).l_over_v_s());
     if a.json {
         let table: Vec<Value> = criteria
             .iter()
             .map(|(m, c)| json!({"manoeuvre": m, "criterion": c.name, "value": c.value, "limit": c.limit, "unit": c.unit, "pass": c.pass}))
             .collect();
-        println!("{}", serde_json::to_string_pretty(&json!({ "ship": ship.name, "l_over_v_s": l_over_v, "criteria": table, "manoeuvres": manoeuvres, "pass": all_pass }))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &json!({ "ship": ship.name, "l_over_v_s": l_over_v, "criteria": table, "manoeuvres": manoeuvres, "pass": all_pass })
+            )?
+        );
     } else {
         println!("{} — IMO MSC.137(76), L/V = {:.1} s at full scale", ship.name, l_over_v.unwrap_or(f64::NAN));
         println!("{:<22} {:<28} {:>9} {:>9}  {}", "manoeuvre", "criterion", "value", "limit", "");
         for (m, c) in &criteria {
-            println!("{:<22} {:<28} {:>7.2} {:<2}{:>6.2} {:<2} {}", m, c.name, c.value, c.unit, c.limit, c.unit, if c.pass { "pass" } else { "FAIL" });
+            println!(
+                "{:<22} {:<28} {:>7.2} {:<2}{:>6.2} {:<2} {}",
+                m,
+                c.name,
+                c.value,
+                c.unit,
+                c.limit,
+                c.unit,
+                if c.pass { "pass" } else { "FAIL" }
+            );
         }
         println!("{}", if all_pass { "all criteria met" } else { "some criteria are NOT met" });
     }
@@ -326,7 +362,14 @@ pub fn sweep_main(a: SweepArgs) -> Result<ExitCode> {
 
 /// One line per point: the parameter, the end and the main measures.
 fn print_table(key: &str, rows: &[Value]) {
-    let cols = ["advance_L", "tactical_diameter_L", "overshoots_deg", "initial_turning_L", "residual_rate_degps", "max_heel_deg"];
+    let cols = [
+        "advance_L",
+        "tactical_diameter_L",
+        "overshoots_deg",
+        "initial_turning_L",
+        "residual_rate_degps",
+        "max_heel_deg",
+    ];
     print!("{key:>10} {:>12}", "end");
     for c in cols {
         print!(" {c:>20}");
@@ -337,7 +380,12 @@ fn print_table(key: &str, rows: &[Value]) {
         for c in cols {
             let v = &r["measures"][c];
             let text = match v {
-                Value::Array(a) => a.iter().take(2).map(|x| format!("{:.2}", x.as_f64().unwrap_or(f64::NAN))).collect::<Vec<_>>().join("/"),
+                Value::Array(a) => a
+                    .iter()
+                    .take(2)
+                    .map(|x| format!("{:.2}", x.as_f64().unwrap_or(f64::NAN)))
+                    .collect::<Vec<_>>()
+                    .join("/"),
                 Value::Number(n) => format!("{:.3}", n.as_f64().unwrap_or(f64::NAN)),
                 _ => "—".into(),
             };

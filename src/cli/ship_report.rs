@@ -1,8 +1,8 @@
 //! `helmsman ship`: the validated ship with every derived quantity (issue: the 4-DOF core).
 
-use crate::model::approach::{solve_approach, Approach};
+use crate::model::approach::{Approach, solve_approach};
 use crate::model::file::Formulation;
-use crate::model::plausibility::{stability_index, warnings, Warning};
+use crate::model::plausibility::{Warning, stability_index, warnings};
 use crate::model::ship::{DerivativeInfo, Ship};
 use crate::units::{mps_to_kn, rps_to_rpm};
 use serde::Serialize;
@@ -147,14 +147,28 @@ pub fn to_text(r: &ShipReport) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "{} — {}", r.name, r.condition);
     let _ = writeln!(s, "form {:?}, scale 1:{}", r.form, r.scale);
-    let _ = writeln!(s, "L {:.2} m  B {:.2} m  d {:.3} m  trim {:+.2} m  ∇ {:.1} m³  m {:.1} t  C_B {:.4}", r.lpp_m, r.beam_m, r.draft_m, r.trim_m, r.volume_m3, r.mass_t, r.c_b);
-    let _ = writeln!(s, "m' {:.4}  m'_x {:.5}  m'_y {:.4}  i'_zz {:.5}  x_G {:+.2} m", r.m_prime, r.m_x_prime, r.m_y_prime, r.i_zz_added_prime, r.x_g_m);
+    let _ = writeln!(
+        s,
+        "L {:.2} m  B {:.2} m  d {:.3} m  trim {:+.2} m  ∇ {:.1} m³  m {:.1} t  C_B {:.4}",
+        r.lpp_m, r.beam_m, r.draft_m, r.trim_m, r.volume_m3, r.mass_t, r.c_b
+    );
+    let _ = writeln!(
+        s,
+        "m' {:.4}  m'_x {:.5}  m'_y {:.4}  i'_zz {:.5}  x_G {:+.2} m",
+        r.m_prime, r.m_x_prime, r.m_y_prime, r.i_zz_added_prime, r.x_g_m
+    );
     match &r.roll {
         Some(roll) => {
             let _ = writeln!(
                 s,
                 "roll: KG {} m  GM {} m  I_44+a_44 {:.4e} kg m²  c_44 {:.4e} N m/rad  b_44 {:.4e} N m s/rad  z_H {:.2} m  T_φ {:.1} s",
-                opt(roll.kg_m), opt(roll.gm_m), roll.inertia_kgm2, roll.c44_nmprad, roll.b44_nmsprad, roll.z_h_m, roll.natural_period_s
+                opt(roll.kg_m),
+                opt(roll.gm_m),
+                roll.inertia_kgm2,
+                roll.c44_nmprad,
+                roll.b44_nmsprad,
+                roll.z_h_m,
+                roll.natural_period_s
             );
         }
         None => {
@@ -163,11 +177,19 @@ pub fn to_text(r: &ShipReport) -> String {
     }
     let _ = writeln!(s, "hull derivatives (v-form):");
     for d in &r.derivatives {
-        let corr = if d.correction == 1.0 { String::new() } else { format!("  × {} (correction) = {:.6}", d.correction, d.value) };
+        let corr = if d.correction == 1.0 {
+            String::new()
+        } else {
+            format!("  × {} (correction) = {:.6}", d.correction, d.value)
+        };
         let _ = writeln!(s, "  {:<7} {:>12.6}  {}{}", d.name, d.estimate, d.source, corr);
     }
     let _ = writeln!(s, "X'_0 {:.6}  S {} m²", r.resistance_x0_prime, opt(r.wetted_surface_m2));
-    let _ = writeln!(s, "w_P0 {:.4}  t_P0 {:.4}  t_R {:.4}  γ {:.4}  (1−w_R0)/(1−w_P0) {:.4}  a_H {:.4}  x'_H {:.4}", r.w_p0, r.t_p0, r.t_r, r.gamma, r.wake_ratio, r.a_h, r.x_h_prime);
+    let _ = writeln!(
+        s,
+        "w_P0 {:.4}  t_P0 {:.4}  t_R {:.4}  γ {:.4}  (1−w_R0)/(1−w_P0) {:.4}  a_H {:.4}  x'_H {:.4}",
+        r.w_p0, r.t_p0, r.t_r, r.gamma, r.wake_ratio, r.a_h, r.x_h_prime
+    );
     let _ = writeln!(s, "stability index Y'_v N'_r − N'_v (Y'_r − m') = {:.5}", r.stability_index);
     let a = &r.approach;
     match &a.error {

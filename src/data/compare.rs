@@ -7,7 +7,7 @@
 //! the measures of both records side by side, computed by the same functions with the same rudder
 //! orders.
 
-use super::{Measured, RudderOrders, RecordMeasures, apply_orders, interpolate};
+use super::{Measured, RecordMeasures, RudderOrders, apply_orders, interpolate};
 use crate::model::Ship;
 use crate::model::file::Formulation;
 use crate::sim::actuator::Series;
@@ -28,7 +28,8 @@ pub enum Quantity {
 }
 
 impl Quantity {
-    pub const ALL: [Quantity; 6] = [Quantity::Heading, Quantity::YawRate, Quantity::Drift, Quantity::Roll, Quantity::Speed, Quantity::Track];
+    pub const ALL: [Quantity; 6] =
+        [Quantity::Heading, Quantity::YawRate, Quantity::Drift, Quantity::Roll, Quantity::Speed, Quantity::Track];
 
     pub fn key(self) -> &'static str {
         match self {
@@ -276,18 +277,44 @@ fn align(m: &Measured, sim: &Record) -> Aligned {
     let tr = &m.traces;
     let st: Vec<f64> = sim.samples.iter().map(|s| s.t).collect();
     let field = |f: fn(&crate::sim::Sample) -> f64| sim.samples.iter().map(f).collect::<Vec<f64>>();
-    let (spsi, sr, sbeta, sphi, sspeed, sx, sy) =
-        (field(|s| s.psi), field(|s| s.r), field(|s| s.beta), field(|s| s.phi), field(|s| s.speed), field(|s| s.x), field(|s| s.y));
+    let (spsi, sr, sbeta, sphi, sspeed, sx, sy) = (
+        field(|s| s.psi),
+        field(|s| s.r),
+        field(|s| s.beta),
+        field(|s| s.phi),
+        field(|s| s.speed),
+        field(|s| s.x),
+        field(|s| s.y),
+    );
     let t_end = st.last().copied().unwrap_or(0.0);
     let k = tr.t.partition_point(|&t| t <= t_end + 1e-9);
-    let mut a = Aligned { t: tr.t[..k].to_vec(), measured: (0..6).map(|_| Vec::with_capacity(k)).collect(), simulated: (0..6).map(|_| Vec::with_capacity(k)).collect(), ..Default::default() };
+    let mut a = Aligned {
+        t: tr.t[..k].to_vec(),
+        measured: (0..6).map(|_| Vec::with_capacity(k)).collect(),
+        simulated: (0..6).map(|_| Vec::with_capacity(k)).collect(),
+        ..Default::default()
+    };
     let kn = crate::units::mps_to_kn;
     for i in 0..k {
         let t = tr.t[i];
         let at = |v: &Vec<f64>| interpolate(&st, v, t);
-        let meas = [tr.psi[i].to_degrees(), tr.r[i].to_degrees(), tr.drift(i).to_degrees(), tr.phi[i].to_degrees(), kn(tr.speed(i)), tr.x[i]];
+        let meas = [
+            tr.psi[i].to_degrees(),
+            tr.r[i].to_degrees(),
+            tr.drift(i).to_degrees(),
+            tr.phi[i].to_degrees(),
+            kn(tr.speed(i)),
+            tr.x[i],
+        ];
         let (px, py) = (at(&sx), at(&sy));
-        let simv = [at(&spsi).to_degrees(), at(&sr).to_degrees(), at(&sbeta).to_degrees(), at(&sphi).to_degrees(), kn(at(&sspeed)), px];
+        let simv = [
+            at(&spsi).to_degrees(),
+            at(&sr).to_degrees(),
+            at(&sbeta).to_degrees(),
+            at(&sphi).to_degrees(),
+            kn(at(&sspeed)),
+            px,
+        ];
         for q in 0..6 {
             a.measured[q].push(meas[q]);
             a.simulated[q].push(simv[q]);
@@ -315,7 +342,10 @@ fn statistics(a: &Aligned) -> Vec<ChannelStats> {
         .map(|(q, &c)| {
             let e = &a.error[q];
             let n = e.len().max(1) as f64;
-            let (imax, max_abs) = e.iter().enumerate().fold((0, 0.0f64), |(bi, bv), (i, v)| if v.abs() > bv { (i, v.abs()) } else { (bi, bv) });
+            let (imax, max_abs) = e
+                .iter()
+                .enumerate()
+                .fold((0, 0.0f64), |(bi, bv), (i, v)| if v.abs() > bv { (i, v.abs()) } else { (bi, bv) });
             ChannelStats {
                 channel: c,
                 unit: c.unit(),
@@ -453,7 +483,11 @@ fn disagreement_windows(a: &Aligned, regimes: &[Regime], w: f64) -> Vec<Window> 
             regime_share: cnt as f64 / (i1 - i0) as f64,
             score,
             worst_channel: Quantity::ALL[worst],
-            rms: Quantity::ALL.iter().enumerate().map(|(q, &c)| (c, rms(&mut a.error[q][i0..i1].iter().copied()))).collect(),
+            rms: Quantity::ALL
+                .iter()
+                .enumerate()
+                .map(|(q, &c)| (c, rms(&mut a.error[q][i0..i1].iter().copied())))
+                .collect(),
         });
     }
     out.sort_by(|x, y| x.t_start_s.total_cmp(&y.t_start_s));
@@ -464,7 +498,14 @@ fn disagreement_windows(a: &Aligned, regimes: &[Regime], w: f64) -> Vec<Window> 
 pub fn side_by_side(m: &RecordMeasures, s: &RecordMeasures) -> Vec<MeasurePair> {
     let mut out = Vec::new();
     let mut pair = |name: String, unit: &'static str, a: Option<f64>, b: Option<f64>, note: Option<String>| {
-        out.push(MeasurePair { measure: name, unit, measured: a, simulated: b, difference: a.zip(b).map(|(a, b)| b - a), note });
+        out.push(MeasurePair {
+            measure: name,
+            unit,
+            measured: a,
+            simulated: b,
+            difference: a.zip(b).map(|(a, b)| b - a),
+            note,
+        });
     };
     if let Some(zm) = &m.zigzag {
         let zs = s.zigzag.as_ref();
@@ -484,11 +525,19 @@ pub fn side_by_side(m: &RecordMeasures, s: &RecordMeasures) -> Vec<MeasurePair> 
                 "deg",
                 a.map(|x| x.0),
                 b.map(|x| x.0),
-                unfinished.then(|| "unfinished: the record ends while the heading still swings out (a lower bound)".to_string()),
+                unfinished.then(|| {
+                    "unfinished: the record ends while the heading still swings out (a lower bound)".to_string()
+                }),
             );
         }
         pair("initial turning".into(), "L", zm.initial_turning_L, zs.and_then(|z| z.initial_turning_L), None);
-        pair("time to 2nd execute".into(), "s", zm.time_to_second_execute_s, zs.and_then(|z| z.time_to_second_execute_s), None);
+        pair(
+            "time to 2nd execute".into(),
+            "s",
+            zm.time_to_second_execute_s,
+            zs.and_then(|z| z.time_to_second_execute_s),
+            None,
+        );
     }
     if let Some(tm) = &m.turning {
         let ts = s.turning.as_ref();

@@ -240,8 +240,15 @@ pub fn parse_unit(unit: &str, dim: Dimension) -> Result<(f64, &'static str), Str
     let u = unit.trim().to_lowercase().replace('°', "deg").replace(' ', "");
     let deg = PI / 180.0;
     let known: &[(&[&str], f64, &'static str)] = match dim {
-        Dimension::Time => &[(&["s", "sec", "secs"], 1.0, "s"), (&["ms"], 1e-3, "ms"), (&["min"], 60.0, "min"), (&["h", "hr"], 3600.0, "h")],
-        Dimension::Length => &[(&["m"], 1.0, "m"), (&["km"], 1e3, "km"), (&["ft"], 0.3048, "ft"), (&["nmi", "nm"], 1852.0, "nmi")],
+        Dimension::Time => &[
+            (&["s", "sec", "secs"], 1.0, "s"),
+            (&["ms"], 1e-3, "ms"),
+            (&["min"], 60.0, "min"),
+            (&["h", "hr"], 3600.0, "h"),
+        ],
+        Dimension::Length => {
+            &[(&["m"], 1.0, "m"), (&["km"], 1e3, "km"), (&["ft"], 0.3048, "ft"), (&["nmi", "nm"], 1852.0, "nmi")]
+        }
         Dimension::Angle => &[(&["deg", "degree", "degrees"], deg, "deg"), (&["rad", "radian", "radians"], 1.0, "rad")],
         Dimension::AngularRate => &[
             (&["deg/s", "degps", "degs-1"], deg, "deg/s"),
@@ -253,7 +260,9 @@ pub fn parse_unit(unit: &str, dim: Dimension) -> Result<(f64, &'static str), Str
             (&["kn", "kt", "kts", "knot", "knots"], crate::units::KNOT_MPS, "kn"),
             (&["km/h", "kmh", "kph"], 1.0 / 3.6, "km/h"),
         ],
-        Dimension::Rotation => &[(&["rpm", "1/min", "rev/min"], 1.0 / 60.0, "rpm"), (&["rps", "rev/s", "1/s", "hz"], 1.0, "rps")],
+        Dimension::Rotation => {
+            &[(&["rpm", "1/min", "rev/min"], 1.0 / 60.0, "rpm"), (&["rps", "rev/s", "1/s", "hz"], 1.0, "rps")]
+        }
     };
     known
         .iter()
@@ -468,7 +477,12 @@ impl Format {
         f.rebuild_dt_s = Some(MARIN_DT_S);
         f.time_significant_digits = Some(3);
         f.marin_title = true;
-        let col = |i: usize, unit: &str, sign: f64| ChannelSpec { column: ColumnRef::Index(i), unit: Some(unit.into()), sign, offset: 0.0 };
+        let col = |i: usize, unit: &str, sign: f64| ChannelSpec {
+            column: ColumnRef::Index(i),
+            unit: Some(unit.into()),
+            sign,
+            offset: 0.0,
+        };
         for (c, spec) in [
             (Channel::Time, col(1, "s", 1.0)),
             (Channel::X, col(2, "m", 1.0)),
@@ -503,7 +517,12 @@ impl Format {
         }
         let path = Path::new(spec);
         if !path.exists() {
-            return Err(err(spec, None, None, "no such format: the built-in formats are `marin` and `csv`; anything else is a format file (TOML)"));
+            return Err(err(
+                spec,
+                None,
+                None,
+                "no such format: the built-in formats are `marin` and `csv`; anything else is a format file (TOML)",
+            ));
         }
         Format::load(path)
     }
@@ -511,7 +530,8 @@ impl Format {
     /// A format file.
     pub fn load(path: &Path) -> Result<Format, DataError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| err(&file, None, None, format!("cannot read the format file: {e}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| err(&file, None, None, format!("cannot read the format file: {e}")))?;
         Format::from_toml(&file, &text)
     }
 
@@ -526,7 +546,12 @@ impl Format {
         f.file = Some(file.to_string());
         if let Some(d) = &raw.delimiter {
             f.delimiter = Delimiter::parse(d).ok_or_else(|| {
-                err(file, at("delimiter"), None, format!("delimiter `{d}` is not one of \",\", \";\", \"\\t\" (or \"tab\"), \"whitespace\""))
+                err(
+                    file,
+                    at("delimiter"),
+                    None,
+                    format!("delimiter `{d}` is not one of \",\", \";\", \"\\t\" (or \"tab\"), \"whitespace\""),
+                )
             })?;
         }
         f.skip_lines = raw.skip_lines.unwrap_or(0);
@@ -544,21 +569,33 @@ impl Format {
             if let Some(dt) = t.rebuild_dt_s
                 && !(dt.is_finite() && dt > 0.0)
             {
-                return Err(err(file, at("rebuild_dt_s"), None, format!("time.rebuild_dt_s must be a positive step in seconds ({dt})")));
+                return Err(err(
+                    file,
+                    at("rebuild_dt_s"),
+                    None,
+                    format!("time.rebuild_dt_s must be a positive step in seconds ({dt})"),
+                ));
             }
             f.rebuild_dt_s = t.rebuild_dt_s;
             f.time_significant_digits = t.significant_digits;
         }
         if let Some(a) = raw.antenna {
             if !(a.x_m.is_finite() && a.y_m.is_finite()) {
-                return Err(err(file, at("[antenna]"), None, "antenna.x_m and antenna.y_m must be finite lengths in metres"));
+                return Err(err(
+                    file,
+                    at("[antenna]"),
+                    None,
+                    "antenna.x_m and antenna.y_m must be finite lengths in metres",
+                ));
             }
             f.antenna_m = Some((a.x_m, a.y_m));
         }
         if let Some(v) = raw.validation {
             let positive = |x: Option<f64>, key: &str| -> Result<Option<f64>, DataError> {
                 match x {
-                    Some(x) if !(x.is_finite() && x > 0.0) => Err(err(file, at(key), None, format!("validation.{key} must be positive ({x})"))),
+                    Some(x) if !(x.is_finite() && x > 0.0) => {
+                        Err(err(file, at(key), None, format!("validation.{key} must be positive ({x})")))
+                    }
                     _ => Ok(x),
                 }
             };
@@ -571,8 +608,17 @@ impl Format {
         if let Some(m) = raw.manoeuvre {
             f.manoeuvre = Some(match m.kind.as_str() {
                 "turning" => Manoeuvre::Turning { rudder_deg: m.rudder_deg },
-                "zigzag" => Manoeuvre::Zigzag { rudder_deg: m.rudder_deg, heading_deg: m.heading_deg.unwrap_or(m.rudder_deg) },
-                other => return Err(err(file, at("kind"), None, format!("manoeuvre.kind `{other}` is not `turning` or `zigzag`"))),
+                "zigzag" => {
+                    Manoeuvre::Zigzag { rudder_deg: m.rudder_deg, heading_deg: m.heading_deg.unwrap_or(m.rudder_deg) }
+                }
+                other => {
+                    return Err(err(
+                        file,
+                        at("kind"),
+                        None,
+                        format!("manoeuvre.kind `{other}` is not `turning` or `zigzag`"),
+                    ));
+                }
             });
         }
         for (key, spec) in raw.channels {
@@ -580,7 +626,8 @@ impl Format {
                 .lines()
                 .position(|l| {
                     let l = l.trim_start();
-                    l == format!("[channels.{key}]") || l.strip_prefix(key.as_str()).is_some_and(|r| r.trim_start().starts_with('='))
+                    l == format!("[channels.{key}]")
+                        || l.strip_prefix(key.as_str()).is_some_and(|r| r.trim_start().starts_with('='))
                 })
                 .map(|i| i + 1);
             let channel = Channel::from_key(&key).ok_or_else(|| {
@@ -588,7 +635,11 @@ impl Format {
                 err(file, line, None, format!("channel `{key}` is not one of {}", keys.join(", ")))
             })?;
             check_spec(&spec, channel).map_err(|m| {
-                let l = spec.unit.as_ref().and_then(|u| line_of(text, &format!("\"{u}\""), line.map_or(0, |l| l - 1))).or(line);
+                let l = spec
+                    .unit
+                    .as_ref()
+                    .and_then(|u| line_of(text, &format!("\"{u}\""), line.map_or(0, |l| l - 1)))
+                    .or(line);
                 err(file, l, None, format!("channel `{key}`: {m}"))
             })?;
             f.channels.insert(channel, spec);
@@ -601,14 +652,17 @@ impl Format {
     pub fn apply_maps(&mut self, maps: &[String]) -> Result<(), DataError> {
         for m in maps {
             let bad = |msg: String| err("--map", None, None, format!("{m}: {msg}"));
-            let (key, rest) = m.split_once('=').ok_or_else(|| bad("expected CHANNEL=COLUMN[:UNIT[:SIGN[:OFFSET]]]".into()))?;
-            let channel = Channel::from_key(key.trim()).ok_or_else(|| bad(format!("`{}` is not a channel", key.trim())))?;
+            let (key, rest) =
+                m.split_once('=').ok_or_else(|| bad("expected CHANNEL=COLUMN[:UNIT[:SIGN[:OFFSET]]]".into()))?;
+            let channel =
+                Channel::from_key(key.trim()).ok_or_else(|| bad(format!("`{}` is not a channel", key.trim())))?;
             let mut parts = rest.split(':');
             let column = parts.next().unwrap_or("").trim();
             if column.is_empty() {
                 return Err(bad("no column".into()));
             }
-            let column = column.parse::<usize>().map(ColumnRef::Index).unwrap_or_else(|_| ColumnRef::Name(column.to_string()));
+            let column =
+                column.parse::<usize>().map(ColumnRef::Index).unwrap_or_else(|_| ColumnRef::Name(column.to_string()));
             let unit = parts.next().map(|u| u.trim().to_string()).filter(|u| !u.is_empty());
             let num = |p: Option<&str>, default: f64| -> Result<f64, DataError> {
                 match p.map(str::trim).filter(|p| !p.is_empty()) {
@@ -734,7 +788,8 @@ type Mapped = (usize, String, Option<String>, f64, f64);
 /// Reads and validates a measured file.
 pub fn import(path: &Path, format: &Format, limits: &ShipLimits) -> Result<Measured, DataError> {
     let file = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| err(&file, None, None, format!("cannot read the measured file: {e}")))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| err(&file, None, None, format!("cannot read the measured file: {e}")))?;
     let text = String::from_utf8_lossy(&bytes);
     import_text(&file, &text, format, limits)
 }
@@ -746,7 +801,8 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     let mut notes = format.notes.clone();
 
     // Title (MARIN line 2): the manoeuvre and the ship.
-    let title = if format.marin_title { lines.get(1).map(|l| l.trim().to_string()).filter(|l| !l.is_empty()) } else { None };
+    let title =
+        if format.marin_title { lines.get(1).map(|l| l.trim().to_string()).filter(|l| !l.is_empty()) } else { None };
     let mut manoeuvre = format.manoeuvre.clone();
     let mut lpp_m = limits.lpp_m.or(format.lpp_m);
     let mut max_rudder = limits.max_rudder_rad.or(format.max_rudder_rad);
@@ -785,7 +841,10 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         let Some(line) = lines.get(idx) else {
             return Err(err(file, None, None, "no header line: the file has no lines after the skipped ones"));
         };
-        header = Some((idx + 1, format.delimiter.split(line).into_iter().map(|s| s.trim_matches('"').to_string()).collect()));
+        header = Some((
+            idx + 1,
+            format.delimiter.split(line).into_iter().map(|s| s.trim_matches('"').to_string()).collect(),
+        ));
         idx += 1;
     }
 
@@ -793,7 +852,9 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     let mut mapping: BTreeMap<Channel, Mapped> = BTreeMap::new();
     for (&c, spec) in &format.channels {
         let (i, label) = match (&spec.column, &header) {
-            (ColumnRef::Index(i), Some((_, names))) => (i - 1, names.get(i - 1).cloned().unwrap_or_else(|| format!("{i}"))),
+            (ColumnRef::Index(i), Some((_, names))) => {
+                (i - 1, names.get(i - 1).cloned().unwrap_or_else(|| format!("{i}")))
+            }
             (ColumnRef::Index(i), None) => (i - 1, format!("{i}")),
             (ColumnRef::Name(n), Some((line, names))) => match names.iter().position(|h| h == n) {
                 Some(i) => (i, n.clone()),
@@ -802,12 +863,21 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                         file,
                         Some(*line),
                         Some(format!("`{n}` ({})", c.key())),
-                        format!("missing channel: the header has no column `{n}` for channel {} (it has: {})", c.key(), names.join(", ")),
+                        format!(
+                            "missing channel: the header has no column `{n}` for channel {} (it has: {})",
+                            c.key(),
+                            names.join(", ")
+                        ),
                     ));
                 }
             },
             (ColumnRef::Name(n), None) => {
-                return Err(err(file, None, None, format!("channel {} names column `{n}`, but the format has no header line", c.key())));
+                return Err(err(
+                    file,
+                    None,
+                    None,
+                    format!("channel {} names column `{n}`, but the format has no header line", c.key()),
+                ));
             }
         };
         mapping.insert(c, (i, label, spec.unit.clone(), spec.sign, spec.offset));
@@ -829,8 +899,12 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                 }
             }
         }
-        let unused: Vec<&str> =
-            names.iter().enumerate().filter(|(i, _)| !mapping.values().any(|m| m.0 == *i)).map(|(_, n)| n.as_str()).collect();
+        let unused: Vec<&str> = names
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !mapping.values().any(|m| m.0 == *i))
+            .map(|(_, n)| n.as_str())
+            .collect();
         /// Columns named in the note before it says "and N more".
         const LISTED: usize = 8;
         if !unused.is_empty() {
@@ -843,7 +917,14 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     let have = |c: Channel| mapping.contains_key(&c);
     let missing = |what: &str| -> DataError {
         let found = header.as_ref().map(|(_, n)| format!(" (the header has: {})", n.join(", "))).unwrap_or_default();
-        err(file, header_line, None, format!("missing channel: no column for {what}{found}; map it in the format file's [channels] or with --map"))
+        err(
+            file,
+            header_line,
+            None,
+            format!(
+                "missing channel: no column for {what}{found}; map it in the format file's [channels] or with --map"
+            ),
+        )
     };
     // A required channel whose only candidate column has a unit that does not parse: say so.
     let misfit = |c: Channel| -> Option<DataError> {
@@ -860,7 +941,10 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     }
     let positions_xy = have(Channel::X) && have(Channel::Y);
     if !(positions_xy || have(Channel::Lat) && have(Channel::Lon)) {
-        if let Some(e) = [Channel::X, Channel::Y, Channel::Lat, Channel::Lon].into_iter().find_map(|c| (!have(c)).then(|| misfit(c)).flatten()) {
+        if let Some(e) = [Channel::X, Channel::Y, Channel::Lat, Channel::Lon]
+            .into_iter()
+            .find_map(|c| (!have(c)).then(|| misfit(c)).flatten())
+        {
             return Err(e);
         }
         return Err(missing("the position (x and y, or lat and lon)"));
@@ -871,7 +955,12 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     for (&c, (_, label, unit, _, _)) in &mapping {
         let col = Some(format!("`{label}` ({})", c.key()));
         let Some(u) = unit.clone().or_else(|| infer_channel(label).and_then(|(_, u)| u)) else {
-            return Err(err(file, header_line, col, "no unit: give `unit` in the format file or put it in the column name (e.g. `heading_deg`)"));
+            return Err(err(
+                file,
+                header_line,
+                col,
+                "no unit: give `unit` in the format file or put it in the column name (e.g. `heading_deg`)",
+            ));
         };
         let parsed = parse_unit(&u, c.dimension()).map_err(|m| err(file, header_line, col.clone(), m))?;
         units.insert(c, (parsed.1, parsed.0));
@@ -880,7 +969,9 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     // Rows.
     let mut columns: BTreeMap<Channel, Column> = mapping
         .iter()
-        .map(|(&c, (_, label, _, _, _))| (c, Column { label: label.clone(), unit: units[&c].0, factor: units[&c].1, values: Vec::new() }))
+        .map(|(&c, (_, label, _, _, _))| {
+            (c, Column { label: label.clone(), unit: units[&c].0, factor: units[&c].1, values: Vec::new() })
+        })
         .collect();
     let mut row_lines: Vec<usize> = Vec::new();
     let mut blank: Vec<usize> = Vec::new();
@@ -899,17 +990,26 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                 file,
                 Some(first_blank),
                 None,
-                format!("an empty row inside the data (before line {n}): the time is rebuilt from the row index, so a missing row would shift it"),
+                format!(
+                    "an empty row inside the data (before line {n}): the time is rebuilt from the row index, so a missing row would shift it"
+                ),
             ));
         }
         for (&c, (i, label, _, sign, offset)) in &mapping {
             let col = || Some(format!("`{label}` ({})", c.key()));
             let cell = cells.get(*i).copied().unwrap_or("");
             if cell.is_empty() {
-                let why = if *i >= cells.len() { format!("the row has {} fields; column {} is missing", cells.len(), i + 1) } else { "empty cell".into() };
+                let why = if *i >= cells.len() {
+                    format!("the row has {} fields; column {} is missing", cells.len(), i + 1)
+                } else {
+                    "empty cell".into()
+                };
                 return Err(err(file, Some(n), col(), why));
             }
-            let v: f64 = cell.trim_matches('"').parse().map_err(|_| err(file, Some(n), col(), format!("`{cell}` is not a number")))?;
+            let v: f64 = cell
+                .trim_matches('"')
+                .parse()
+                .map_err(|_| err(file, Some(n), col(), format!("`{cell}` is not a number")))?;
             if !v.is_finite() {
                 return Err(err(file, Some(n), col(), format!("`{cell}` is not a finite number (NaN or infinite)")));
             }
@@ -1009,7 +1109,11 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                         "a gap of {step:.3} s after t = {:.3} s (line {}): more than the {max_gap:.3} s allowed ({}; validation.max_gap_s in a format file)",
                         t[i - 1],
                         row_lines[i - 1],
-                        if format.max_gap_s.is_some() { "the format's limit".to_string() } else { format!("{DEFAULT_GAP_STEPS} median steps") }
+                        if format.max_gap_s.is_some() {
+                            "the format's limit".to_string()
+                        } else {
+                            format!("{DEFAULT_GAP_STEPS} median steps")
+                        }
                     ),
                 ));
             }
@@ -1020,7 +1124,8 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         for v in t.iter_mut() {
             *v -= t0;
         }
-        repairs.push(Repair::new("time_rebased", format!("time rebased to start at 0 (the first row is at t = {t0} s)")));
+        repairs
+            .push(Repair::new("time_rebased", format!("time rebased to start at 0 (the first row is at t = {t0} s)")));
     }
 
     // Heading: unwrap, then check for jumps.
@@ -1057,7 +1162,10 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         }
     }
     if wraps > 0 {
-        repairs.push(Repair::new("heading_unwrapped", format!("heading unwrapped: {wraps} wrap(s) through ±180°/360° removed")));
+        repairs.push(Repair::new(
+            "heading_unwrapped",
+            format!("heading unwrapped: {wraps} wrap(s) through ±180°/360° removed"),
+        ));
     }
 
     // Rudder.
@@ -1079,13 +1187,21 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     if let Some(note) = &format.rudder_flip_note {
         repairs.push(Repair::new("rudder_sign_flipped", note.clone()));
     } else if format.channels.get(&Channel::Rudder).is_some_and(|s| s.sign < 0.0) {
-        repairs.push(Repair::new("rudder_sign_flipped", "rudder sign flipped as the format says (δ > 0 is starboard rudder in helmsman)"));
+        repairs.push(Repair::new(
+            "rudder_sign_flipped",
+            "rudder sign flipped as the format says (δ > 0 is starboard rudder in helmsman)",
+        ));
     }
     let delta_order = columns.get(&Channel::RudderOrder).map(Column::si);
     let phi = columns[&Channel::Roll].si();
     let n = columns[&Channel::Propeller].si();
     if let Some(i) = n.iter().position(|v| *v < 0.0) {
-        return Err(err(file, Some(row_lines[i]), col_name(Channel::Propeller), "implausible value: a negative propeller speed (astern manoeuvres are outside the model)"));
+        return Err(err(
+            file,
+            Some(row_lines[i]),
+            col_name(Channel::Propeller),
+            "implausible value: a negative propeller speed (astern manoeuvres are outside the model)",
+        ));
     }
 
     // Position of the sensor, then of midship.
@@ -1095,11 +1211,17 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         let (lat, lon) = (columns[&Channel::Lat].si(), columns[&Channel::Lon].si());
         for (c, v, lim) in [(Channel::Lat, &lat, PI / 2.0), (Channel::Lon, &lon, 2.0 * PI)] {
             if let Some(i) = v.iter().position(|a| a.abs() > lim) {
-                return Err(err(file, Some(row_lines[i]), col_name(c), format!("implausible value: {:.6}° is not a {}", v[i].to_degrees(), c.key())));
+                return Err(err(
+                    file,
+                    Some(row_lines[i]),
+                    col_name(c),
+                    format!("implausible value: {:.6}° is not a {}", v[i].to_degrees(), c.key()),
+                ));
             }
         }
         let (lat0, lon0) = (lat[0], lon[0]);
-        let (xs, ys): (Vec<f64>, Vec<f64>) = lat.iter().zip(&lon).map(|(&a, &b)| local_tangent_plane(lat0, lon0, a, b)).unzip();
+        let (xs, ys): (Vec<f64>, Vec<f64>) =
+            lat.iter().zip(&lon).map(|(&a, &b)| local_tangent_plane(lat0, lon0, a, b)).unzip();
         repairs.push(Repair::new(
             "lat_lon_to_local",
             format!(
@@ -1123,7 +1245,11 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         Some((columns[&Channel::Vx].si(), columns[&Channel::Vy].si(), "vx, vy"))
     } else if have(Channel::Sog) && have(Channel::Cog) {
         let (sog, cog) = (columns[&Channel::Sog].si(), columns[&Channel::Cog].si());
-        Some((sog.iter().zip(&cog).map(|(s, c)| s * c.cos()).collect(), sog.iter().zip(&cog).map(|(s, c)| s * c.sin()).collect(), "sog, cog"))
+        Some((
+            sog.iter().zip(&cog).map(|(s, c)| s * c.cos()).collect(),
+            sog.iter().zip(&cog).map(|(s, c)| s * c.sin()).collect(),
+            "sog, cog",
+        ))
     } else if have(Channel::U) && have(Channel::V) {
         // Body-axis surge and sway, rotated to north/east with the heading.
         let (bu, bv) = (columns[&Channel::U].si(), columns[&Channel::V].si());
@@ -1165,10 +1291,14 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
             x[i] -= x0;
             y[i] -= y0;
         }
-        repairs.push(Repair::new("positions_relative_to_start", format!("positions taken relative to the first sample ({x0:.3} m, {y0:.3} m)")));
+        repairs.push(Repair::new(
+            "positions_relative_to_start",
+            format!("positions taken relative to the first sample ({x0:.3} m, {y0:.3} m)"),
+        ));
     }
-    let (u, v): (Vec<f64>, Vec<f64>) =
-        (0..rows).map(|i| (vx[i] * psi[i].cos() + vy[i] * psi[i].sin(), -vx[i] * psi[i].sin() + vy[i] * psi[i].cos())).unzip();
+    let (u, v): (Vec<f64>, Vec<f64>) = (0..rows)
+        .map(|i| (vx[i] * psi[i].cos() + vy[i] * psi[i].sin(), -vx[i] * psi[i].sin() + vy[i] * psi[i].cos()))
+        .unzip();
     let wind = match (columns.get(&Channel::WindSpeed), columns.get(&Channel::WindDirection)) {
         (Some(s), Some(d)) => {
             notes.push("wind is imported but not replayed: a replay uses the ship file's wind effect, if any".into());
@@ -1180,17 +1310,37 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     let mut channels: Vec<ChannelInfo> = columns
         .iter()
         .map(|(&c, col)| {
-            let (lo, hi) = col.values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+            let (lo, hi) =
+                col.values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
             let derived = match c {
                 Channel::Time if format.rebuild_dt_s.is_some() => Some("rebuilt from the row index".to_string()),
-                Channel::Rudder if format.rudder_flip_note.is_some() || mapping[&c].3 < 0.0 => Some("sign flipped".to_string()),
+                Channel::Rudder if format.rudder_flip_note.is_some() || mapping[&c].3 < 0.0 => {
+                    Some("sign flipped".to_string())
+                }
                 _ => None,
             };
-            ChannelInfo { channel: c.key().to_string(), column: col.label.clone(), unit: col.unit.to_string(), min: lo, max: hi, note: derived }
+            ChannelInfo {
+                channel: c.key().to_string(),
+                column: col.label.clone(),
+                unit: col.unit.to_string(),
+                min: lo,
+                max: hi,
+                note: derived,
+            }
         })
         .collect();
     if format.rebuild_dt_s.is_some() && !have(Channel::Time) {
-        channels.insert(0, ChannelInfo { channel: "time".into(), column: "-".into(), unit: "s".into(), min: t[0], max: t[rows - 1], note: Some("rebuilt from the row index".into()) });
+        channels.insert(
+            0,
+            ChannelInfo {
+                channel: "time".into(),
+                column: "-".into(),
+                unit: "s".into(),
+                min: t[0],
+                max: t[rows - 1],
+                note: Some("rebuilt from the row index".into()),
+            },
+        );
     }
 
     let mut traces = Traces { t, x, y, psi, phi, delta, n, u, v, r, p, delta_order, wind };
@@ -1347,7 +1497,8 @@ mod tests {
         for &t in &times {
             text.push_str(&format!("{t},{},0,0,0,0,60\n", 2.0 * t));
         }
-        let m = import_text("mem.csv", &text, &Format::builtin("csv").unwrap(), &ShipLimits::default()).expect("imports");
+        let m =
+            import_text("mem.csv", &text, &Format::builtin("csv").unwrap(), &ShipLimits::default()).expect("imports");
         assert!(m.repairs.iter().any(|r| r.kind == "resampled"), "{:?}", m.repairs);
         assert!(m.traces.t.windows(2).all(|w| ((w[1] - w[0]) - 1.0).abs() < 1e-9));
         assert!((m.traces.x[5] - 10.0).abs() < 1e-9);

@@ -114,7 +114,9 @@ impl Traces {
         let grid: Vec<f64> = (0..m).map(|i| i as f64 * dt).collect();
         let lin = |v: &Vec<f64>| grid.iter().map(|&tq| interpolate(&self.t, v, tq)).collect::<Vec<f64>>();
         let hold = |v: &Vec<f64>| {
-            grid.iter().map(|&tq| v[self.t.partition_point(|&s| s <= tq + 1e-12).saturating_sub(1)]).collect::<Vec<f64>>()
+            grid.iter()
+                .map(|&tq| v[self.t.partition_point(|&s| s <= tq + 1e-12).saturating_sub(1)])
+                .collect::<Vec<f64>>()
         };
         Traces {
             x: lin(&self.x),
@@ -216,13 +218,22 @@ impl RudderOrders {
         if self.orders.first().is_none_or(|o| o.t_s > 0.0) {
             out.push(OrderChange { t_s: 0.0, rudder_rad: self.initial_deg.to_radians(), n_rps: n_at(0.0) });
         }
-        out.extend(self.orders.iter().map(|o| OrderChange { t_s: o.t_s, rudder_rad: o.rudder_deg.to_radians(), n_rps: n_at(o.t_s) }));
+        out.extend(self.orders.iter().map(|o| OrderChange {
+            t_s: o.t_s,
+            rudder_rad: o.rudder_deg.to_radians(),
+            n_rps: n_at(o.t_s),
+        }));
         out
     }
 
     /// The order in force at time `t` [rad].
     pub fn at(&self, t: f64) -> f64 {
-        self.orders.iter().take_while(|o| o.t_s <= t + 1e-9).last().map_or(self.initial_deg, |o| o.rudder_deg).to_radians()
+        self.orders
+            .iter()
+            .take_while(|o| o.t_s <= t + 1e-9)
+            .last()
+            .map_or(self.initial_deg, |o| o.rudder_deg)
+            .to_radians()
     }
 }
 
@@ -310,15 +321,29 @@ impl Measured {
             for i in 0..n {
                 let changed = if i == 0 { rec[0] != 0.0 } else { rec[i] != rec[i - 1] };
                 if changed {
-                    orders.push(RudderOrder { t_s: tr.t[i], index: i, rudder_deg: rec[i].to_degrees(), source: "recorded".into(), rudder_lag_s: None });
+                    orders.push(RudderOrder {
+                        t_s: tr.t[i],
+                        index: i,
+                        rudder_deg: rec[i].to_degrees(),
+                        source: "recorded".into(),
+                        rudder_lag_s: None,
+                    });
                 }
             }
-            return RudderOrders { initial_deg: 0.0, orders, manoeuvre: self.manoeuvre.clone(), notes: vec!["rudder orders as recorded".into()], delta_c: rec.clone() };
+            return RudderOrders {
+                initial_deg: 0.0,
+                orders,
+                manoeuvre: self.manoeuvre.clone(),
+                notes: vec!["rudder orders as recorded".into()],
+                delta_c: rec.clone(),
+            };
         }
         let (initial, tol, moves) = self.rudder_moves();
         let mut notes = Vec::new();
         let nominal = match &self.manoeuvre {
-            Some(Manoeuvre::Turning { rudder_deg }) | Some(Manoeuvre::Zigzag { rudder_deg, .. }) => Some(rudder_deg.to_radians()),
+            Some(Manoeuvre::Turning { rudder_deg }) | Some(Manoeuvre::Zigzag { rudder_deg, .. }) => {
+                Some(rudder_deg.to_radians())
+            }
             None => None,
         };
         let value = |target: f64| -> f64 {
@@ -332,7 +357,10 @@ impl Measured {
         };
         let initial_deg = if initial.abs() < tol { 0.0 } else { initial.to_degrees().round() };
         if initial_deg == 0.0 && initial != 0.0 {
-            notes.push(format!("the rudder holds {:+.2}° before the first order: taken as midship (order 0°)", initial.to_degrees()));
+            notes.push(format!(
+                "the rudder holds {:+.2}° before the first order: taken as midship (order 0°)",
+                initial.to_degrees()
+            ));
         }
         // The zig-zag part: alternating non-zero moves of one magnitude.
         let mut zz = 0;
@@ -352,11 +380,20 @@ impl Measured {
                 let x = value(moves[0].target).abs().to_degrees();
                 Some(Manoeuvre::Zigzag { rudder_deg: x, heading_deg: x })
             }
-            None => moves.first().filter(|m| value(m.target) != 0.0).map(|m| Manoeuvre::Turning { rudder_deg: value(m.target).abs().to_degrees() }),
+            None => moves
+                .first()
+                .filter(|m| value(m.target) != 0.0)
+                .map(|m| Manoeuvre::Turning { rudder_deg: value(m.target).abs().to_degrees() }),
         };
         let mut orders: Vec<RudderOrder> = Vec::new();
         let push = |orders: &mut Vec<RudderOrder>, i: usize, v: f64, source: &str, lag: Option<f64>| {
-            orders.push(RudderOrder { t_s: tr.t[i], index: i, rudder_deg: v.to_degrees(), source: source.to_string(), rudder_lag_s: lag });
+            orders.push(RudderOrder {
+                t_s: tr.t[i],
+                index: i,
+                rudder_deg: v.to_degrees(),
+                source: source.to_string(),
+                rudder_lag_s: lag,
+            });
         };
         let mut rest = 0;
         match &manoeuvre {
@@ -384,7 +421,9 @@ impl Measured {
                     });
                     let t_move = tr.t[mv.start];
                     match rule {
-                        Some((i, t_cross)) if t_cross >= t_move - MAX_ORDER_LAG_S && t_cross <= t_move + MAX_ORDER_LEAD_S => {
+                        Some((i, t_cross))
+                            if t_cross >= t_move - MAX_ORDER_LAG_S && t_cross <= t_move + MAX_ORDER_LEAD_S =>
+                        {
                             orders.push(RudderOrder {
                                 t_s: t_cross,
                                 index: i,
@@ -428,7 +467,8 @@ impl Measured {
             }
         }
         if nominal.is_some() {
-            notes.push("order magnitudes are the file's nominal rudder angle, with the sign the rudder moved to".into());
+            notes
+                .push("order magnitudes are the file's nominal rudder angle, with the sign the rudder moved to".into());
         } else {
             notes.push("order magnitudes are the held rudder angles rounded to whole degrees".into());
         }

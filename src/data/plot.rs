@@ -20,7 +20,8 @@ fn stride(n: usize) -> usize {
 }
 
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (lo, hi) =
+        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     if !lo.is_finite() {
         return (-1.0, 1.0);
     }
@@ -54,18 +55,30 @@ pub fn time_series_svg(
             .y_label_area_size(70)
             .build_cartesian_2d(0.0..t_end, y0..y1)
             .map_err(draw_err)?;
-        chart.configure_mesh().x_desc("t [s]").y_desc(y_label).light_line_style(WHITE.mix(0.0)).draw().map_err(draw_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("t [s]")
+            .y_desc(y_label)
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(draw_err)?;
         chart
             .draw_series(windows.iter().map(|&(a, b)| Rectangle::new([(a, y0), (b, y1)], SHADE.mix(0.45).filled())))
             .map_err(draw_err)?;
         let k = stride(t.len());
         chart
-            .draw_series(LineSeries::new(t.iter().zip(measured).step_by(k).map(|(a, b)| (*a, *b)), MEASURED.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                t.iter().zip(measured).step_by(k).map(|(a, b)| (*a, *b)),
+                MEASURED.stroke_width(2),
+            ))
             .map_err(draw_err)?
             .label("measured")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], MEASURED.stroke_width(2)));
         chart
-            .draw_series(LineSeries::new(t.iter().zip(simulated).step_by(k).map(|(a, b)| (*a, *b)), SIMULATED.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                t.iter().zip(simulated).step_by(k).map(|(a, b)| (*a, *b)),
+                SIMULATED.stroke_width(2),
+            ))
             .map_err(draw_err)?
             .label("simulated")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], SIMULATED.stroke_width(2)));
@@ -83,7 +96,12 @@ pub fn time_series_svg(
 
 /// The two tracks, east across and north up, with equal scales; the measured track is thickened
 /// inside the disagreement windows.
-pub fn track_svg(title: &str, measured: &[(f64, f64)], simulated: &[(f64, f64)], in_window: &[bool]) -> Result<String, String> {
+pub fn track_svg(
+    title: &str,
+    measured: &[(f64, f64)],
+    simulated: &[(f64, f64)],
+    in_window: &[bool],
+) -> Result<String, String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (TRACK_SIDE, TRACK_SIDE)).into_drawing_area();
@@ -100,7 +118,13 @@ pub fn track_svg(title: &str, measured: &[(f64, f64)], simulated: &[(f64, f64)],
             .y_label_area_size(70)
             .build_cartesian_2d(ec - half..ec + half, nc - half..nc + half)
             .map_err(draw_err)?;
-        chart.configure_mesh().x_desc("east [m]").y_desc("north [m]").light_line_style(WHITE.mix(0.0)).draw().map_err(draw_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("east [m]")
+            .y_desc("north [m]")
+            .light_line_style(WHITE.mix(0.0))
+            .draw()
+            .map_err(draw_err)?;
         // Window stretches of the measured track.
         let mut seg: Vec<(f64, f64)> = Vec::new();
         let mut segments = Vec::new();
@@ -114,7 +138,9 @@ pub fn track_svg(title: &str, measured: &[(f64, f64)], simulated: &[(f64, f64)],
         if !seg.is_empty() {
             segments.push(seg);
         }
-        chart.draw_series(segments.into_iter().map(|s| PathElement::new(s, SHADE.stroke_width(10)))).map_err(draw_err)?;
+        chart
+            .draw_series(segments.into_iter().map(|s| PathElement::new(s, SHADE.stroke_width(10))))
+            .map_err(draw_err)?;
         let k = stride(measured.len());
         chart
             .draw_series(LineSeries::new(measured.iter().step_by(k).map(|p| (p.1, p.0)), MEASURED.stroke_width(2)))
@@ -122,7 +148,10 @@ pub fn track_svg(title: &str, measured: &[(f64, f64)], simulated: &[(f64, f64)],
             .label("measured")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], MEASURED.stroke_width(2)));
         chart
-            .draw_series(LineSeries::new(simulated.iter().step_by(stride(simulated.len())).map(|p| (p.1, p.0)), SIMULATED.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                simulated.iter().step_by(stride(simulated.len())).map(|p| (p.1, p.0)),
+                SIMULATED.stroke_width(2),
+            ))
             .map_err(draw_err)?
             .label("simulated")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], SIMULATED.stroke_width(2)));
@@ -147,8 +176,16 @@ pub fn comparison_plots(c: &Comparison) -> Result<Vec<(String, String)>, String>
         if *quantity == Quantity::Track {
             continue;
         }
-        let title = format!("{} — {} vs {}", quantity.label(), c.measured.file.rsplit('/').next().unwrap_or(""), c.ship);
-        let svg = time_series_svg(&title, &format!("{} [{}]", quantity.label(), quantity.unit()), &a.t, &a.measured[q], &a.simulated[q], &windows)?;
+        let title =
+            format!("{} — {} vs {}", quantity.label(), c.measured.file.rsplit('/').next().unwrap_or(""), c.ship);
+        let svg = time_series_svg(
+            &title,
+            &format!("{} [{}]", quantity.label(), quantity.unit()),
+            &a.t,
+            &a.measured[q],
+            &a.simulated[q],
+            &windows,
+        )?;
         out.push((format!("{}.svg", quantity.key()), svg));
     }
     let in_window: Vec<bool> = a.t.iter().map(|&t| windows.iter().any(|&(s, e)| t >= s && t <= e)).collect();

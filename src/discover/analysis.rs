@@ -5,7 +5,7 @@
 //! a fixed order.
 
 use super::estimate::Estimate;
-use super::library::{residual, Candidate, Propulsion, CHANNELS};
+use super::library::{CHANNELS, Candidate, Propulsion, residual};
 use super::rng::Rng;
 use crate::model::Ship;
 use nalgebra::{DMatrix, DVector};
@@ -75,7 +75,13 @@ pub fn n_eff(n: usize, rho: f64) -> f64 {
 
 /// Fingerprints of the candidates at `ship`: one whitened column per parameter,
 /// G = −∂z/∂p (the residual a unit of the parameter would explain), by forward differences.
-pub fn fingerprints(pb: &Problem, ship: &Ship, cands: &[Candidate], values: &[Vec<f64>], z0: &[f64]) -> Vec<Vec<Vec<f64>>> {
+pub fn fingerprints(
+    pb: &Problem,
+    ship: &Ship,
+    cands: &[Candidate],
+    values: &[Vec<f64>],
+    z0: &[f64],
+) -> Vec<Vec<Vec<f64>>> {
     use rayon::prelude::*;
     cands
         .par_iter()
@@ -148,8 +154,10 @@ pub struct Audit {
 pub fn audit(cands: &[Candidate], g: &[Vec<Vec<f64>>]) -> Audit {
     let k = cands.len();
     let norm = |c: &Vec<f64>| c.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let invisible: Vec<String> = (0..k).filter(|&i| g[i].iter().all(|c| norm(c) < 1e-12)).map(|i| cands[i].key.clone()).collect();
-    let cos: Vec<Vec<f64>> = (0..k).map(|i| (0..k).map(|j| if i == j { 1.0 } else { effect_cos(&g[i], &g[j]) }).collect()).collect();
+    let invisible: Vec<String> =
+        (0..k).filter(|&i| g[i].iter().all(|c| norm(c) < 1e-12)).map(|i| cands[i].key.clone()).collect();
+    let cos: Vec<Vec<f64>> =
+        (0..k).map(|i| (0..k).map(|j| if i == j { 1.0 } else { effect_cos(&g[i], &g[j]) }).collect()).collect();
     // Columns, unit-normalised.
     let mut names = Vec::new();
     let mut cols: Vec<Vec<f64>> = Vec::new();
@@ -204,12 +212,20 @@ pub fn audit(cands: &[Candidate], g: &[Vec<Vec<f64>>]) -> Audit {
             sets.push(members.iter().map(|&m| cands[m].key.clone()).collect());
         }
     }
-    Audit { effects: cands.iter().map(|c| c.key.clone()).collect(), cos, vif, condition_number, confusion_sets: sets, invisible }
+    Audit {
+        effects: cands.iter().map(|c| c.key.clone()).collect(),
+        cos,
+        vif,
+        condition_number,
+        confusion_sets: sets,
+        invisible,
+    }
 }
 
 /// The confusion set of effect `e`: itself and at most two others with |cos| > 0.9, strongest first.
 pub fn confusion_set(e: usize, cos: &[Vec<f64>], keys: &[String]) -> Vec<String> {
-    let mut others: Vec<(usize, f64)> = (0..keys.len()).filter(|&j| j != e && cos[e][j] > CONFUSION_COS).map(|j| (j, cos[e][j])).collect();
+    let mut others: Vec<(usize, f64)> =
+        (0..keys.len()).filter(|&j| j != e && cos[e][j] > CONFUSION_COS).map(|j| (j, cos[e][j])).collect();
     others.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
     let mut out = vec![keys[e].clone()];
     out.extend(others.iter().take(CONFUSION_SET_MAX - 1).map(|(j, _)| keys[*j].clone()));
@@ -247,7 +263,11 @@ pub fn lstsq(cols: &[&Vec<f64>], z: &[f64], rows: &[usize]) -> (Vec<f64>, f64, V
         ata[(a, a)] *= 1.0 + 1e-10;
         ata[(a, a)] += 1e-300;
     }
-    let beta = ata.clone().cholesky().map(|c| c.solve(&atb)).unwrap_or_else(|| ata.clone().svd(true, true).solve(&atb, 1e-12).unwrap_or(DVector::zeros(k)));
+    let beta = ata
+        .clone()
+        .cholesky()
+        .map(|c| c.solve(&atb))
+        .unwrap_or_else(|| ata.clone().svd(true, true).solve(&atb, 1e-12).unwrap_or(DVector::zeros(k)));
     let mut res = Vec::with_capacity(rows.len() * 4);
     let mut rss = 0.0;
     for &s in rows {
@@ -291,7 +311,13 @@ pub struct Step {
 
 /// Greedy forward selection on the linear whitened problem z ≈ Σ G_e θ_e over `rows`, at most
 /// `max_effects`. Returns the selected candidate indices and the steps.
-pub fn greedy(g: &[Vec<Vec<f64>>], z: &[f64], rows: &[usize], allowed: &[bool], max_effects: usize) -> (Vec<usize>, Vec<Step>, Vec<f64>) {
+pub fn greedy(
+    g: &[Vec<Vec<f64>>],
+    z: &[f64],
+    rows: &[usize],
+    allowed: &[bool],
+    max_effects: usize,
+) -> (Vec<usize>, Vec<Step>, Vec<f64>) {
     let mut sel: Vec<usize> = Vec::new();
     let mut steps = Vec::new();
     let rss0: f64 = rows.iter().flat_map(|&s| (0..4).map(move |c| s * 4 + c)).map(|i| z[i] * z[i]).sum();
@@ -320,7 +346,13 @@ pub fn greedy(g: &[Vec<Vec<f64>>], z: &[f64], rows: &[usize], allowed: &[bool], 
         }
         match best {
             Some((e, dbic, ne, rss)) if dbic > DELTA_BIC_MIN => {
-                steps.push(Step { effect: String::new(), delta_bic: dbic, n_eff: ne, rss_before: rss_cur, rss_after: rss });
+                steps.push(Step {
+                    effect: String::new(),
+                    delta_bic: dbic,
+                    n_eff: ne,
+                    rss_before: rss_cur,
+                    rss_after: rss,
+                });
                 sel.push(e);
                 rss_cur = rss;
             }
@@ -355,7 +387,13 @@ pub fn block_resample(starts: &[(usize, usize)], block: usize, rng: &mut Rng) ->
 /// Bounded Levenberg–Marquardt on the whitened residual, the Jacobian re-computed (finite
 /// differences) at every iteration. `set` are the candidates fitted, `x0` their starting values.
 /// Returns the values, the final whitened residual and the Jacobian columns at the solution.
-pub fn lm_fit(pb: &Problem, base: &Ship, set: &[&Candidate], x0: &[Vec<f64>], iterations: usize) -> (Vec<Vec<f64>>, Vec<f64>, Vec<Vec<f64>>) {
+pub fn lm_fit(
+    pb: &Problem,
+    base: &Ship,
+    set: &[&Candidate],
+    x0: &[Vec<f64>],
+    iterations: usize,
+) -> (Vec<Vec<f64>>, Vec<f64>, Vec<Vec<f64>>) {
     let ship_of = |x: &[Vec<f64>]| {
         let mut s = base.clone();
         for (c, v) in set.iter().zip(x) {
@@ -474,9 +512,15 @@ pub fn chi2_sf(q: f64, k: f64) -> f64 {
 pub fn erfc(x: f64) -> f64 {
     let z = x.abs();
     let t = 1.0 / (1.0 + 0.5 * z);
-    let r = t * (-z * z - 1.26551223
-        + t * (1.00002368 + t * (0.37409196 + t * (0.09678418 + t * (-0.18628806 + t * (0.27886807 + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
-        .exp();
+    let r = t
+        * (-z * z - 1.26551223
+            + t * (1.00002368
+                + t * (0.37409196
+                    + t * (0.09678418
+                        + t * (-0.18628806
+                            + t * (0.27886807
+                                + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
+            .exp();
     if x >= 0.0 { r } else { 2.0 - r }
 }
 

@@ -3,13 +3,13 @@
 //! hand (DATA.md §1). Nelder–Mead on the tolerance-weighted squared misfit, a fixed number of
 //! iterations; the parameters are mapped into their bounds, so every evaluated ship is inside them.
 
-use crate::cli::run_cmd::{read_script, run_script, RunSettings};
+use crate::cli::run_cmd::{RunSettings, read_script, run_script};
 use crate::measures::summary::summary;
-use crate::model::plausibility::warnings;
 use crate::model::Ship;
+use crate::model::plausibility::warnings;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use serde_json::{json, Value};
+use serde_json::{Value, json};
 use std::path::Path;
 
 /// The targets file (e.g. `ships/trials/otello.toml`).
@@ -67,11 +67,17 @@ pub fn default_bounds(name: &str) -> [f64; 2] {
 }
 
 pub fn load_targets(path: &Path) -> Result<Targets, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the targets file: {e}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the targets file: {e}", path.display()))?;
     let t: Targets = toml::from_str(&text).map_err(|e| format!("{}: {}", path.display(), e.message().trim()))?;
     for m in &t.manoeuvre {
         if m.role != "fit" && m.role != "validate" {
-            return Err(format!("{}: manoeuvre {}: use must be \"fit\" or \"validate\", not \"{}\"", path.display(), m.name, m.role));
+            return Err(format!(
+                "{}: manoeuvre {}: use must be \"fit\" or \"validate\", not \"{}\"",
+                path.display(),
+                m.name,
+                m.role
+            ));
         }
         if m.target.iter().any(|t| !(t.tolerance > 0.0)) {
             return Err(format!("{}: manoeuvre {}: every tolerance must be positive", path.display(), m.name));
@@ -99,10 +105,15 @@ fn simulate(ship: &Ship, m: &TrialManoeuvre) -> Result<Vec<Option<f64>>, String>
     let params: Vec<(String, String)> = m
         .params
         .iter()
-        .map(|(k, v)| (k.clone(), match v {
-            toml::Value::String(s) => s.clone(),
-            other => other.to_string(),
-        }))
+        .map(|(k, v)| {
+            (
+                k.clone(),
+                match v {
+                    toml::Value::String(s) => s.clone(),
+                    other => other.to_string(),
+                },
+            )
+        })
         .collect();
     let settings = RunSettings { speed: Some(m.speed_kn), ..Default::default() };
     let rec = run_script(ship, &name, &src, &settings, &params).map_err(|e| e.to_string())?;
@@ -168,12 +179,17 @@ pub fn calibrate(base: &Ship, targets: &Targets, free: &[String]) -> Result<Cali
     if free.is_empty() || free.len() > MAX_FREE {
         return Err(format!("--free: give one to {MAX_FREE} parameters, got {}", free.len()));
     }
-    let bounds: Vec<[f64; 2]> = free.iter().map(|f| targets.bounds.get(f).copied().unwrap_or_else(|| default_bounds(f))).collect();
+    let bounds: Vec<[f64; 2]> =
+        free.iter().map(|f| targets.bounds.get(f).copied().unwrap_or_else(|| default_bounds(f))).collect();
     // Every name must be settable: try it.
     let x0: Vec<f64> = free.iter().zip(&bounds).map(|(f, b)| current_value(base, f).clamp(b[0], b[1])).collect();
     with_values(base, free, &x0).map_err(|e| format!("--free {}: {e}", free.join(",")))?;
-    let to_x = |y: &[f64]| -> Vec<f64> { y.iter().zip(&bounds).map(|(y, b)| b[0] + (b[1] - b[0]) * 0.5 * (1.0 + y.sin())).collect() };
-    let to_y = |x: &[f64]| -> Vec<f64> { x.iter().zip(&bounds).map(|(x, b)| (2.0 * (x - b[0]) / (b[1] - b[0]) - 1.0).clamp(-1.0, 1.0).asin()).collect() };
+    let to_x = |y: &[f64]| -> Vec<f64> {
+        y.iter().zip(&bounds).map(|(y, b)| b[0] + (b[1] - b[0]) * 0.5 * (1.0 + y.sin())).collect()
+    };
+    let to_y = |x: &[f64]| -> Vec<f64> {
+        x.iter().zip(&bounds).map(|(x, b)| (2.0 * (x - b[0]) / (b[1] - b[0]) - 1.0).clamp(-1.0, 1.0).asin()).collect()
+    };
     let fit: Vec<&TrialManoeuvre> = targets.manoeuvre.iter().filter(|m| m.role == "fit").collect();
     let val: Vec<&TrialManoeuvre> = targets.manoeuvre.iter().filter(|m| m.role == "validate").collect();
     // MODEL.md §7's plausibility warnings are constraints: a ship that raises one is not accepted

@@ -9,8 +9,8 @@
 //! filter's own bias largely cancels.
 
 use crate::data::Measured;
-use crate::model::file::Formulation;
 use crate::model::Ship;
+use crate::model::file::Formulation;
 
 /// Value, first and second derivative of a local cubic fit at every sample.
 pub fn local_cubic(t: &[f64], y: &[f64], half_width_s: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
@@ -143,7 +143,9 @@ pub fn default_half_width(ship: &Ship, u0: f64) -> f64 {
 /// The heel's half-width: `h`, at most 0.2 T_φ, so the roll motion survives the smoother.
 pub fn roll_half_width(ship: &Ship, h: f64) -> f64 {
     match &ship.roll {
-        Some(r) if r.c44 > 0.0 => h.min(HALF_WIDTH_PER_ROLL_PERIOD * std::f64::consts::TAU * (r.inertia / r.c44).sqrt()),
+        Some(r) if r.c44 > 0.0 => {
+            h.min(HALF_WIDTH_PER_ROLL_PERIOD * std::f64::consts::TAU * (r.inertia / r.c44).sqrt())
+        }
         _ => h,
     }
 }
@@ -181,7 +183,15 @@ pub fn estimate(ship: &Ship, m: &Measured, half_width_s: f64) -> Estimate {
     let dt = if len > 1 { t[len - 1] / (len - 1) as f64 } else { 1.0 };
     let stride = ((GRID_PER_HALF_WIDTH * half_width_s / dt).round() as usize).max(1);
     let mut e = Estimate { half_width_s, ..Default::default() };
-    let mut sf = SmoothFull { t: t.clone(), x: x.clone(), y: y.clone(), psi: psi.clone(), phi: phi.clone(), r: r.clone(), ..Default::default() };
+    let mut sf = SmoothFull {
+        t: t.clone(),
+        x: x.clone(),
+        y: y.clone(),
+        psi: psi.clone(),
+        phi: phi.clone(),
+        r: r.clone(),
+        ..Default::default()
+    };
     for i in 0..len {
         let (s, c) = psi[i].sin_cos();
         let um = dx[i] * c + dy[i] * s;

@@ -8,10 +8,10 @@
 //! DISCOVERY.md, channel by channel, and is labelled X, Y, N, K after the equation it comes from.
 
 use super::estimate::Estimate;
-use crate::model::approach::thrust_factor;
-use crate::model::dynamics::{forces, state_derivative, Controls, MassMatrix, State};
-use crate::model::hull::{HullDerivatives, DERIVATIVE_NAMES};
 use crate::model::Ship;
+use crate::model::approach::thrust_factor;
+use crate::model::dynamics::{Controls, MassMatrix, State, forces, state_derivative};
+use crate::model::hull::{DERIVATIVE_NAMES, HullDerivatives};
 
 /// The residual channels.
 pub const CHANNELS: [&str; 4] = ["X", "Y", "N", "K"];
@@ -19,8 +19,17 @@ pub const CHANNELS: [&str; 4] = ["X", "Y", "N", "K"];
 /// Effect keys of the library (MODEL.md §10 without `test_roll_rate_yaw`, which the library must
 /// not contain, and without `power_limit`, which needs no force term when n is measured: see
 /// [`NOT_IDENTIFIABLE`]). Derivative corrections are added per ship as `hull.corrections.NAME`.
-pub const EFFECT_KEYS: [&str; 9] =
-    ["wind", "current", "roll_coupling", "rudder_lift", "rudder_offset", "steering_delay", "yaw_moment", "roll_lever", "roll_damping"];
+pub const EFFECT_KEYS: [&str; 9] = [
+    "wind",
+    "current",
+    "roll_coupling",
+    "rudder_lift",
+    "rudder_offset",
+    "steering_delay",
+    "yaw_moment",
+    "roll_lever",
+    "roll_damping",
+];
 
 /// Effects that the inverse dynamics cannot see, with the reason.
 pub const NOT_IDENTIFIABLE: [(&str, &str); 1] = [(
@@ -87,7 +96,10 @@ pub fn library(ship: &Ship, only: Option<&[String]>) -> (Vec<Candidate>, Vec<(St
                 let u_scale = 1.0 / time_scale;
                 Candidate {
                     key: key.into(),
-                    params: vec![p("north_mps", 0.02 * u_scale, -3.0 * u_scale, 3.0 * u_scale), p("east_mps", 0.02 * u_scale, -3.0 * u_scale, 3.0 * u_scale)],
+                    params: vec![
+                        p("north_mps", 0.02 * u_scale, -3.0 * u_scale, 3.0 * u_scale),
+                        p("east_mps", 0.02 * u_scale, -3.0 * u_scale, 3.0 * u_scale),
+                    ],
                     base: vec![e.current_ne_mps.0, e.current_ne_mps.1],
                     derivative: None,
                 }
@@ -98,19 +110,49 @@ pub fn library(ship: &Ship, only: Option<&[String]>) -> (Vec<Candidate>, Vec<(St
             }
             "roll_coupling" => {
                 let (y, n) = e.roll_coupling.unwrap_or((0.0, 0.0));
-                Candidate { key: key.into(), params: vec![p("y_phi", 0.002, -0.5, 0.5), p("n_phi", 0.002, -0.5, 0.5)], base: vec![y, n], derivative: None }
+                Candidate {
+                    key: key.into(),
+                    params: vec![p("y_phi", 0.002, -0.5, 0.5), p("n_phi", 0.002, -0.5, 0.5)],
+                    base: vec![y, n],
+                    derivative: None,
+                }
             }
-            "rudder_lift" => Candidate { key: key.into(), params: vec![p("scale", 0.02, 0.1, 3.0)], base: vec![e.rudder_lift_scale], derivative: None },
-            "rudder_offset" => Candidate { key: key.into(), params: vec![p("deg", 0.1, -10.0, 10.0)], base: vec![e.rudder_offset_rad.to_degrees()], derivative: None },
+            "rudder_lift" => Candidate {
+                key: key.into(),
+                params: vec![p("scale", 0.02, 0.1, 3.0)],
+                base: vec![e.rudder_lift_scale],
+                derivative: None,
+            },
+            "rudder_offset" => Candidate {
+                key: key.into(),
+                params: vec![p("deg", 0.1, -10.0, 10.0)],
+                base: vec![e.rudder_offset_rad.to_degrees()],
+                derivative: None,
+            },
             "steering_delay" => Candidate {
                 key: key.into(),
                 params: vec![p("s", 0.2 / time_scale, 0.0, 15.0 / time_scale)],
                 base: vec![e.steering_delay_s],
                 derivative: None,
             },
-            "yaw_moment" => Candidate { key: key.into(), params: vec![p("n0", 1e-4, -0.05, 0.05)], base: vec![e.yaw_moment_n0], derivative: None },
-            "roll_lever" => Candidate { key: key.into(), params: vec![p("scale", 0.02, 0.1, 5.0)], base: vec![e.roll_lever_scale], derivative: None },
-            "roll_damping" => Candidate { key: key.into(), params: vec![p("scale", 0.02, 0.1, 10.0)], base: vec![e.roll_damping_scale], derivative: None },
+            "yaw_moment" => Candidate {
+                key: key.into(),
+                params: vec![p("n0", 1e-4, -0.05, 0.05)],
+                base: vec![e.yaw_moment_n0],
+                derivative: None,
+            },
+            "roll_lever" => Candidate {
+                key: key.into(),
+                params: vec![p("scale", 0.02, 0.1, 5.0)],
+                base: vec![e.roll_lever_scale],
+                derivative: None,
+            },
+            "roll_damping" => Candidate {
+                key: key.into(),
+                params: vec![p("scale", 0.02, 0.1, 10.0)],
+                base: vec![e.roll_damping_scale],
+                derivative: None,
+            },
             _ => unreachable!(),
         };
         out.push(cand);
@@ -127,7 +169,12 @@ pub fn library(ship: &Ship, only: Option<&[String]>) -> (Vec<Candidate>, Vec<(St
         }
         let idx = DERIVATIVE_NAMES.iter().position(|n| *n == name).expect("a known derivative");
         let info = ship.derivative_info.iter().find(|d| d.name == name).expect("listed");
-        out.push(Candidate { key, params: vec![p("factor", 0.02, -3.0, 5.0)], base: vec![info.correction], derivative: Some(idx) });
+        out.push(Candidate {
+            key,
+            params: vec![p("factor", 0.02, -3.0, 5.0)],
+            base: vec![info.correction],
+            derivative: Some(idx),
+        });
     }
     (out, left_out)
 }
@@ -159,7 +206,8 @@ impl Candidate {
             "roll_damping" => e.roll_damping_scale = values[0],
             _ => {
                 let idx = self.derivative.expect("a correction");
-                let info = &base_ship.derivative_info[base_ship.derivative_info.iter().position(|d| d.name == DERIVATIVE_NAMES[idx]).expect("listed")];
+                let info = &base_ship.derivative_info
+                    [base_ship.derivative_info.iter().position(|d| d.name == DERIVATIVE_NAMES[idx]).expect("listed")];
                 let mut a = s.derivatives.as_array();
                 a[idx] = info.estimate * values[0];
                 s.derivatives = HullDerivatives::from_array(a);
@@ -172,11 +220,17 @@ impl Candidate {
         match self.key.as_str() {
             "wind" => {
                 let sp = values[0].hypot(values[1]);
-                vec![("speed_mps".into(), sp), ("from_deg".into(), values[1].atan2(values[0]).to_degrees().rem_euclid(360.0))]
+                vec![
+                    ("speed_mps".into(), sp),
+                    ("from_deg".into(), values[1].atan2(values[0]).to_degrees().rem_euclid(360.0)),
+                ]
             }
             "current" => {
                 let sp = values[0].hypot(values[1]);
-                vec![("speed_mps".into(), sp), ("towards_deg".into(), values[1].atan2(values[0]).to_degrees().rem_euclid(360.0))]
+                vec![
+                    ("speed_mps".into(), sp),
+                    ("towards_deg".into(), values[1].atan2(values[0]).to_degrees().rem_euclid(360.0)),
+                ]
             }
             _ => self.params.iter().zip(values).map(|(p, v)| (p.name.to_string(), *v)).collect(),
         }

@@ -17,14 +17,14 @@ pub mod report;
 pub mod rng;
 pub mod synth;
 
-use crate::data::compare::{compare, Comparison};
 use crate::data::Measured;
+use crate::data::compare::{Comparison, compare};
 use crate::model::Ship;
-use analysis::{Problem, INCLUSION_MIN};
-use estimate::{estimate, Estimate};
-use library::{library, Candidate, Propulsion, CHANNELS};
+use analysis::{INCLUSION_MIN, Problem};
+use estimate::{Estimate, estimate};
+use library::{CHANNELS, Candidate, Propulsion, library};
 use rng::Rng;
-use serde_json::{json, Map, Value};
+use serde_json::{Map, Value, json};
 
 /// Budgets of one discovery: counts and a seed, never seconds.
 #[derive(Debug, Clone)]
@@ -158,7 +158,10 @@ pub fn check_run(ship: &Ship, m: &Measured, half_width_s: f64) -> Result<(), Str
         ));
     }
     if tr.n.iter().any(|n| !(*n > 0.0)) {
-        return Err(format!("{}: the propeller speed is not positive throughout; discovery needs a running propeller (the model is a forward-speed model)", m.file));
+        return Err(format!(
+            "{}: the propeller speed is not positive throughout; discovery needs a running propeller (the model is a forward-speed model)",
+            m.file
+        ));
     }
     if let Some(l) = m.lpp_m {
         if (l - ship.l).abs() > 0.02 * ship.l {
@@ -174,7 +177,15 @@ pub fn check_run(ship: &Ship, m: &Measured, half_width_s: f64) -> Result<(), Str
 /// Noise standard deviations of the residual channels: the high-frequency floor of each measured
 /// channel (raw − smoothed), propagated through the smoother and the model by Monte Carlo: the
 /// floor, circularly shifted, is added to the smoothed signals and the residual recomputed.
-fn noise_sigma(ship: &Ship, prop: Propulsion, runs: &[Measured], ests: &[Estimate], h: f64, replicates: usize, seed: u64) -> ([f64; 4], Vec<[f64; 6]>) {
+fn noise_sigma(
+    ship: &Ship,
+    prop: Propulsion,
+    runs: &[Measured],
+    ests: &[Estimate],
+    h: f64,
+    replicates: usize,
+    seed: u64,
+) -> ([f64; 4], Vec<[f64; 6]>) {
     let mut acc = [0.0; 4];
     let mut count = 0usize;
     let mut floors = Vec::new();
@@ -184,7 +195,14 @@ fn noise_sigma(ship: &Ship, prop: Propulsion, runs: &[Measured], ests: &[Estimat
         let (_, _, _) = (0, 0, 0);
         let (nsm, _, _) = estimate::local_cubic(&tr.t, &tr.n, h);
         let floor = |raw: &[f64], sm: &[f64]| rms(&raw.iter().zip(sm).map(|(a, b)| a - b).collect::<Vec<_>>());
-        let f = [floor(&tr.x, &sf.x), floor(&tr.y, &sf.y), floor(&tr.psi, &sf.psi), floor(&tr.phi, &sf.phi), floor(&tr.delta, &e.delta_full), floor(&tr.n, &nsm)];
+        let f = [
+            floor(&tr.x, &sf.x),
+            floor(&tr.y, &sf.y),
+            floor(&tr.psi, &sf.psi),
+            floor(&tr.phi, &sf.phi),
+            floor(&tr.delta, &e.delta_full),
+            floor(&tr.n, &nsm),
+        ];
         floors.push(f);
         let mut clean = m.clone();
         clean.traces.x = sf.x.clone();
@@ -244,7 +262,12 @@ fn regime(ship: &Ship, e: &Estimate, i: usize) -> &'static str {
     let r_prime = (e.r[i] * ship.l / u).abs();
     // Scores against the thresholds of each regime (assumptions: 8° drift, 2° heel, 20° rudder,
     // r' 0.4 are the "high" ends of the IMO manoeuvres).
-    let scores = [(beta / 8.0, "high drift"), (heel / 2.0, "high heel"), (rudder / 20.0, "large rudder"), (r_prime / 0.4, "high rate of turn")];
+    let scores = [
+        (beta / 8.0, "high drift"),
+        (heel / 2.0, "high heel"),
+        (rudder / 20.0, "large rudder"),
+        (r_prime / 0.4, "high rate of turn"),
+    ];
     let best = scores.iter().fold((0.0, "straight"), |a, b| if b.0 > a.0 { *b } else { a });
     if best.0 >= 1.0 {
         best.1
@@ -492,7 +515,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         })
     };
     let kept: Vec<usize> = sel.iter().copied().filter(|&i| inclusion[i] >= INCLUSION_MIN && !at_bound(i)).collect();
-    let rejected: Vec<(String, f64)> = sel.iter().filter(|i| !kept.contains(i)).map(|&i| (keys[i].clone(), inclusion[i])).collect();
+    let rejected: Vec<(String, f64)> =
+        sel.iter().filter(|i| !kept.contains(i)).map(|&i| (keys[i].clone(), inclusion[i])).collect();
     let rejected_at_bound: Vec<String> = sel.iter().filter(|&&i| at_bound(i)).map(|&i| keys[i].clone()).collect();
     if kept.len() != sel.len() {
         vals = base_vals.clone();
@@ -536,7 +560,9 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         for j in 0..np {
             let mut d = boot.get(col + j).cloned().unwrap_or_default();
             d.sort_by(f64::total_cmp);
-            let q = |p: f64| if d.is_empty() { 0.0 } else { d[((p * (d.len() - 1) as f64).round() as usize).min(d.len() - 1)] };
+            let q = |p: f64| {
+                if d.is_empty() { 0.0 } else { d[((p * (d.len() - 1) as f64).round() as usize).min(d.len() - 1)] }
+            };
             // Bootstrap spread of the estimate: θ̂ + (quantiles of the resampled shift),
             // symmetric about θ̂ (a percentile interval of the shift, basic bootstrap).
             lo_hi.push((vals[i][j] - q(0.975) + q(0.5), vals[i][j] - q(0.025) + q(0.5)));
@@ -557,8 +583,17 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             }
             let dir0 = phys[1].1;
             let dev: Vec<f64> = dirs.iter().map(|d| ((d - dir0 + 540.0).rem_euclid(360.0)) - 180.0).collect();
-            ci.insert(phys[0].0.clone(), json!([speeds.iter().copied().fold(f64::INFINITY, f64::min), speeds.iter().copied().fold(0.0, f64::max)]));
-            ci.insert(phys[1].0.clone(), json!([dir0 + dev.iter().copied().fold(0.0, f64::min), dir0 + dev.iter().copied().fold(0.0, f64::max)]));
+            ci.insert(
+                phys[0].0.clone(),
+                json!([
+                    speeds.iter().copied().fold(f64::INFINITY, f64::min),
+                    speeds.iter().copied().fold(0.0, f64::max)
+                ]),
+            );
+            ci.insert(
+                phys[1].0.clone(),
+                json!([dir0 + dev.iter().copied().fold(0.0, f64::min), dir0 + dev.iter().copied().fold(0.0, f64::max)]),
+            );
         } else {
             for (j, (n, _)) in phys.iter().enumerate() {
                 ci.insert(n.clone(), json!([lo_hi[j].0, lo_hi[j].1]));
@@ -571,7 +606,10 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             c.key,
             phys.iter()
                 .map(|(n, v)| {
-                    let r = ci.get(n).and_then(|x| x.as_array()).map(|a| (a[0].as_f64().unwrap_or(0.0), a[1].as_f64().unwrap_or(0.0)));
+                    let r = ci
+                        .get(n)
+                        .and_then(|x| x.as_array())
+                        .map(|a| (a[0].as_f64().unwrap_or(0.0), a[1].as_f64().unwrap_or(0.0)));
                     match r {
                         Some((a, b)) => format!("{n} = {v:.4} (95 % {a:.4} … {b:.4})"),
                         None => format!("{n} = {v:.4}"),
@@ -601,7 +639,9 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     for c in 0..4 {
         let before: Vec<f64> = (0..z_base.len() / 4).map(|i| z_base[i * 4 + c]).collect();
         let after: Vec<f64> = (0..z_cur.len() / 4).map(|i| z_cur[i * 4 + c]).collect();
-        residual_rms.push(json!({"channel": CHANNELS[c], "whitened_rms_before": rms(&before), "whitened_rms_after": rms(&after)}));
+        residual_rms.push(
+            json!({"channel": CHANNELS[c], "whitened_rms_before": rms(&before), "whitened_rms_after": rms(&after)}),
+        );
         if after.iter().all(|v| *v == 0.0) {
             continue;
         }
@@ -642,8 +682,10 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         overrides.extend(c.overrides(&n.values));
     }
     let base_text = toml::to_string(&base.file).map_err(|e| format!("cannot serialise the ship: {e}"))?;
-    let improved_file = Ship::from_toml(&base.name, &base_text, &overrides).map_err(|e| format!("the improved ship does not validate: {e}"))?;
-    let ship_text = toml::to_string(&improved_file.file).map_err(|e| format!("cannot serialise the improved ship: {e}"))?;
+    let improved_file = Ship::from_toml(&base.name, &base_text, &overrides)
+        .map_err(|e| format!("the improved ship does not validate: {e}"))?;
+    let ship_text =
+        toml::to_string(&improved_file.file).map_err(|e| format!("cannot serialise the improved ship: {e}"))?;
     // The improved ship for the re-simulation: the fitted values exactly (the file round-trip
     // may clamp, e.g. a steering delay at 0).
     let improved = ship_cur.clone();
@@ -668,17 +710,46 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         }),
     );
     report.insert("library".into(), json!(keys));
-    report.insert("left_out".into(), json!(left_out.iter().map(|(k, r)| json!({"effect": k, "reason": r})).collect::<Vec<_>>()));
+    report.insert(
+        "left_out".into(),
+        json!(left_out.iter().map(|(k, r)| json!({"effect": k, "reason": r})).collect::<Vec<_>>()),
+    );
     report.insert("gaps".into(), json!(gap_list));
     report.insert("audit".into(), serde_json::to_value(&aud).unwrap_or(Value::Null));
     report.insert(
         "first_step_delta_bic".into(),
-        json!(keys.iter().zip(&first_bic).filter(|(_, b)| b.is_finite()).map(|(k, b)| json!({"effect": k, "delta_bic": b})).collect::<Vec<_>>()),
+        json!(
+            keys.iter()
+                .zip(&first_bic)
+                .filter(|(_, b)| b.is_finite())
+                .map(|(k, b)| json!({"effect": k, "delta_bic": b}))
+                .collect::<Vec<_>>()
+        ),
     );
-    report.insert("selected".into(), json!(sel.iter().zip(&dbic).map(|(&i, d)| json!({"effect": keys[i], "delta_bic": d, "inclusion": inclusion[i]})).collect::<Vec<_>>()));
+    report.insert(
+        "selected".into(),
+        json!(
+            sel.iter()
+                .zip(&dbic)
+                .map(|(&i, d)| json!({"effect": keys[i], "delta_bic": d, "inclusion": inclusion[i]}))
+                .collect::<Vec<_>>()
+        ),
+    );
     report.insert("rejected_at_bound".into(), json!(rejected_at_bound));
-    report.insert("rejected_by_stability".into(), json!(rejected.iter().map(|(k, p)| json!({"effect": k, "inclusion": p})).collect::<Vec<_>>()));
-    report.insert("inclusion".into(), json!(keys.iter().zip(&inclusion).filter(|(_, p)| **p > 0.0).map(|(k, p)| (k.clone(), json!(p))).collect::<Map<_, _>>()));
+    report.insert(
+        "rejected_by_stability".into(),
+        json!(rejected.iter().map(|(k, p)| json!({"effect": k, "inclusion": p})).collect::<Vec<_>>()),
+    );
+    report.insert(
+        "inclusion".into(),
+        json!(
+            keys.iter()
+                .zip(&inclusion)
+                .filter(|(_, p)| **p > 0.0)
+                .map(|(k, p)| (k.clone(), json!(p)))
+                .collect::<Map<_, _>>()
+        ),
+    );
     report.insert("named".into(), serde_json::to_value(&named).unwrap_or(Value::Null));
     report.insert("unexplained".into(), json!(unexplained));
     report.insert("residual".into(), json!(residual_rms));
@@ -763,7 +834,8 @@ pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 7])]) -
         // measures from the whole run (they need the first execute).
         let h = fl[6];
         let mt = estimate::trimmed(m, h);
-        let (cb, ci): (Result<Comparison, String>, Result<Comparison, String>) = (compare(base, &mt), compare(improved, &mt));
+        let (cb, ci): (Result<Comparison, String>, Result<Comparison, String>) =
+            (compare(base, &mt), compare(improved, &mt));
         let (wb, wi) = (compare(base, m), compare(improved, m));
         match (cb, ci) {
             (Ok(b), Ok(i)) => {
@@ -779,7 +851,10 @@ pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 7])]) -
                 after.insert(name.clone(), Value::Object(ra));
                 noise.insert(name.clone(), Value::Object(rn));
                 closed.insert(name.clone(), Value::Object(rg));
-                let (bm, im) = (wb.as_ref().map(|c| c.measures.clone()).unwrap_or_default(), wi.as_ref().map(|c| c.measures.clone()).unwrap_or_default());
+                let (bm, im) = (
+                    wb.as_ref().map(|c| c.measures.clone()).unwrap_or_default(),
+                    wi.as_ref().map(|c| c.measures.clone()).unwrap_or_default(),
+                );
                 let ms: Vec<Value> = bm
                     .iter()
                     .map(|p| {

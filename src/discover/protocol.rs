@@ -4,11 +4,11 @@
 //! cores); `tests/discover.rs` runs the fixed smoke subset.
 
 use super::synth::{self, NoiseLevel};
-use super::{discover, Discovery, Options};
-use crate::cli::run_cmd::{read_script, run_script, RunSettings};
-use crate::data::{import::import_text, Format, Measured, ShipLimits};
+use super::{Discovery, Options, discover};
+use crate::cli::run_cmd::{RunSettings, read_script, run_script};
+use crate::data::{Format, Measured, ShipLimits, import::import_text};
 use crate::model::Ship;
-use serde_json::{json, Value};
+use serde_json::{Value, json};
 use std::path::Path;
 
 /// One case: the ship, what the truth adds (`--set` pairs) and what is checked.
@@ -27,7 +27,14 @@ pub struct Case {
     pub turns: bool,
 }
 
-fn trial(truth: &Ship, base: &Ship, script: &str, params: &[(&str, &str)], seed: u64, name: &str) -> Result<Measured, String> {
+fn trial(
+    truth: &Ship,
+    base: &Ship,
+    script: &str,
+    params: &[(&str, &str)],
+    seed: u64,
+    name: &str,
+) -> Result<Measured, String> {
     let (n, src) = read_script(Path::new(script)).map_err(|e| e.to_string())?;
     let p: Vec<(String, String)> = params.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
     let rec = run_script(truth, &n, &src, &RunSettings::default(), &p).map_err(|e| e.to_string())?;
@@ -37,7 +44,12 @@ fn trial(truth: &Ship, base: &Ship, script: &str, params: &[(&str, &str)], seed:
 }
 
 /// The standard manoeuvre set of DISCOVERY.md (the port turn held out).
-pub fn standard_set(truth: &Ship, base: &Ship, seed: u64, turns: bool) -> Result<(Vec<Measured>, Vec<Measured>), String> {
+pub fn standard_set(
+    truth: &Ship,
+    base: &Ship,
+    seed: u64,
+    turns: bool,
+) -> Result<(Vec<Measured>, Vec<Measured>), String> {
     let mut fit = vec![
         trial(truth, base, "zigzag.rhai", &[("rudder", "10")], seed, "zz10s")?,
         trial(truth, base, "zigzag.rhai", &[("rudder", "10"), ("first", "port")], seed + 100, "zz10p")?,
@@ -45,7 +57,16 @@ pub fn standard_set(truth: &Ship, base: &Ship, seed: u64, turns: bool) -> Result
     ];
     let mut hold = Vec::new();
     if turns {
-        let tc = |side: &str, s: u64, n: &str| trial(truth, base, "turning.rhai", &[("rudder", "20"), ("side", side), ("until_heading", "360"), ("pullout", "true")], s, n);
+        let tc = |side: &str, s: u64, n: &str| {
+            trial(
+                truth,
+                base,
+                "turning.rhai",
+                &[("rudder", "20"), ("side", side), ("until_heading", "360"), ("pullout", "true")],
+                s,
+                n,
+            )
+        };
         fit.push(tc("starboard", seed + 300, "tc20s")?);
         hold.push(tc("port", seed + 400, "tc20p")?);
     }
@@ -53,7 +74,11 @@ pub fn standard_set(truth: &Ship, base: &Ship, seed: u64, turns: bool) -> Result
 }
 
 fn load(file: &str, ov: &[(String, String)]) -> Result<Ship, String> {
-    crate::cli::load_ship(Path::new(file), &crate::cli::ShipArgs { set: ov.iter().map(|(k, v)| format!("{k}={v}")).collect() }).map_err(|e| e.to_string())
+    crate::cli::load_ship(
+        Path::new(file),
+        &crate::cli::ShipArgs { set: ov.iter().map(|(k, v)| format!("{k}={v}")).collect() },
+    )
+    .map_err(|e| e.to_string())
 }
 
 /// The cases of the protocol for `ship_file` (with `windage`: wind cases too).
@@ -62,7 +87,12 @@ pub fn cases(ship_file: &str) -> Result<Vec<Case>, String> {
     let ts = ship.scale.max(1.0).sqrt();
     let s = |k: &str, v: f64| (k.to_string(), format!("{v}"));
     let mut out = Vec::new();
-    let mut add = |label: &str, truth: Vec<(String, String)>, expect: Vec<(&str, &str, f64)>, size: &'static str, kind: &'static str, turns: bool| {
+    let mut add = |label: &str,
+                   truth: Vec<(String, String)>,
+                   expect: Vec<(&str, &str, f64)>,
+                   size: &'static str,
+                   kind: &'static str,
+                   turns: bool| {
         out.push(Case {
             ship_file: ship_file.to_string(),
             label: label.to_string(),
@@ -74,35 +104,124 @@ pub fn cases(ship_file: &str) -> Result<Vec<Case>, String> {
             turns,
         });
     };
-    for (size, w, c, nphi, lift, off, delay, n0, lever, damp, nv) in
-        [("large", 12.0, 0.5, 0.02, 0.7, 1.5, 2.0, 0.002, 1.5, 2.0, 1.3), ("small", 5.0, 0.2, 0.007, 0.9, 0.5, 0.7, 0.0007, 1.15, 1.3, 1.1)]
-    {
+    for (size, w, c, nphi, lift, off, delay, n0, lever, damp, nv) in [
+        ("large", 12.0, 0.5, 0.02, 0.7, 1.5, 2.0, 0.002, 1.5, 2.0, 1.3),
+        ("small", 5.0, 0.2, 0.007, 0.9, 0.5, 0.7, 0.0007, 1.15, 1.3, 1.1),
+    ] {
         if ship.windage.is_some() {
-            add("wind", vec![s("effects.wind.speed_mps", w), s("effects.wind.from_deg", 45.0)], vec![("wind", "speed_mps", w)], size, "effect", true);
+            add(
+                "wind",
+                vec![s("effects.wind.speed_mps", w), s("effects.wind.from_deg", 45.0)],
+                vec![("wind", "speed_mps", w)],
+                size,
+                "effect",
+                true,
+            );
         }
         let cur = c / ts;
-        add("current", vec![s("effects.current.speed_mps", cur), s("effects.current.towards_deg", 90.0)], vec![("current", "speed_mps", cur)], size, "effect", true);
+        add(
+            "current",
+            vec![s("effects.current.speed_mps", cur), s("effects.current.towards_deg", 90.0)],
+            vec![("current", "speed_mps", cur)],
+            size,
+            "effect",
+            true,
+        );
         if ship.roll.is_some() {
-            add("roll_coupling", vec![s("effects.roll_coupling.n_phi", nphi)], vec![("roll_coupling", "n_phi", nphi)], size, "effect", true);
-            add("roll_lever", vec![s("effects.roll_lever.scale", lever)], vec![("roll_lever", "scale", lever)], size, "effect", true);
-            add("roll_damping", vec![s("effects.roll_damping.scale", damp)], vec![("roll_damping", "scale", damp)], size, "effect", true);
+            add(
+                "roll_coupling",
+                vec![s("effects.roll_coupling.n_phi", nphi)],
+                vec![("roll_coupling", "n_phi", nphi)],
+                size,
+                "effect",
+                true,
+            );
+            add(
+                "roll_lever",
+                vec![s("effects.roll_lever.scale", lever)],
+                vec![("roll_lever", "scale", lever)],
+                size,
+                "effect",
+                true,
+            );
+            add(
+                "roll_damping",
+                vec![s("effects.roll_damping.scale", damp)],
+                vec![("roll_damping", "scale", damp)],
+                size,
+                "effect",
+                true,
+            );
         }
-        add("rudder_lift", vec![s("effects.rudder_lift.scale", lift)], vec![("rudder_lift", "scale", lift)], size, "effect", true);
-        add("rudder_offset", vec![s("effects.rudder_offset.deg", off)], vec![("rudder_offset", "deg", off)], size, "effect", true);
-        add("steering_delay", vec![s("effects.steering_delay.s", delay / ts)], vec![("steering_delay", "s", delay / ts)], size, "effect", true);
+        add(
+            "rudder_lift",
+            vec![s("effects.rudder_lift.scale", lift)],
+            vec![("rudder_lift", "scale", lift)],
+            size,
+            "effect",
+            true,
+        );
+        add(
+            "rudder_offset",
+            vec![s("effects.rudder_offset.deg", off)],
+            vec![("rudder_offset", "deg", off)],
+            size,
+            "effect",
+            true,
+        );
+        add(
+            "steering_delay",
+            vec![s("effects.steering_delay.s", delay / ts)],
+            vec![("steering_delay", "s", delay / ts)],
+            size,
+            "effect",
+            true,
+        );
         add("yaw_moment", vec![s("effects.yaw_moment.n0", n0)], vec![("yaw_moment", "n0", n0)], size, "effect", true);
-        add("hull.corrections.n_v", vec![s("hull.corrections.n_v", nv)], vec![("hull.corrections.n_v", "factor", nv)], size, "effect", true);
+        add(
+            "hull.corrections.n_v",
+            vec![s("hull.corrections.n_v", nv)],
+            vec![("hull.corrections.n_v", "factor", nv)],
+            size,
+            "effect",
+            true,
+        );
         if size == "large" {
             let c0 = ship.derivative_info.iter().find(|d| d.name == "y_vvv").map_or(1.0, |d| d.correction);
-            add("hull.corrections.y_vvv", vec![s("hull.corrections.y_vvv", -c0)], vec![("hull.corrections.y_vvv", "factor", -c0)], size, "effect", false);
+            add(
+                "hull.corrections.y_vvv",
+                vec![s("hull.corrections.y_vvv", -c0)],
+                vec![("hull.corrections.y_vvv", "factor", -c0)],
+                size,
+                "effect",
+                false,
+            );
         }
     }
     add("null", Vec::new(), Vec::new(), "-", "null", true);
     let mx = ship.m_x / (ship.half_rho_l_d() * ship.l);
     let my = ship.m_y / (ship.half_rho_l_d() * ship.l);
     let kzz = ship.file.hull.k_zz;
-    add("null_perturbed", vec![s("hull.added_mass.m_x_prime", mx * 1.05), s("hull.added_mass.m_y_prime", my * 0.95), s("hull.k_zz", kzz * 1.05)], Vec::new(), "-", "null", true);
-    add("pair rudder_offset + yaw_moment", vec![s("effects.rudder_offset.deg", 1.0), s("effects.yaw_moment.n0", 0.001)], vec![("rudder_offset", "deg", 1.0), ("yaw_moment", "n0", 0.001)], "-", "pair", true);
+    add(
+        "null_perturbed",
+        vec![
+            s("hull.added_mass.m_x_prime", mx * 1.05),
+            s("hull.added_mass.m_y_prime", my * 0.95),
+            s("hull.k_zz", kzz * 1.05),
+        ],
+        Vec::new(),
+        "-",
+        "null",
+        true,
+    );
+    add(
+        "pair rudder_offset + yaw_moment",
+        vec![s("effects.rudder_offset.deg", 1.0), s("effects.yaw_moment.n0", 0.001)],
+        vec![("rudder_offset", "deg", 1.0), ("yaw_moment", "n0", 0.001)],
+        "-",
+        "pair",
+        true,
+    );
     if ship.roll.is_some() {
         add("outside_library", vec![s("effects.test_roll_rate_yaw.n_p", 0.1)], Vec::new(), "-", "outside", true);
     }
@@ -117,7 +236,10 @@ pub fn thesis_case(otello_file: &str) -> Case {
         label: "thesis".into(),
         truth: vec![("hull.corrections.y_vvv".into(), "-1".into()), ("effects.rudder_lift.scale".into(), "1.3".into())],
         base: vec![("hull.corrections.y_vvv".into(), "1".into())],
-        expect: vec![("hull.corrections.y_vvv".into(), "factor".into(), -1.0), ("rudder_lift".into(), "scale".into(), 1.3)],
+        expect: vec![
+            ("hull.corrections.y_vvv".into(), "factor".into(), -1.0),
+            ("rudder_lift".into(), "scale".into(), 1.3),
+        ],
         size: "large",
         kind: "thesis",
         turns: false,
@@ -153,7 +275,11 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
                     match n.and_then(|n| n.params.get(p).and_then(|x| x.as_f64()).map(|x| (n, x))) {
                         Some((n, x)) => {
                             fitted_ok &= (x - v).abs() <= tol * v.abs();
-                            let ci = n.ci95.get(p).and_then(|c| c.as_array()).map(|a| (a[0].as_f64().unwrap_or(0.0), a[1].as_f64().unwrap_or(0.0)));
+                            let ci = n
+                                .ci95
+                                .get(p)
+                                .and_then(|c| c.as_array())
+                                .map(|a| (a[0].as_f64().unwrap_or(0.0), a[1].as_f64().unwrap_or(0.0)));
                             covered &= ci.is_some_and(|(a, b)| a <= *v && *v <= b);
                         }
                         None => {
@@ -167,7 +293,11 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
                 let extra = d.named.iter().any(|n| {
                     n.inclusion >= 0.8
                         && !truth_keys.contains(&&n.effect)
-                        && !d.named.iter().filter(|m| truth_keys.contains(&&m.effect)).any(|m| m.confusion_set.contains(&n.effect))
+                        && !d
+                            .named
+                            .iter()
+                            .filter(|m| truth_keys.contains(&&m.effect))
+                            .any(|m| m.confusion_set.contains(&n.effect))
                         && !n.confusion_set.iter().any(|c| truth_keys.contains(&c))
                 });
                 checks.insert("named".into(), json!(named_ok && !extra));
@@ -180,17 +310,25 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
             "outside" => {
                 let un = d.report["unexplained"].as_array().cloned().unwrap_or_default();
                 checks.insert("nothing_named".into(), json!(d.named.iter().all(|n| n.inclusion < 0.8)));
-                checks.insert("unexplained_reported".into(), json!(un.iter().any(|u| u["channel"] == "N" || u["channel"] == "K")));
+                checks.insert(
+                    "unexplained_reported".into(),
+                    json!(un.iter().any(|u| u["channel"] == "N" || u["channel"] == "K")),
+                );
             }
             _ => {}
         }
         // Honest confusion sets.
         let a = &d.report["audit"];
-        let keys: Vec<String> = a["effects"].as_array().map(|v| v.iter().filter_map(|x| x.as_str().map(str::to_string)).collect()).unwrap_or_default();
+        let keys: Vec<String> = a["effects"]
+            .as_array()
+            .map(|v| v.iter().filter_map(|x| x.as_str().map(str::to_string)).collect())
+            .unwrap_or_default();
         let honest = d.named.iter().all(|n| {
             n.confusion_set.len() <= 3
                 && keys.iter().position(|k| *k == n.effect).is_some_and(|i| {
-                    n.confusion_set[1..].iter().all(|m| keys.iter().position(|k| k == m).is_some_and(|j| a["cos"][i][j].as_f64().unwrap_or(0.0) > 0.9))
+                    n.confusion_set[1..].iter().all(|m| {
+                        keys.iter().position(|k| k == m).is_some_and(|j| a["cos"][i][j].as_f64().unwrap_or(0.0) > 0.9)
+                    })
                 })
         });
         checks.insert("honest_sets".into(), json!(honest));
@@ -201,7 +339,11 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
             if let Some(b) = d.report["rms_before"].as_object() {
                 for (run, ch) in b {
                     for k in ["heading_deg", "yaw_rate_degps"] {
-                        let (bf, af, nf) = (ch[k].as_f64(), d.report["rms_after"][run][k].as_f64(), d.report["noise_rms"][run][k].as_f64());
+                        let (bf, af, nf) = (
+                            ch[k].as_f64(),
+                            d.report["rms_after"][run][k].as_f64(),
+                            d.report["noise_rms"][run][k].as_f64(),
+                        );
                         if let (Some(bf), Some(af), Some(nf)) = (bf, af, nf) {
                             total += 1;
                             if bf <= nf || (af - nf) / (bf - nf) <= 0.5 {
@@ -222,15 +364,24 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
             "named": d.named.iter().map(|n| json!({"effect": n.effect, "params": n.params, "ci95": n.ci95, "inclusion": n.inclusion, "delta_bic": n.delta_bic, "confusion_set": n.confusion_set})).collect::<Vec<_>>(),
             "checks": checks,
         }),
-        Err(e) => json!({"ship": case.ship_file, "case": case.label, "size": case.size, "kind": case.kind, "seed": seed, "error": e}),
+        Err(e) => {
+            json!({"ship": case.ship_file, "case": case.label, "size": case.size, "kind": case.kind, "seed": seed, "error": e})
+        }
     }
 }
 
 /// Pass rates per (ship, kind, size, case) and check.
 pub fn rates(results: &[Value]) -> Value {
-    let mut groups: std::collections::BTreeMap<String, (usize, std::collections::BTreeMap<String, usize>)> = Default::default();
+    let mut groups: std::collections::BTreeMap<String, (usize, std::collections::BTreeMap<String, usize>)> =
+        Default::default();
     for r in results {
-        let key = format!("{} | {} | {} | {}", r["ship"].as_str().unwrap_or(""), r["kind"].as_str().unwrap_or(""), r["size"].as_str().unwrap_or(""), r["case"].as_str().unwrap_or(""));
+        let key = format!(
+            "{} | {} | {} | {}",
+            r["ship"].as_str().unwrap_or(""),
+            r["kind"].as_str().unwrap_or(""),
+            r["size"].as_str().unwrap_or(""),
+            r["case"].as_str().unwrap_or("")
+        );
         let g = groups.entry(key).or_default();
         g.0 += 1;
         if let Some(c) = r["checks"].as_object() {

@@ -1,14 +1,14 @@
 //! What `discover` shows: the text summary and the `--report DIR` plots (the residual against the
 //! fingerprint of each named effect; measured, baseline and improved traces).
 
-use super::library::CHANNELS;
 use super::Discovery;
+use super::library::CHANNELS;
+use crate::data::Measured;
 use crate::data::compare::compare;
 use crate::data::plot::time_series_svg;
-use crate::data::Measured;
 use crate::io::atomic::write_atomic;
 use crate::model::Ship;
-use anyhow::{anyhow, Context as _, Result};
+use anyhow::{Context as _, Result, anyhow};
 use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -21,22 +21,51 @@ fn f(v: &Value) -> String {
 pub fn to_text(d: &Discovery) -> String {
     let r = &d.report;
     let mut s = String::new();
-    let _ = writeln!(s, "discover: {} — {} run(s), {} held out", r["ship"].as_str().unwrap_or(""), r["runs"].as_array().map_or(0, |a| a.len()), r["holdout_runs"].as_array().map_or(0, |a| a.len()));
+    let _ = writeln!(
+        s,
+        "discover: {} — {} run(s), {} held out",
+        r["ship"].as_str().unwrap_or(""),
+        r["runs"].as_array().map_or(0, |a| a.len()),
+        r["holdout_runs"].as_array().map_or(0, |a| a.len())
+    );
     let _ = writeln!(s, "gaps (whitened residual of the baseline):");
     for g in r["gaps"].as_array().into_iter().flatten() {
-        let _ = writeln!(s, "  {} {}: whitened RMS {}, mean {} (regime: {})", g["run"].as_str().unwrap_or(""), g["channel"].as_str().unwrap_or(""), f(&g["whitened_rms"]), f(&g["mean"]), g["regime"].as_str().unwrap_or(""));
+        let _ = writeln!(
+            s,
+            "  {} {}: whitened RMS {}, mean {} (regime: {})",
+            g["run"].as_str().unwrap_or(""),
+            g["channel"].as_str().unwrap_or(""),
+            f(&g["whitened_rms"]),
+            f(&g["mean"]),
+            g["regime"].as_str().unwrap_or("")
+        );
     }
     let sets = r["audit"]["confusion_sets"].as_array().cloned().unwrap_or_default();
-    let _ = writeln!(s, "identifiability audit: condition number {}, {} confusion set(s)", f(&r["audit"]["condition_number"]), sets.len());
+    let _ = writeln!(
+        s,
+        "identifiability audit: condition number {}, {} confusion set(s)",
+        f(&r["audit"]["condition_number"]),
+        sets.len()
+    );
     for c in &sets {
-        let _ = writeln!(s, "  |cos| > 0.9: {}", c.as_array().into_iter().flatten().filter_map(|x| x.as_str()).collect::<Vec<_>>().join(", "));
+        let _ = writeln!(
+            s,
+            "  |cos| > 0.9: {}",
+            c.as_array().into_iter().flatten().filter_map(|x| x.as_str()).collect::<Vec<_>>().join(", ")
+        );
     }
     if d.named.is_empty() {
         let _ = writeln!(s, "named: none (no effect reaches ΔBIC > 10 and 80 % inclusion)");
     }
     for n in &d.named {
         let _ = writeln!(s, "named: {}", n.sentence);
-        let _ = writeln!(s, "       ΔBIC {:.1}, inclusion {:.2}, confusion set [{}]", n.delta_bic, n.inclusion, n.confusion_set.join(", "));
+        let _ = writeln!(
+            s,
+            "       ΔBIC {:.1}, inclusion {:.2}, confusion set [{}]",
+            n.delta_bic,
+            n.inclusion,
+            n.confusion_set.join(", ")
+        );
         if let Some(m) = &n.separating_manoeuvre {
             let _ = writeln!(s, "       separate them with: {m}");
         }
@@ -45,7 +74,13 @@ pub fn to_text(d: &Discovery) -> String {
         let _ = writeln!(s, "not named (unstable): {k}, inclusion {p:.2}");
     }
     for u in r["unexplained"].as_array().into_iter().flatten() {
-        let _ = writeln!(s, "unexplained: {} whitened RMS {}, {}", u["channel"].as_str().unwrap_or(""), f(&u["whitened_rms"]), u["signature"].as_str().unwrap_or(""));
+        let _ = writeln!(
+            s,
+            "unexplained: {} whitened RMS {}, {}",
+            u["channel"].as_str().unwrap_or(""),
+            f(&u["whitened_rms"]),
+            u["signature"].as_str().unwrap_or("")
+        );
     }
     let table = |s: &mut String, part: &Value, label: &str| {
         if let Some(b) = part["rms_before"].as_object() {
@@ -68,7 +103,10 @@ pub fn to_text(d: &Discovery) -> String {
 /// Writes the plots and discovery.json into `dir`.
 pub fn write_report(dir: &Path, base: &Ship, d: &Discovery, fit: &[Measured], force: bool) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let put = |name: &str, text: &str| write_atomic(&dir.join(name), text.as_bytes(), force).with_context(|| format!("writing {}", dir.join(name).display()));
+    let put = |name: &str, text: &str| {
+        write_atomic(&dir.join(name), text.as_bytes(), force)
+            .with_context(|| format!("writing {}", dir.join(name).display()))
+    };
     put("discovery.json", &serde_json::to_string_pretty(&d.report)?)?;
     // Residual against the fingerprint of each named effect, per run and channel.
     let mut s0 = 0;
@@ -82,7 +120,11 @@ pub fn write_report(dir: &Path, base: &Ship, d: &Discovery, fit: &[Measured], fo
                     continue;
                 }
                 let svg = time_series_svg(
-                    &format!("run {}: {} residual (black) and the {effect} fingerprint × fit (red)", k + 1, CHANNELS[c]),
+                    &format!(
+                        "run {}: {} residual (black) and the {effect} fingerprint × fit (red)",
+                        k + 1,
+                        CHANNELS[c]
+                    ),
                     "whitened residual",
                     t,
                     &res,

@@ -51,7 +51,8 @@ pub const RATE_DEGPS: f64 = 0.02;
 pub const AR_COEFFICIENT_PER_0_1_S: f64 = 0.9;
 
 /// The CSV header: the channels a trial records, with units (data::import infers them).
-pub const COLUMNS: [&str; 9] = ["t_s", "x_m", "y_m", "heading_deg", "roll_deg", "rudder_deg", "rpm", "yaw_rate_degps", "roll_rate_degps"];
+pub const COLUMNS: [&str; 9] =
+    ["t_s", "x_m", "y_m", "heading_deg", "roll_deg", "rudder_deg", "rpm", "yaw_rate_degps", "roll_rate_degps"];
 
 /// One synthetic trial: the noise-free truth and the noisy measurement, rows of [`COLUMNS`].
 #[derive(Debug, Clone)]

@@ -39,7 +39,10 @@ fn components(s: &Sample) -> Vec<Forces> {
 pub fn force_header() -> Vec<String> {
     let mut names = vec!["hull", "propeller", "rudder", "fin", "roll"];
     names.extend(FORCE_EFFECT_NAMES);
-    names.iter().flat_map(|c| [format!("{c}_x_n"), format!("{c}_y_n"), format!("{c}_n_nm"), format!("{c}_k_nm")]).collect()
+    names
+        .iter()
+        .flat_map(|c| [format!("{c}_x_n"), format!("{c}_y_n"), format!("{c}_n_nm"), format!("{c}_k_nm")])
+        .collect()
 }
 
 /// The whole record as CSV text.

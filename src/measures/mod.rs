@@ -12,8 +12,8 @@
 //! Functions return `None` (or an empty list) for empty or short records instead of panicking.
 
 pub mod imo;
-pub mod summary;
 pub mod spiral;
+pub mod summary;
 pub mod turning;
 pub mod zigzag;
 

@@ -105,7 +105,10 @@ pub fn summary(rec: &Record) -> Map<String, Value> {
             out.insert("residual_rate_degps".into(), p.residual_rate_degps.into());
         }
         if pulls.len() > 1 {
-            out.insert("residual_rates_degps".into(), pulls.iter().map(|p| p.residual_rate_degps).collect::<Vec<_>>().into());
+            out.insert(
+                "residual_rates_degps".into(),
+                pulls.iter().map(|p| p.residual_rate_degps).collect::<Vec<_>>().into(),
+            );
         }
     }
     finish(rec, k, out)
@@ -127,7 +130,8 @@ mod tests {
 
     fn with_orders(orders: &[f64]) -> Record {
         let mut rec = record(vec![sample(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)], 100.0, 1.0);
-        rec.orders = orders.iter().enumerate().map(|(i, &o)| OrderChange { t_s: i as f64, rudder_rad: o, n_rps: 1.0 }).collect();
+        rec.orders =
+            orders.iter().enumerate().map(|(i, &o)| OrderChange { t_s: i as f64, rudder_rad: o, n_rps: 1.0 }).collect();
         rec
     }
 

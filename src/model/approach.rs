@@ -3,7 +3,7 @@
 //! C_tP is fixed and n is solved from X = 0. The condition is solved in calm water: effects act
 //! on the operating point the ship file describes (an engine order does not know the weather).
 
-use super::dynamics::{forces, Controls, State};
+use super::dynamics::{Controls, State, forces};
 use super::file::ApproachSolve;
 use super::ship::Ship;
 use crate::units::{mps_to_kn, rps_to_rpm};

@@ -1,14 +1,14 @@
 //! The equations of motion: sum of force components and the state derivative
 //! (MODEL.md §3 for the thesis form, §9 for the MMG form; roll as §3–4 in both).
 
-use super::effects::{roll_coupling_force, test_roll_rate_yaw_force, wind_force, yaw_moment_force, EffectForces};
+use super::effects::{EffectForces, roll_coupling_force, test_roll_rate_yaw_force, wind_force, yaw_moment_force};
 use super::file::Formulation;
 use super::fin::fin_force;
 use super::forces::Forces;
 use super::hull::hull_force;
 use super::propeller::{propeller_force, wake_fraction};
 use super::roll::{heeling_moment, restoring_moment};
-use super::rudder::{rudder_force, RudderInflow};
+use super::rudder::{RudderInflow, rudder_force};
 use super::ship::Ship;
 use crate::units::NU_M2PS;
 
@@ -112,7 +112,11 @@ impl MassMatrix {
                 let b = ship.x_g * m;
                 let d = ship.i_zz + ship.x_g * ship.x_g * m + ship.j_z;
                 let det = a * d - b * b;
-                MassMatrix { inv_surge: 1.0 / (m + ship.m_x), inv_sway_yaw: [[d / det, -b / det], [-b / det, a / det]], inv_roll }
+                MassMatrix {
+                    inv_surge: 1.0 / (m + ship.m_x),
+                    inv_sway_yaw: [[d / det, -b / det], [-b / det, a / det]],
+                    inv_roll,
+                }
             }
         }
     }
@@ -161,7 +165,9 @@ pub fn forces(ship: &Ship, s: &State, c: &Controls) -> ForceBreakdown {
     let (mut rudder, r_out) = rudder_force(&ship.rudder, &inflow, c.delta_rad, eff.rudder_lift_scale, ship.rho, ship.l);
 
     let mut fin = match &ship.fin {
-        Some(f) => fin_force(f, ship.rudder.gamma, beta, r_prime, u_total, r_out.u_r2_ratio, ship.rho, ship.l, ship.d, NU_M2PS),
+        Some(f) => {
+            fin_force(f, ship.rudder.gamma, beta, r_prime, u_total, r_out.u_r2_ratio, ship.rho, ship.l, ship.d, NU_M2PS)
+        }
         None => Forces::ZERO,
     };
 

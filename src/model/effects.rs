@@ -105,7 +105,15 @@ pub struct Windage {
 /// Wind force and moments (MODEL.md §10, Blendermann 1994 as in Fossen's Handbook §10.1).
 /// `u_g`, `v_g`: ship velocity over ground in body axes [m/s]; `psi` heading [rad];
 /// `g_above_waterline_m` = d − KG (negative when G is above the waterline).
-pub fn wind_force(w: &Windage, speed_mps: f64, from_rad: f64, psi: f64, u_g: f64, v_g: f64, g_above_waterline_m: f64) -> Forces {
+pub fn wind_force(
+    w: &Windage,
+    speed_mps: f64,
+    from_rad: f64,
+    psi: f64,
+    u_g: f64,
+    v_g: f64,
+    g_above_waterline_m: f64,
+) -> Forces {
     let rel = from_rad - psi;
     let u_a = -speed_mps * rel.cos() - u_g;
     let v_a = -speed_mps * rel.sin() - v_g;

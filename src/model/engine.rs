@@ -106,7 +106,8 @@ mod tests {
 
     #[test]
     fn governor_lowers_n_until_inside_the_limit() {
-        let e = Engine { mcr_w: 10e6, mcr_rps: 1.75, load_limit: None, governor_time_s: 10.0, max_rate_rps2: 1.0 / 60.0 };
+        let e =
+            Engine { mcr_w: 10e6, mcr_rps: 1.75, load_limit: None, governor_time_s: 10.0, max_rate_rps2: 1.0 / 60.0 };
         // A propeller curve demanding 12 MW at MCR speed: the limit cuts n.
         let demand = |n: f64| 12e6 * (n / 1.75).powi(3);
         let n = e.governor_target(1.75, 1.0, demand);

@@ -20,7 +20,18 @@ pub struct Fin {
 /// Fin force at drift β [rad], r', speed U [m/s] and rudder inflow factor (U_R/U)².
 /// Lift across the flow with the sign of α_F = γ β_F, drag along it (MODEL.md §6a).
 #[inline]
-pub fn fin_force(fin: &Fin, gamma: f64, beta: f64, r_prime: f64, u_total: f64, u_r2_ratio: f64, rho: f64, l: f64, d: f64, nu: f64) -> Forces {
+pub fn fin_force(
+    fin: &Fin,
+    gamma: f64,
+    beta: f64,
+    r_prime: f64,
+    u_total: f64,
+    u_r2_ratio: f64,
+    rho: f64,
+    l: f64,
+    d: f64,
+    nu: f64,
+) -> Forces {
     let beta_f = beta - fin.x_prime * r_prime;
     let alpha_f = gamma * beta_f;
     let c_l_section = 2.0 * PI * alpha_f;

@@ -37,8 +37,22 @@ pub const DERIVATIVE_NAMES: [&str; 16] = [
 impl HullDerivatives {
     pub fn as_array(&self) -> [f64; 16] {
         [
-            self.x_vv, self.x_vr, self.x_rr, self.x_vvvv, self.y_v, self.y_r, self.y_vvv, self.y_vvr, self.y_vrr,
-            self.y_rrr, self.n_v, self.n_r, self.n_vvv, self.n_vvr, self.n_vrr, self.n_rrr,
+            self.x_vv,
+            self.x_vr,
+            self.x_rr,
+            self.x_vvvv,
+            self.y_v,
+            self.y_r,
+            self.y_vvv,
+            self.y_vvr,
+            self.y_vrr,
+            self.y_rrr,
+            self.n_v,
+            self.n_r,
+            self.n_vvv,
+            self.n_vvr,
+            self.n_vrr,
+            self.n_rrr,
         ]
     }
 
@@ -62,7 +76,14 @@ pub fn hull_force_prime(d: &HullDerivatives, x0_prime: f64, v: f64, r: f64) -> (
 /// Dimensional hull force [N, N·m] from the prime forces at speed U:
 /// X = ½ρLdU² X', N = ½ρL²dU² N' (MODEL.md §1). K is set by the roll module.
 #[inline]
-pub fn hull_force(d: &HullDerivatives, x0_prime: f64, v_prime: f64, r_prime: f64, half_rho_l_d_u2: f64, l: f64) -> Forces {
+pub fn hull_force(
+    d: &HullDerivatives,
+    x0_prime: f64,
+    v_prime: f64,
+    r_prime: f64,
+    half_rho_l_d_u2: f64,
+    l: f64,
+) -> Forces {
     let (x, y, n) = hull_force_prime(d, x0_prime, v_prime, r_prime);
     Forces { x: x * half_rho_l_d_u2, y: y * half_rho_l_d_u2, n: n * half_rho_l_d_u2 * l, k: 0.0 }
 }
@@ -155,7 +176,17 @@ mod tests {
 
     #[test]
     fn hull_force_is_odd_in_sway_and_yaw() {
-        let d = HullDerivatives { y_v: -0.3, y_r: 0.08, y_vvv: -1.0, n_v: -0.14, n_r: -0.05, n_vvr: -0.3, x_vv: -0.04, x_vr: 0.18, ..Default::default() };
+        let d = HullDerivatives {
+            y_v: -0.3,
+            y_r: 0.08,
+            y_vvv: -1.0,
+            n_v: -0.14,
+            n_r: -0.05,
+            n_vvr: -0.3,
+            x_vv: -0.04,
+            x_vr: 0.18,
+            ..Default::default()
+        };
         let (xa, ya, na) = hull_force_prime(&d, 0.02, 0.1, 0.3);
         let (xb, yb, nb) = hull_force_prime(&d, 0.02, -0.1, -0.3);
         assert_eq!(xa, xb);

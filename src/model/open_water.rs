@@ -116,7 +116,10 @@ fn hermite(x: &[f64], y: &[f64], m: &[f64], xq: f64) -> f64 {
     let h = x[i + 1] - x[i];
     let t = (xq - x[i]) / h;
     let (t2, t3) = (t * t, t * t * t);
-    (2.0 * t3 - 3.0 * t2 + 1.0) * y[i] + (t3 - 2.0 * t2 + t) * h * m[i] + (-2.0 * t3 + 3.0 * t2) * y[i + 1] + (t3 - t2) * h * m[i + 1]
+    (2.0 * t3 - 3.0 * t2 + 1.0) * y[i]
+        + (t3 - 2.0 * t2 + t) * h * m[i]
+        + (-2.0 * t3 + 3.0 * t2) * y[i + 1]
+        + (t3 - t2) * h * m[i + 1]
 }
 
 /// KT: (C, s, t, u, v) — K = Σ C·J^s·(P/D)^t·(A_E/A_0)^u·Z^v (39 terms).

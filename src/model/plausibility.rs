@@ -41,14 +41,19 @@ pub fn warnings(ship: &Ship) -> Vec<Warning> {
     if d.y_v != 0.0 && (d.n_v / d.y_v).abs() > 0.6 {
         out.push(Warning {
             key: "sway_force_centre",
-            message: format!("|N'_v/Y'_v| = {:.2}: the sway-force centre lies beyond 0.6 L ahead of midship", (d.n_v / d.y_v).abs()),
+            message: format!(
+                "|N'_v/Y'_v| = {:.2}: the sway-force centre lies beyond 0.6 L ahead of midship",
+                (d.n_v / d.y_v).abs()
+            ),
         });
     }
     let c = stability_index(ship);
     if c < -0.01 {
         out.push(Warning {
             key: "strongly_unstable",
-            message: format!("linear stability index Y'_v N'_r − N'_v (Y'_r − m') = {c:.4} < −0.01: strongly course-unstable"),
+            message: format!(
+                "linear stability index Y'_v N'_r − N'_v (Y'_r − m') = {c:.4} < −0.01: strongly course-unstable"
+            ),
         });
     }
     out

@@ -60,7 +60,15 @@ pub fn wake_fraction(p: &Propeller, beta_p: f64) -> f64 {
 /// Thrust, surge force and delivered power at surge speed `u_mps` (= U cos β), propeller speed
 /// `n_rps`, effective wake `w_p`, thrust factor C_tP and torque factor C_Q.
 #[inline]
-pub fn propeller_force(p: &Propeller, rho: f64, u_mps: f64, n_rps: f64, w_p: f64, c_tp: f64, c_q: f64) -> PropellerOutput {
+pub fn propeller_force(
+    p: &Propeller,
+    rho: f64,
+    u_mps: f64,
+    n_rps: f64,
+    w_p: f64,
+    c_tp: f64,
+    c_q: f64,
+) -> PropellerOutput {
     if n_rps <= 1e-9 {
         return PropellerOutput { w_p, ..Default::default() };
     }

@@ -119,7 +119,14 @@ pub fn normal_force_coefficient(model: &RudderModel, alpha: f64) -> f64 {
 /// Rudder force (X_R, Y_R, N_R about midship) at hydrodynamic rudder angle `delta` [rad].
 /// `lift_scale` is the `rudder_lift` effect (MODEL.md §10); `rho`, `l` water density and L.
 #[inline]
-pub fn rudder_force(rd: &Rudder, flow: &RudderInflow, delta: f64, lift_scale: f64, rho: f64, l: f64) -> (Forces, RudderOutput) {
+pub fn rudder_force(
+    rd: &Rudder,
+    flow: &RudderInflow,
+    delta: f64,
+    lift_scale: f64,
+    rho: f64,
+    l: f64,
+) -> (Forces, RudderOutput) {
     let (f_n, out) = match &rd.model {
         RudderModel::Mmg(m) => mmg_normal_force(rd, m, flow, delta, rho, l),
         model => thesis_normal_force(rd, model, flow, delta, rho),
@@ -136,7 +143,13 @@ pub fn rudder_force(rd: &Rudder, flow: &RudderInflow, delta: f64, lift_scale: f6
 }
 
 /// F_N = ½ ρ A_R U² C_N(α_R) U'_R² (MODEL.md §6).
-fn thesis_normal_force(rd: &Rudder, model: &RudderModel, f: &RudderInflow, delta: f64, rho: f64) -> (f64, RudderOutput) {
+fn thesis_normal_force(
+    rd: &Rudder,
+    model: &RudderModel,
+    f: &RudderInflow,
+    delta: f64,
+    rho: f64,
+) -> (f64, RudderOutput) {
     let beta_r = f.beta - 2.0 * rd.x_r_prime * f.r_prime;
     let alpha_r = delta - rd.gamma * beta_r;
     let w_r = if f.w_p0 > 0.0 { rd.w_r0 * f.w_p / f.w_p0 } else { rd.w_r0 };
@@ -155,7 +168,14 @@ fn thesis_normal_force(rd: &Rudder, model: &RudderModel, f: &RudderInflow, delta
 }
 
 /// MMG rudder normal force (MODEL.md §9).
-fn mmg_normal_force(rd: &Rudder, m: &MmgRudder, f: &RudderInflow, delta: f64, rho: f64, _l: f64) -> (f64, RudderOutput) {
+fn mmg_normal_force(
+    rd: &Rudder,
+    m: &MmgRudder,
+    f: &RudderInflow,
+    delta: f64,
+    rho: f64,
+    _l: f64,
+) -> (f64, RudderOutput) {
     let eta = f.prop_diameter_m / rd.height_m;
     let slip = if f.j_p > 1e-9 {
         let root = (1.0 + 8.0 * f.k_t / (std::f64::consts::PI * f.j_p * f.j_p)).sqrt();

@@ -8,13 +8,13 @@ use super::effects::{Effects, Windage};
 use super::engine::Engine;
 use super::file::*;
 use super::fin::Fin;
-use super::hull::{kijima_estimate, lee_estimate, HullDerivatives, HullForm, DERIVATIVE_NAMES};
+use super::hull::{DERIVATIVE_NAMES, HullDerivatives, HullForm, kijima_estimate, lee_estimate};
 use super::mass;
 use super::open_water::OpenWater;
 use super::propeller::{Propeller, WakeModel};
 use super::roll::Roll;
 use super::rudder::{MmgRudder, Rudder, RudderModel};
-use crate::units::{kn_to_mps, rad, rpm_to_rps, G_MPS2};
+use crate::units::{G_MPS2, kn_to_mps, rad, rpm_to_rps};
 use std::fmt;
 use std::path::Path;
 
@@ -291,7 +291,9 @@ impl Locator<'_> {
     /// An error about dotted field `field`.
     fn at(&self, field: &str, message: impl Into<String>) -> ShipError {
         let mut message = message.into();
-        let (line, column) = if let Some((_, v)) = self.overrides.iter().rev().find(|(k, _)| k == field || field.starts_with(&format!("{k}."))) {
+        let (line, column) = if let Some((_, v)) =
+            self.overrides.iter().rev().find(|(k, _)| k == field || field.starts_with(&format!("{k}.")))
+        {
             message.push_str(&format!(" (set by --set {field}={v})"));
             (None, None)
         } else {
@@ -375,7 +377,10 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
     if let Some(depth) = h.depth_m {
         positive("hull.depth_m", depth)?;
         if d_fore.max(d_aft) >= depth {
-            return Err(at.at("hull.depth_m", format!("the draft ({:.2} m) must be less than the depth ({depth} m)", d_fore.max(d_aft))));
+            return Err(at.at(
+                "hull.depth_m",
+                format!("the draft ({:.2} m) must be less than the depth ({depth} m)", d_fore.max(d_aft)),
+            ));
         }
     }
     if let Some(loa) = h.loa_m {
@@ -448,7 +453,11 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
             for &c in &t.c_t {
                 positive("resistance.c_t_table", c)?;
             }
-            Resistance::Table { speed_mps: t.speed_kn.iter().map(|&k| kn_to_mps(k)).collect(), c_t: t.c_t.clone(), s_over_ld: s_area / (l * d) }
+            Resistance::Table {
+                speed_mps: t.speed_kn.iter().map(|&k| kn_to_mps(k)).collect(),
+                c_t: t.c_t.clone(),
+                s_over_ld: s_area / (l * d),
+            }
         }
         (None, None, Some(r0)) => Resistance::Constant(positive("resistance.r0_prime", r0)?),
         _ => return Err(at.at("resistance", "give exactly one of c_t, c_t_table and r0_prime")),
@@ -460,8 +469,14 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
         None => None,
         Some(e) => {
             if let Some(points) = &e.load_limit {
-                if points.len() < 2 || points.windows(2).any(|w| w[1][0] <= w[0][0]) || points.iter().any(|p| !(p[1] > 0.0 && p[0] > 0.0)) {
-                    return Err(at.at("engine.load_limit", "needs at least two [ν, P/P_MCR] points with ν increasing and P > 0"));
+                if points.len() < 2
+                    || points.windows(2).any(|w| w[1][0] <= w[0][0])
+                    || points.iter().any(|p| !(p[1] > 0.0 && p[0] > 0.0))
+                {
+                    return Err(at.at(
+                        "engine.load_limit",
+                        "needs at least two [ν, P/P_MCR] points with ν increasing and P > 0",
+                    ));
                 }
             }
             Some(Engine {
@@ -497,7 +512,10 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
         Some(rs) => {
             let kg = positive("roll.kg_m", rs.kg_m)?;
             if !(rs.gm_m.is_finite() && rs.gm_m > 0.0) {
-                return Err(at.at("roll.gm_m", format!("GM must be positive (an unstable ship cannot be simulated upright), got {}", rs.gm_m)));
+                return Err(at.at(
+                    "roll.gm_m",
+                    format!("GM must be positive (an unstable ship cannot be simulated upright), got {}", rs.gm_m),
+                ));
             }
             let c44 = mass_kg * G_MPS2 * rs.gm_m;
             let k_xx = in_range("roll.k_xx", rs.k_xx, 0.2, 0.6)?;
@@ -508,7 +526,13 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
             };
             let zeta = in_range("roll.damping_ratio", rs.damping_ratio, 0.0, 1.0)?;
             let capsize = in_range("roll.capsize_deg", rs.capsize_deg, 1.0, 90.0)?;
-            let roll = Roll { z_h_m: kg - d / 2.0, c44, b44: 2.0 * zeta * (c44 * inertia).sqrt(), inertia, capsize_rad: rad(capsize) };
+            let roll = Roll {
+                z_h_m: kg - d / 2.0,
+                c44,
+                b44: 2.0 * zeta * (c44 * inertia).sqrt(),
+                inertia,
+                capsize_rad: rad(capsize),
+            };
             (Some(roll), Some(kg), Some(rs.gm_m))
         }
     };
@@ -521,7 +545,10 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
             centroid_x_m: w.centroid_x_m,
             centroid_height_m: {
                 if !(w.centroid_height_m >= 0.0) {
-                    return Err(at.at("windage.centroid_height_m", "the centroid of the lateral area lies above the waterline: must not be negative"));
+                    return Err(at.at(
+                        "windage.centroid_height_m",
+                        "the centroid of the lateral area lies above the waterline: must not be negative",
+                    ));
                 }
                 w.centroid_height_m
             },
@@ -552,7 +579,10 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
     let control_dt_s = n.control_dt_s.map(|v| positive("numerics.control_dt_s", v)).transpose()?;
     if let (Some(dt), Some(cdt)) = (dt_s, control_dt_s) {
         if cdt < dt * (1.0 - 1e-9) {
-            return Err(at.at("numerics.control_dt_s", format!("control step {cdt} s is shorter than the integration step {dt} s")));
+            return Err(at.at(
+                "numerics.control_dt_s",
+                format!("control step {cdt} s is shorter than the integration step {dt} s"),
+            ));
         }
     }
 
@@ -599,16 +629,20 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
     })
 }
 
-fn derivatives(f: &ShipFile, form: &HullForm, at: &Locator) -> Result<(HullDerivatives, Vec<DerivativeInfo>), ShipError> {
+fn derivatives(
+    f: &ShipFile,
+    form: &HullForm,
+    at: &Locator,
+) -> Result<(HullDerivatives, Vec<DerivativeInfo>), ShipError> {
     let ds = &f.hull.derivatives;
     let cs = &f.hull.corrections;
     let specs = [
-        ds.x_vv, ds.x_vr, ds.x_rr, ds.x_vvvv, ds.y_v, ds.y_r, ds.y_vvv, ds.y_vvr, ds.y_vrr, ds.y_rrr, ds.n_v, ds.n_r, ds.n_vvv,
-        ds.n_vvr, ds.n_vrr, ds.n_rrr,
+        ds.x_vv, ds.x_vr, ds.x_rr, ds.x_vvvv, ds.y_v, ds.y_r, ds.y_vvv, ds.y_vvr, ds.y_vrr, ds.y_rrr, ds.n_v, ds.n_r,
+        ds.n_vvv, ds.n_vvr, ds.n_vrr, ds.n_rrr,
     ];
     let corrections = [
-        cs.x_vv, cs.x_vr, cs.x_rr, cs.x_vvvv, cs.y_v, cs.y_r, cs.y_vvv, cs.y_vvr, cs.y_vrr, cs.y_rrr, cs.n_v, cs.n_r, cs.n_vvv,
-        cs.n_vvr, cs.n_vrr, cs.n_rrr,
+        cs.x_vv, cs.x_vr, cs.x_rr, cs.x_vvvv, cs.y_v, cs.y_r, cs.y_vvv, cs.y_vvr, cs.y_vrr, cs.y_rrr, cs.n_v, cs.n_r,
+        cs.n_vvv, cs.n_vvr, cs.n_vrr, cs.n_rrr,
     ];
     let default = ds.source.unwrap_or(DerivativeSource::Explicit);
     let mut values = [0.0; 16];
@@ -624,7 +658,10 @@ fn derivatives(f: &ShipFile, form: &HullForm, at: &Locator) -> Result<(HullDeriv
                 ("explicit", v)
             }
             DerivativeSpec::Source(DerivativeSource::Explicit) => {
-                return Err(at.at(&field, "missing: give a value, or a source (\"lee\", \"kijima\") here or in hull.derivatives.source"));
+                return Err(at.at(
+                    &field,
+                    "missing: give a value, or a source (\"lee\", \"kijima\") here or in hull.derivatives.source",
+                ));
             }
             DerivativeSpec::Source(src) if f.ship.form == Formulation::Mmg => {
                 return Err(at.at(&field, format!("the MMG form needs explicit pure derivatives; the {src:?} estimate is of the thesis form (MODEL.md §9)")));
@@ -648,7 +685,10 @@ fn derivatives(f: &ShipFile, form: &HullForm, at: &Locator) -> Result<(HullDeriv
         };
         let correction = corrections[i].unwrap_or(1.0);
         if !correction.is_finite() || correction.abs() > 10.0 {
-            return Err(at.at(&format!("hull.corrections.{name}"), format!("a correction factor must be finite and within ±10, got {correction}")));
+            return Err(at.at(
+                &format!("hull.corrections.{name}"),
+                format!("a correction factor must be finite and within ±10, got {correction}"),
+            ));
         }
         values[i] = estimate * correction;
         info.push(DerivativeInfo { name, source, estimate, correction, value: values[i] });
@@ -668,27 +708,39 @@ fn propeller(f: &ShipFile, c_b: f64, at: &Locator) -> Result<Propeller, ShipErro
     let open_water = match p.open_water {
         OpenWaterKind::BSeries => {
             let z = p.blades.ok_or_else(|| at.at("propeller.blades", "the B-series needs the number of blades"))?;
-            let ae = p.area_ratio.ok_or_else(|| at.at("propeller.area_ratio", "the B-series needs the blade area ratio A_E/A_0"))?;
+            let ae = p
+                .area_ratio
+                .ok_or_else(|| at.at("propeller.area_ratio", "the B-series needs the blade area ratio A_E/A_0"))?;
             if !(2..=7).contains(&z) {
                 return Err(at.at("propeller.blades", format!("the B-series is valid for 2 to 7 blades, got {z}")));
             }
             if !(0.30..=1.05).contains(&ae) {
-                return Err(at.at("propeller.area_ratio", format!("the B-series is valid for 0.30 ≤ A_E/A_0 ≤ 1.05, got {ae}")));
+                return Err(
+                    at.at("propeller.area_ratio", format!("the B-series is valid for 0.30 ≤ A_E/A_0 ≤ 1.05, got {ae}"))
+                );
             }
             if !(0.5..=1.4).contains(&p.pitch_ratio) {
-                return Err(at.at("propeller.pitch_ratio", format!("the B-series is valid for 0.5 ≤ P/D ≤ 1.4, got {}", p.pitch_ratio)));
+                return Err(at.at(
+                    "propeller.pitch_ratio",
+                    format!("the B-series is valid for 0.5 ≤ P/D ≤ 1.4, got {}", p.pitch_ratio),
+                ));
             }
             OpenWater::b_series(z as f64, p.pitch_ratio, ae)
         }
         OpenWaterKind::Quadratic => {
-            let kt = p.kt_coeffs.ok_or_else(|| at.at("propeller.kt_coeffs", "a quadratic curve needs kt_coeffs = [k0, k1, k2]"))?;
+            let kt = p
+                .kt_coeffs
+                .ok_or_else(|| at.at("propeller.kt_coeffs", "a quadratic curve needs kt_coeffs = [k0, k1, k2]"))?;
             if !(kt[0] > 0.0) {
                 return Err(at.at("propeller.kt_coeffs", format!("K_T(0) = k0 must be positive, got {}", kt[0])));
             }
             OpenWater::Polynomial { kt: kt.to_vec(), kq: p.kq_coeffs.map(|c| c.to_vec()) }
         }
         OpenWaterKind::Table => {
-            let t = p.table.as_ref().ok_or_else(|| at.at("propeller.table", "a tabulated curve needs table = { j = [...], kt = [...] }"))?;
+            let t = p
+                .table
+                .as_ref()
+                .ok_or_else(|| at.at("propeller.table", "a tabulated curve needs table = { j = [...], kt = [...] }"))?;
             if t.j.len() < 2 || t.j.len() != t.kt.len() || t.kq.as_ref().is_some_and(|q| q.len() != t.j.len()) {
                 return Err(at.at("propeller.table", "j, kt (and kq) must have equal lengths of at least 2"));
             }
@@ -710,13 +762,24 @@ fn propeller(f: &ShipFile, c_b: f64, at: &Locator) -> Result<Propeller, ShipErro
         return Err(at.at("propeller.wake_decay", format!("must not be negative, got {}", p.wake_decay)));
     }
     if !(p.x_p_prime >= -0.6 && p.x_p_prime <= 0.0) {
-        return Err(at.at("propeller.x_p_prime", format!("the propeller lies aft: x'_P must lie in [-0.6, 0], got {}", p.x_p_prime)));
+        return Err(at.at(
+            "propeller.x_p_prime",
+            format!("the propeller lies aft: x'_P must lie in [-0.6, 0], got {}", p.x_p_prime),
+        ));
     }
     let wake = match &p.mmg_wake {
         Some(m) => WakeModel::Mmg { c1: m.c1, c2_plus: m.c2_plus, c2_minus: m.c2_minus },
         None => WakeModel::Thesis { decay: p.wake_decay },
     };
-    Ok(Propeller { diameter_m: dia, pitch_m: p.pitch_ratio * dia, open_water, w_p0, t_p0, x_p_prime: p.x_p_prime, wake })
+    Ok(Propeller {
+        diameter_m: dia,
+        pitch_m: p.pitch_ratio * dia,
+        open_water,
+        w_p0,
+        t_p0,
+        x_p_prime: p.x_p_prime,
+        wake,
+    })
 }
 
 fn rudder(f: &ShipFile, c_b: f64, b_over_l: f64, prop: &Propeller, at: &Locator) -> Result<Rudder, ShipError> {
@@ -779,16 +842,33 @@ fn rudder(f: &ShipFile, c_b: f64, b_over_l: f64, prop: &Propeller, at: &Locator)
                 return Err(at.at("rudder.lift_table", "is empty: give alpha_deg, c_l and c_d from 0° past the stall"));
             }
             if alpha.len() != c_l.len() || alpha.len() != c_d.len() {
-                return Err(at.at("rudder.lift_table", format!("alpha_deg, c_l and c_d must have equal lengths ({}, {}, {})", alpha.len(), c_l.len(), c_d.len())));
+                return Err(at.at(
+                    "rudder.lift_table",
+                    format!(
+                        "alpha_deg, c_l and c_d must have equal lengths ({}, {}, {})",
+                        alpha.len(),
+                        c_l.len(),
+                        c_d.len()
+                    ),
+                ));
             }
             if c_l.iter().chain(&c_d).any(|v| *v < 0.0) {
-                return Err(at.at("rudder.lift_table", "c_l and c_d must not be negative for α ≥ 0 (the table is mirrored for negative angles)"));
+                return Err(at.at(
+                    "rudder.lift_table",
+                    "c_l and c_d must not be negative for α ≥ 0 (the table is mirrored for negative angles)",
+                ));
             }
             if alpha[0] != 0.0 || alpha.windows(2).any(|w| w[1] <= w[0]) {
-                return Err(at.at("rudder.lift_table", "alpha_deg must start at 0 and increase (the table is mirrored for negative angles)"));
+                return Err(at.at(
+                    "rudder.lift_table",
+                    "alpha_deg must start at 0 and increase (the table is mirrored for negative angles)",
+                ));
             }
             if alpha.last().copied().unwrap_or(0.0) < r.max_deg {
-                return Err(at.at("rudder.lift_table", format!("alpha_deg must reach at least the maximum rudder angle {}°", r.max_deg)));
+                return Err(at.at(
+                    "rudder.lift_table",
+                    format!("alpha_deg must reach at least the maximum rudder angle {}°", r.max_deg),
+                ));
             }
             RudderModel::Flap { alpha_rad: alpha.iter().map(|a| rad(*a)).collect(), c_l, c_d, cl_scale: r.cl_scale }
         }
@@ -830,7 +910,13 @@ fn rudder(f: &ShipFile, c_b: f64, b_over_l: f64, prop: &Propeller, at: &Locator)
     })
 }
 
-fn effects(f: &ShipFile, has_windage: bool, has_roll: bool, has_engine: bool, at: &Locator) -> Result<Effects, ShipError> {
+fn effects(
+    f: &ShipFile,
+    has_windage: bool,
+    has_roll: bool,
+    has_engine: bool,
+    at: &Locator,
+) -> Result<Effects, ShipError> {
     let e = &f.effects;
     let mut out = Effects::none();
     if let Some(w) = &e.wind {
@@ -859,7 +945,11 @@ fn effects(f: &ShipFile, has_windage: bool, has_roll: bool, has_engine: bool, at
         out.active.push("roll_coupling");
     }
     let scale = |field: &str, v: f64| -> Result<f64, ShipError> {
-        if v.is_finite() && v > 0.0 && v <= 10.0 { Ok(v) } else { Err(at.at(field, format!("a scale must lie in (0, 10], got {v}"))) }
+        if v.is_finite() && v > 0.0 && v <= 10.0 {
+            Ok(v)
+        } else {
+            Err(at.at(field, format!("a scale must lie in (0, 10], got {v}")))
+        }
     };
     if let Some(s) = &e.rudder_lift {
         out.rudder_lift_scale = scale("effects.rudder_lift.scale", s.scale)?;

@@ -213,7 +213,9 @@ impl ScriptHelmsman {
                 continue; // an absent order: `at: crossing(...)` without a crossing
             }
             let Some(x) = number(v) else {
-                return Err(self.order_error(format!("the order `{key}` is {}; it must be a number{unit}", describe(v))));
+                return Err(
+                    self.order_error(format!("the order `{key}` is {}; it must be a number{unit}", describe(v)))
+                );
             };
             match key.as_str() {
                 "rudder" => orders.rudder_rad = self.rudder(x)?,

@@ -53,7 +53,11 @@ impl Actuator {
     #[inline]
     pub fn at(&self, t: f64) -> f64 {
         let last = self.segments.len() - 1;
-        let i = if t >= self.segments[last].t0 { last } else { self.segments.partition_point(|s| s.t0 <= t).saturating_sub(1) };
+        let i = if t >= self.segments[last].t0 {
+            last
+        } else {
+            self.segments.partition_point(|s| s.t0 <= t).saturating_sub(1)
+        };
         let s = &self.segments[i];
         if s.t0 == f64::NEG_INFINITY {
             return s.x0;
@@ -132,7 +136,11 @@ impl Series {
     /// A series from increasing times and values of equal length (at least one point).
     pub fn new(t: Vec<f64>, x: Vec<f64>) -> Result<Series, String> {
         if t.is_empty() || t.len() != x.len() {
-            return Err(format!("a prescribed input needs equal, non-zero numbers of times and values ({} and {})", t.len(), x.len()));
+            return Err(format!(
+                "a prescribed input needs equal, non-zero numbers of times and values ({} and {})",
+                t.len(),
+                x.len()
+            ));
         }
         if t.windows(2).any(|w| !(w[1] > w[0])) {
             return Err("a prescribed input's times must increase".into());

@@ -5,10 +5,10 @@
 pub mod actuator;
 pub mod record;
 
-use crate::model::approach::{solve_approach, Approach, ApproachError};
-use crate::model::dynamics::{forces, state_derivative, Controls, ForceBreakdown, MassMatrix, State};
-use crate::model::ship::Ship;
+use crate::model::approach::{Approach, ApproachError, solve_approach};
+use crate::model::dynamics::{Controls, ForceBreakdown, MassMatrix, State, forces, state_derivative};
 use crate::model::file::Formulation;
+use crate::model::ship::Ship;
 use actuator::{Actuator, Series};
 pub use record::{End, EndReason, Event, OrderChange, Record, Sample};
 
@@ -320,12 +320,18 @@ impl<'a> Simulation<'a> {
             }
         };
         if !orders.rudder_rad.is_finite() {
-            self.end(EndReason::ScriptError, format!("the rudder order is not a finite number ({})", orders.rudder_rad));
+            self.end(
+                EndReason::ScriptError,
+                format!("the rudder order is not a finite number ({})", orders.rudder_rad),
+            );
             return false;
         }
         if let Some(n) = orders.n_rps {
             if !(n.is_finite() && n >= 0.0) {
-                self.end(EndReason::ScriptError, format!("the rpm order must be a finite, non-negative number ({})", n * 60.0));
+                self.end(
+                    EndReason::ScriptError,
+                    format!("the rpm order must be a finite, non-negative number ({})", n * 60.0),
+                );
                 return false;
             }
         }
@@ -442,7 +448,11 @@ impl<'a> Simulation<'a> {
         // At the current propeller speed the power is already known from the last evaluation.
         let (n_now, p_now) = (self.rps_at(self.t), self.current.0.power_w);
         let power = |n: f64| {
-            if n == n_now { p_now } else { forces(ship, &state, &Controls { delta_rad: delta, n_rps: n, c_tp, c_q }).power_w }
+            if n == n_now {
+                p_now
+            } else {
+                forces(ship, &state, &Controls { delta_rad: delta, n_rps: n, c_tp, c_q }).power_w
+            }
         };
         let target = engine.governor_target(self.n_c, ship.effects.power_limit_scale, power);
         self.rpm.order(self.t, target);
@@ -503,15 +513,28 @@ impl<'a> Simulation<'a> {
         }
         let u0 = self.approach.speed_mps;
         if s.speed() < 0.2 * u0 {
-            return Some((EndReason::LowSpeed, format!("U = {:.2} m/s fell below 0.2 U0 (a forward-speed model)", s.speed())));
+            return Some((
+                EndReason::LowSpeed,
+                format!("U = {:.2} m/s fell below 0.2 U0 (a forward-speed model)", s.speed()),
+            ));
         }
         let beta = s.drift();
         if beta.abs() > 45f64.to_radians() {
-            return Some((EndReason::DriftOutOfRange, format!("drift angle {:.1}° is beyond the hull model's ±45°", beta.to_degrees())));
+            return Some((
+                EndReason::DriftOutOfRange,
+                format!("drift angle {:.1}° is beyond the hull model's ±45°", beta.to_degrees()),
+            ));
         }
         if let Some(r) = &self.ship.roll {
             if s.phi.abs() > r.capsize_rad {
-                return Some((EndReason::Capsize, format!("heel {:.1}° exceeds the capsize angle {:.1}°", s.phi.to_degrees(), r.capsize_rad.to_degrees())));
+                return Some((
+                    EndReason::Capsize,
+                    format!(
+                        "heel {:.1}° exceeds the capsize angle {:.1}°",
+                        s.phi.to_degrees(),
+                        r.capsize_rad.to_degrees()
+                    ),
+                ));
             }
         }
         None

@@ -8,7 +8,9 @@ use super::keys::{self, Action};
 use super::sim_thread::{Command, Delta, HelmSpec, RunError, RunInfo, RunSpec, SimMsg, TimeFactor};
 use super::theme::Theme;
 use crate::cli::run_cmd::RunSettings;
-use crate::measures::{pullouts, turning, zigzag, CriteriaBuilder, Criterion, PulloutMeasures, TurningMeasures, ZigzagMeasures};
+use crate::measures::{
+    CriteriaBuilder, Criterion, PulloutMeasures, TurningMeasures, ZigzagMeasures, pullouts, turning, zigzag,
+};
 use crate::sim::{EndReason, Record};
 use crate::units::{rad, rpm_to_rps, rps_to_rpm};
 use crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
@@ -58,7 +60,10 @@ pub enum Overlay {
 pub enum Focus {
     Main,
     /// The parameter list of the side panel; `editing` holds the value being typed.
-    Params { selected: usize, editing: Option<String> },
+    Params {
+        selected: usize,
+        editing: Option<String>,
+    },
 }
 
 /// The small layout shows one of these below the track.
@@ -136,7 +141,8 @@ impl Measures {
                 None
             }
         } else if let Some(t) = &t {
-            near(t.rudder_deg.abs(), 35.0).then(|| Verdict { manoeuvre: "35° turning circle", criteria: b.turning(t).build() })
+            near(t.rudder_deg.abs(), 35.0)
+                .then(|| Verdict { manoeuvre: "35° turning circle", criteria: b.turning(t).build() })
         } else {
             None
         };
@@ -217,7 +223,10 @@ pub enum Effect {
     Save,
     /// Copy a built-in script into the working directory to edit it; answer with
     /// [`Event::ScriptCopied`].
-    CopyScript { name: String, text: String },
+    CopyScript {
+        name: String,
+        text: String,
+    },
     /// Open the file in `$VISUAL`/`$EDITOR`; answer with [`Event::EditorDone`].
     Edit(PathBuf),
 }
@@ -413,7 +422,10 @@ impl App {
             Event::Sim(m) => self.sim(m),
             Event::Saved(r) => {
                 self.status = Some(match r {
-                    Ok(paths) => format!("saved {}", paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")),
+                    Ok(paths) => format!(
+                        "saved {}",
+                        paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+                    ),
                     Err(e) => format!("not saved: {e}"),
                 });
                 self.dirty = true;
@@ -439,7 +451,8 @@ impl App {
                 self.dirty = true;
             }
             Event::ScriptChanged(path) => {
-                if self.helm == HelmMode::Script && self.script_source().and_then(Source::path) == Some(path.as_path()) {
+                if self.helm == HelmMode::Script && self.script_source().and_then(Source::path) == Some(path.as_path())
+                {
                     self.status = Some(format!("{} changed: re-run", path.display()));
                     self.start_run();
                 }
@@ -492,7 +505,9 @@ impl App {
                 source: self.script_source().cloned().unwrap_or(Source::Embedded { name: "none", text: "" }),
                 params: self.params.clone(),
             },
-            HelmMode::Manual => HelmSpec::Manual { rudder_rad: rad(self.manual.rudder_deg), n_rps: self.manual.rpm.map(rpm_to_rps) },
+            HelmMode::Manual => {
+                HelmSpec::Manual { rudder_rad: rad(self.manual.rudder_deg), n_rps: self.manual.rpm.map(rpm_to_rps) }
+            }
         };
         let spec = RunSpec {
             id: self.run_id,
@@ -569,7 +584,8 @@ impl App {
                     }
                     other => move_selection(selected, n, other),
                 };
-                self.overlay = if ships { Overlay::Ships { selected: sel } } else { Overlay::Scripts { selected: sel } };
+                self.overlay =
+                    if ships { Overlay::Ships { selected: sel } } else { Overlay::Scripts { selected: sel } };
                 return;
             }
             Overlay::None => {}
@@ -588,7 +604,8 @@ impl App {
                     return;
                 }
                 KeyCode::Up | KeyCode::Down | KeyCode::PageUp | KeyCode::PageDown | KeyCode::Home | KeyCode::End => {
-                    self.focus = Focus::Params { selected: move_selection(selected, list.len(), k.code), editing: None };
+                    self.focus =
+                        Focus::Params { selected: move_selection(selected, list.len(), k.code), editing: None };
                     return;
                 }
                 _ => {}
@@ -674,7 +691,12 @@ impl App {
                 } else if let Some(r) = self.run.as_ref().filter(|r| r.record.samples.len() > 1) {
                     let label = run_label(r, &self.params);
                     self.status = Some(format!("pinned {label}: the next run is drawn over it"));
-                    self.pinned = Some(Pinned { label, info: r.info.clone(), record: r.record.clone(), measures: r.measures.clone() });
+                    self.pinned = Some(Pinned {
+                        label,
+                        info: r.info.clone(),
+                        record: r.record.clone(),
+                        measures: r.measures.clone(),
+                    });
                 } else {
                     self.status = Some("nothing to pin yet".into());
                 }
@@ -728,7 +750,11 @@ impl App {
 pub fn run_label(r: &RunView, overrides: &[(String, String)]) -> String {
     let helm = r.info.script.clone().unwrap_or_else(|| "manual".into());
     let params: Vec<String> = overrides.iter().map(|(k, v)| format!("{k}={v}")).collect();
-    if params.is_empty() { format!("{} · {helm}", r.info.ship) } else { format!("{} · {helm} {}", r.info.ship, params.join(" ")) }
+    if params.is_empty() {
+        format!("{} · {helm}", r.info.ship)
+    } else {
+        format!("{} · {helm} {}", r.info.ship, params.join(" "))
+    }
 }
 
 fn move_selection(sel: usize, n: usize, code: KeyCode) -> usize {

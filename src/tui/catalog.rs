@@ -82,7 +82,9 @@ impl Catalog {
     pub fn discover(dir: &Path) -> Catalog {
         let mut c = Catalog::embedded();
         // `ships/x.toml` rather than `./ships/x.toml` in the lists.
-        let tidy = |p: PathBuf| if dir == Path::new(".") { p.strip_prefix(".").map(Path::to_path_buf).unwrap_or(p) } else { p };
+        let tidy = |p: PathBuf| {
+            if dir == Path::new(".") { p.strip_prefix(".").map(Path::to_path_buf).unwrap_or(p) } else { p }
+        };
         c.ships.extend(files(&dir.join("ships"), "toml").into_iter().map(tidy).map(Entry::file));
         c.scripts.extend(files(&dir.join("scripts"), "rhai").into_iter().map(tidy).map(Entry::file));
         c.scripts.extend(files(dir, "rhai").into_iter().map(tidy).map(Entry::file));

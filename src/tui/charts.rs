@@ -1,8 +1,8 @@
 //! The data of the time charts, in display units, decimated to the width drawn and with
 //! autoscaled axes: a pure function of the record, shared by the terminal view and the SVG.
 
-use super::theme::Series;
 use super::sim_thread::RunInfo;
+use super::theme::Series;
 use crate::sim::{Record, Sample};
 use crate::units::{deg, mps_to_kn, rps_to_rpm};
 
@@ -172,7 +172,9 @@ pub fn chart(kind: ChartKind, run: RunRef, pinned: Option<RunRef>, columns: usiz
             (Series::LoadLimit, Some(e), Some(rpm)) => rpm
                 .points
                 .iter()
-                .map(|&(t, pct)| (t, 100.0 * e.load_limit_w(pct / 100.0 * e.mcr_rps, run.info.power_limit_scale) / e.mcr_w))
+                .map(|&(t, pct)| {
+                    (t, 100.0 * e.load_limit_w(pct / 100.0 * e.mcr_rps, run.info.power_limit_scale) / e.mcr_w)
+                })
                 .collect(),
             _ => decimate(run.record.samples.iter().map(|s| (s.t, f(s, run.record, run.info))), x.lo, x.hi, buckets),
         };
@@ -328,7 +330,8 @@ mod tests {
 
     #[test]
     fn decimation_keeps_the_extremes() {
-        let pts: Vec<(f64, f64)> = (0..1000).map(|i| (i as f64, if i == 537 { 99.0 } else { (i % 7) as f64 })).collect();
+        let pts: Vec<(f64, f64)> =
+            (0..1000).map(|i| (i as f64, if i == 537 { 99.0 } else { (i % 7) as f64 })).collect();
         let d = decimate(pts.iter().copied(), 0.0, 1000.0, 20);
         assert!(d.len() <= 2 * 20 + 1);
         assert!(d.contains(&(537.0, 99.0)));

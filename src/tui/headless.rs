@@ -13,7 +13,7 @@
 
 use super::app::{App, Effect, Event};
 use super::keys;
-use super::sim_thread::{worker, Command, Link, Recv, SimMsg};
+use super::sim_thread::{Command, Link, Recv, SimMsg, worker};
 use std::collections::VecDeque;
 
 /// One step of a scenario.

@@ -23,17 +23,19 @@ pub mod track;
 pub mod ui;
 
 use crate::cli::run_cmd::RunSettings;
-use crate::cli::{parse_pairs, ShipArgs};
+use crate::cli::{ShipArgs, parse_pairs};
 use crate::io::atomic::write_atomic;
 use crate::io::record_csv;
-use anyhow::{anyhow, bail, Context as _, Result};
+use anyhow::{Context as _, Result, anyhow, bail};
 use app::{App, AppConfig, Effect, Event, HelmMode, MarkerKind};
 use catalog::{Catalog, Source};
 use crossterm::event::{self as cevent, Event as CEvent};
-use crossterm::terminal::{disable_raw_mode, enable_raw_mode, Clear, ClearType, EnterAlternateScreen, LeaveAlternateScreen};
+use crossterm::terminal::{
+    Clear, ClearType, EnterAlternateScreen, LeaveAlternateScreen, disable_raw_mode, enable_raw_mode,
+};
 use crossterm::{cursor, execute};
-use ratatui::backend::CrosstermBackend;
 use ratatui::Terminal;
+use ratatui::backend::CrosstermBackend;
 use sim_thread::{SimHandle, TimeFactor};
 use std::io::{IsTerminal, Stdout};
 use std::path::{Path, PathBuf};
@@ -131,7 +133,9 @@ pub fn configure(args: &TuiArgs, dir: &Path) -> Result<(Catalog, AppConfig)> {
 pub fn tui_main(args: TuiArgs) -> Result<ExitCode> {
     let (catalog, mut cfg) = configure(&args, Path::new("."))?;
     if !std::io::stdin().is_terminal() || !std::io::stdout().is_terminal() {
-        bail!("the workbench needs a terminal; without one, run a manoeuvre with `helmsman run --ship SHIP --script SCRIPT`");
+        bail!(
+            "the workbench needs a terminal; without one, run a manoeuvre with `helmsman run --ship SHIP --script SCRIPT`"
+        );
     }
     if let Ok(size) = crossterm::terminal::size() {
         cfg.size = size;
@@ -337,7 +341,8 @@ fn event_loop(mut app: App, term: &mut Term, guard: &TermGuard) -> Result<()> {
     let (tx, rx) = mpsc::channel::<Event>();
     let input = InputThread::spawn(tx.clone()).context("cannot start the input thread")?;
     let sim_tx = tx.clone();
-    let sim = sim_thread::spawn(move |m| sim_tx.send(Event::Sim(m)).is_ok()).context("cannot start the simulation thread")?;
+    let sim =
+        sim_thread::spawn(move |m| sim_tx.send(Event::Sim(m)).is_ok()).context("cannot start the simulation thread")?;
     let mut watcher = Watcher::default();
     let mut last_draw: Option<Instant> = None;
     let panic_key = std::env::var_os(TEST_PANIC_ENV).is_some();
@@ -365,7 +370,11 @@ fn event_loop(mut app: App, term: &mut Term, guard: &TermGuard) -> Result<()> {
             app.mark_drawn();
             last_draw = Some(now);
         }
-        let timeout = if app.dirty() { due.saturating_duration_since(Instant::now()).max(Duration::from_millis(1)) } else { WATCH_INTERVAL };
+        let timeout = if app.dirty() {
+            due.saturating_duration_since(Instant::now()).max(Duration::from_millis(1))
+        } else {
+            WATCH_INTERVAL
+        };
         match rx.recv_timeout(timeout) {
             Ok(ev) => {
                 if panic_key && matches!(&ev, Event::Key(k) if k.code == cevent::KeyCode::Char('!')) {
@@ -384,7 +393,14 @@ fn event_loop(mut app: App, term: &mut Term, guard: &TermGuard) -> Result<()> {
 }
 
 /// Does what the app asked; returns the event that answers it, if any.
-fn carry_out(e: Effect, app: &App, sim: &SimHandle, term: &mut Term, guard: &TermGuard, input: &InputThread) -> Result<Option<Event>> {
+fn carry_out(
+    e: Effect,
+    app: &App,
+    sim: &SimHandle,
+    term: &mut Term,
+    guard: &TermGuard,
+    input: &InputThread,
+) -> Result<Option<Event>> {
     Ok(match e {
         Effect::Sim(c) => {
             if !sim.send(c) {
@@ -416,7 +432,11 @@ fn carry_out(e: Effect, app: &App, sim: &SimHandle, term: &mut Term, guard: &Ter
 
 /// `$VISUAL`, else `$EDITOR`, else `vi`, on the file; waits for it.
 fn run_editor(path: &Path) -> std::result::Result<(), String> {
-    let editor = std::env::var("VISUAL").ok().filter(|s| !s.trim().is_empty()).or_else(|| std::env::var("EDITOR").ok().filter(|s| !s.trim().is_empty())).unwrap_or_else(|| "vi".into());
+    let editor = std::env::var("VISUAL")
+        .ok()
+        .filter(|s| !s.trim().is_empty())
+        .or_else(|| std::env::var("EDITOR").ok().filter(|s| !s.trim().is_empty()))
+        .unwrap_or_else(|| "vi".into());
     let mut parts = editor.split_whitespace();
     let program = parts.next().unwrap_or("vi");
     match std::process::Command::new(program).args(parts).arg(path).status() {

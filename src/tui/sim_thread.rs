@@ -7,16 +7,16 @@
 
 use super::catalog::Source;
 use crate::cli::run_cmd::RunSettings;
-use crate::model::approach::{solve_approach, Approach};
-use crate::model::engine::Engine;
 use crate::model::Ship;
+use crate::model::approach::{Approach, solve_approach};
+use crate::model::engine::Engine;
 use crate::script::{RecordedInputs, ScriptError, ScriptHelmsman};
 use crate::sim::{
     Context, End, Event, Events, HelmError, Helmsman, Observation, OrderChange, Orders, Record, RunConfig, Sample,
     Simulation,
 };
 use crate::units::{kn_to_mps, rpm_to_rps};
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, TryRecvError};
 use std::thread::JoinHandle;
 use std::time::Instant;
@@ -95,7 +95,10 @@ pub enum Command {
     Step,
     Factor(TimeFactor),
     /// New orders of the manual helm (ignored when a script steers).
-    Manual { rudder_rad: f64, n_rps: Option<f64> },
+    Manual {
+        rudder_rad: f64,
+        n_rps: Option<f64>,
+    },
     Shutdown,
 }
 
@@ -188,10 +191,20 @@ impl Delta {
 #[derive(Debug, Clone)]
 pub enum SimMsg {
     /// The run is set up: its facts and the record so far (the first sample).
-    Started { id: u64, info: Box<RunInfo>, record: Box<Record> },
-    Progress { id: u64, delta: Delta },
+    Started {
+        id: u64,
+        info: Box<RunInfo>,
+        record: Box<Record>,
+    },
+    Progress {
+        id: u64,
+        delta: Delta,
+    },
     /// The run could not start (or the worker failed: then `RunError::Other`).
-    Failed { id: u64, error: RunError },
+    Failed {
+        id: u64,
+        error: RunError,
+    },
 }
 
 /// One answer of [`Link::recv`].
@@ -293,7 +306,10 @@ fn prepare(spec: &RunSpec) -> Result<Prepared, RunError> {
                 Some(p) => {
                     let text = std::fs::read_to_string(p)
                         .map_err(|e| RunError::Other(format!("cannot read --input {}: {e}", p.display())))?;
-                    Some(RecordedInputs::from_csv(&text).map_err(|e| RunError::Other(format!("{}: {e}", p.display())))?)
+                    Some(
+                        RecordedInputs::from_csv(&text)
+                            .map_err(|e| RunError::Other(format!("{}: {e}", p.display())))?,
+                    )
                 }
                 None => None,
             };
@@ -316,7 +332,10 @@ fn prepare(spec: &RunSpec) -> Result<Prepared, RunError> {
         ..RunConfig::default()
     };
     if !(cfg.duration_s.is_finite() && cfg.duration_s > 0.0) {
-        return Err(RunError::Other(format!("the duration must be a positive number of seconds, not {}", cfg.duration_s)));
+        return Err(RunError::Other(format!(
+            "the duration must be a positive number of seconds, not {}",
+            cfg.duration_s
+        )));
     }
     let approach = solve_approach(&ship, cfg.speed_mps).map_err(|e| RunError::Other(format!("{}: {e}", ship.name)))?;
     Ok(Prepared { ship, approach, cfg, helm, script, params })

@@ -74,7 +74,11 @@ fn draw(out: &mut String, run: &RunView, pinned: Option<&Pinned>) -> Result<(), 
     Ok(())
 }
 
-fn draw_track<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>, run: &RunView, pinned: Option<&Pinned>) -> Result<(), Err>
+fn draw_track<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    run: &RunView,
+    pinned: Option<&Pinned>,
+) -> Result<(), Err>
 where
     DB::ErrorType: 'static,
 {
@@ -97,7 +101,13 @@ where
         .y_label_area_size(label_y)
         .build_cartesian_2d(d.x[0]..d.x[1], d.y[0]..d.y[1])?;
     let east = |v: &f64| format!("{:.0}", -v);
-    chart.configure_mesh().x_desc("x0 [m]").y_desc("y0 [m]").y_label_formatter(&east).light_line_style(WHITE.mix(0.0)).draw()?;
+    chart
+        .configure_mesh()
+        .x_desc("x0 [m]")
+        .y_desc("y0 [m]")
+        .y_label_formatter(&east)
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
     chart.draw_series(LineSeries::new(d.pinned_trail.iter().copied(), colour(Series::Pinned)))?;
     chart.draw_series(LineSeries::new(d.trail.iter().copied(), colour(Series::Trail)))?;
     for o in &d.outlines {

@@ -48,7 +48,14 @@ fn plot(x: f64, y: f64) -> P {
 /// The outline of a ship of length `l` and beam `b` with its midship point at (x, y) and heading
 /// `psi`: a parallel body to 0.3 L forward of midship, then a pointed bow.
 pub fn outline(x: f64, y: f64, psi: f64, l: f64, b: f64) -> Vec<P> {
-    let body = [(-0.5 * l, -0.5 * b), (0.3 * l, -0.5 * b), (0.5 * l, 0.0), (0.3 * l, 0.5 * b), (-0.5 * l, 0.5 * b), (-0.5 * l, -0.5 * b)];
+    let body = [
+        (-0.5 * l, -0.5 * b),
+        (0.3 * l, -0.5 * b),
+        (0.5 * l, 0.0),
+        (0.3 * l, 0.5 * b),
+        (-0.5 * l, 0.5 * b),
+        (-0.5 * l, -0.5 * b),
+    ];
     let (c, s) = (psi.cos(), psi.sin());
     body.iter().map(|&(xb, yb)| plot(x + xb * c - yb * s, y + xb * s + yb * c)).collect()
 }
@@ -102,7 +109,14 @@ fn turn_geometry(rec: &Record, m: &TurningMeasures) -> Vec<GeoLine> {
 
 /// The track of a run (and of the pinned run) for a pane of `cols` × `rows` cells; with the
 /// run's turning measures (when it is a turn) the advance, transfer and tactical diameter.
-pub fn track(rec: &Record, info: &RunInfo, turn: Option<&TurningMeasures>, pinned: Option<&Record>, cols: u16, rows: u16) -> TrackData {
+pub fn track(
+    rec: &Record,
+    info: &RunInfo,
+    turn: Option<&TurningMeasures>,
+    pinned: Option<&Record>,
+    cols: u16,
+    rows: u16,
+) -> TrackData {
     let trail: Vec<P> = rec.samples.iter().map(|s| plot(s.x, s.y)).collect();
     let pinned_trail: Vec<P> = pinned.map(|p| p.samples.iter().map(|s| plot(s.x, s.y)).collect()).unwrap_or_default();
     let (l, b) = (info.l_m, info.b_m);

@@ -4,18 +4,18 @@
 //! one chart (Tab cycles the charts and the log) sit beside the side panel; from 120×36 the
 //! track runs across the top, the four charts below it and the log at the bottom.
 
-use super::app::{App, Focus, HelmMode, Lower, Overlay, RunView, MIN_COLS, MIN_ROWS};
-use super::charts::{self, fixed, ChartKind, RunRef};
-use super::keys::{Group, BINDINGS, HINT_ORDER, LIST_KEYS};
+use super::app::{App, Focus, HelmMode, Lower, MIN_COLS, MIN_ROWS, Overlay, RunView};
+use super::charts::{self, ChartKind, RunRef, fixed};
+use super::keys::{BINDINGS, Group, HINT_ORDER, LIST_KEYS};
 use super::theme::{Series, Theme};
 use super::track;
 use crate::units::{deg, mps_to_kn, rps_to_rpm};
+use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::Style;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::canvas::{Canvas, Line as CLine, Points};
 use ratatui::widgets::{Axis, Block, Chart, Clear, Dataset, GraphType, List, ListItem, ListState, Paragraph};
-use ratatui::Frame;
 
 /// Whether the window is big enough for the large layout.
 pub fn is_large(area: Rect) -> bool {
@@ -29,7 +29,8 @@ pub fn render(app: &App, f: &mut Frame) {
         too_small(app, f, area);
         return;
     }
-    let [title, body, hints] = Layout::vertical([Constraint::Length(1), Constraint::Min(0), Constraint::Length(1)]).areas(area);
+    let [title, body, hints] =
+        Layout::vertical([Constraint::Length(1), Constraint::Min(0), Constraint::Length(1)]).areas(area);
     title_bar(app, f, title);
     hint_bar(app, f, hints);
 
@@ -112,7 +113,12 @@ fn state_word(app: &App) -> String {
 
 fn title_bar(app: &App, f: &mut Frame, area: Rect) {
     let t = &app.theme;
-    let ship = app.run.as_ref().map(|r| r.info.ship.clone()).or_else(|| app.ship_source().map(|s| s.name())).unwrap_or_default();
+    let ship = app
+        .run
+        .as_ref()
+        .map(|r| r.info.ship.clone())
+        .or_else(|| app.ship_source().map(|s| s.name()))
+        .unwrap_or_default();
     let helm = match app.helm {
         HelmMode::Manual => "manual helm".to_string(),
         HelmMode::Script => app.script_source().map(|s| s.name()).unwrap_or_default(),
@@ -143,7 +149,9 @@ fn hints(app: &App) -> Vec<(&'static str, &'static str)> {
         };
     }
     match app.overlay {
-        Overlay::Ships { .. } | Overlay::Scripts { .. } => return vec![("↑↓", "move"), ("enter", "choose"), ("esc", "close")],
+        Overlay::Ships { .. } | Overlay::Scripts { .. } => {
+            return vec![("↑↓", "move"), ("enter", "choose"), ("esc", "close")];
+        }
         Overlay::Help => return vec![("esc", "close the help")],
         Overlay::None => {}
     }
@@ -202,36 +210,34 @@ fn track_pane(app: &App, f: &mut Frame, area: Rect) {
         Span::styled(" Track ", t.pane_title()),
         Span::styled(format!("x0 → y0 ↓  1 cell = {} m ", fmt_metres(d.metres_per_cell)), t.dim()),
     ]);
-    let canvas = Canvas::default()
-        .block(pane(&t, title, false))
-        .marker(app.marker.marker())
-        .x_bounds(d.x)
-        .y_bounds(d.y)
-        .paint(|ctx| {
-            let seg = |ctx: &mut ratatui::widgets::canvas::Context, pts: &[track::P], color| {
-                for w in pts.windows(2) {
-                    ctx.draw(&CLine::new(w[0].0, w[0].1, w[1].0, w[1].1, color));
+    let canvas =
+        Canvas::default().block(pane(&t, title, false)).marker(app.marker.marker()).x_bounds(d.x).y_bounds(d.y).paint(
+            |ctx| {
+                let seg = |ctx: &mut ratatui::widgets::canvas::Context, pts: &[track::P], color| {
+                    for w in pts.windows(2) {
+                        ctx.draw(&CLine::new(w[0].0, w[0].1, w[1].0, w[1].1, color));
+                    }
+                };
+                seg(ctx, &d.pinned_trail, t.series(Series::Pinned));
+                seg(ctx, &d.trail, t.series(Series::Trail));
+                ctx.layer();
+                for o in &d.outlines {
+                    seg(ctx, o, t.series(Series::Outline));
                 }
-            };
-            seg(ctx, &d.pinned_trail, t.series(Series::Pinned));
-            seg(ctx, &d.trail, t.series(Series::Trail));
-            ctx.layer();
-            for o in &d.outlines {
-                seg(ctx, o, t.series(Series::Outline));
-            }
-            for g in &d.geometry {
-                ctx.draw(&CLine::new(g.from.0, g.from.1, g.to.0, g.to.1, t.series(Series::Geometry)));
-            }
-            ctx.layer();
-            for g in d.geometry.iter().filter(|g| !g.label.is_empty()) {
-                let (x, y) = (0.5 * (g.from.0 + g.to.0), 0.5 * (g.from.1 + g.to.1));
-                ctx.print(x, y, Span::styled(g.label, t.series_style(Series::Geometry)));
-            }
-            for (p, label) in &d.marks {
-                ctx.draw(&Points { coords: &[*p], color: t.series(Series::Mark) });
-                ctx.print(p.0, p.1, Span::styled(label.clone(), t.series_style(Series::Mark)));
-            }
-        });
+                for g in &d.geometry {
+                    ctx.draw(&CLine::new(g.from.0, g.from.1, g.to.0, g.to.1, t.series(Series::Geometry)));
+                }
+                ctx.layer();
+                for g in d.geometry.iter().filter(|g| !g.label.is_empty()) {
+                    let (x, y) = (0.5 * (g.from.0 + g.to.0), 0.5 * (g.from.1 + g.to.1));
+                    ctx.print(x, y, Span::styled(g.label, t.series_style(Series::Geometry)));
+                }
+                for (p, label) in &d.marks {
+                    ctx.draw(&Points { coords: &[*p], color: t.series(Series::Mark) });
+                    ctx.print(p.0, p.1, Span::styled(label.clone(), t.series_style(Series::Mark)));
+                }
+            },
+        );
     f.render_widget(canvas, area);
 }
 
@@ -262,7 +268,10 @@ fn chart_pane(app: &App, f: &mut Frame, area: Rect, kind: ChartKind) {
     let mut title = vec![Span::styled(format!(" {} ", kind.title()), t.pane_title()), Span::styled(unit, t.dim())];
     for l in &d.lines {
         title.push(Span::styled("━", t.series_style(l.series)));
-        title.push(Span::styled(format!("{} ", l.label), if l.series == Series::Pinned { t.dim() } else { Style::new() }));
+        title.push(Span::styled(
+            format!("{} ", l.label),
+            if l.series == Series::Pinned { t.dim() } else { Style::new() },
+        ));
     }
     let datasets: Vec<Dataset> = d
         .lines
@@ -306,9 +315,10 @@ fn log_pane(app: &App, f: &mut Frame, area: Rect) {
 fn error_pane(app: &App, f: &mut Frame, area: Rect) {
     let t = app.theme;
     let Some((title, text)) = app.error_text() else { return };
-    let block = Block::bordered().border_style(t.error()).title(Line::styled(format!(" {title} "), t.error())).title_bottom(
-        Line::styled(" esc hide · e edit · o other script · r re-run ", t.dim()),
-    );
+    let block = Block::bordered()
+        .border_style(t.error())
+        .title(Line::styled(format!(" {title} "), t.error()))
+        .title_bottom(Line::styled(" esc hide · e edit · o other script · r re-run ", t.dim()));
     let width = block.inner(area).width as usize;
     let mut lines = Vec::new();
     let mut parts = text.lines();
@@ -358,7 +368,11 @@ fn wrap(text: &str, width: usize) -> Vec<String> {
 /// `label   value` padded to the width.
 fn kv(t: &Theme, label: &str, value: String, width: usize) -> Line<'static> {
     let pad = width.saturating_sub(label.chars().count() + value.chars().count() + 1).max(1);
-    Line::from(vec![Span::styled(format!(" {label}"), t.label()), Span::raw(" ".repeat(pad)), Span::styled(value, t.value())])
+    Line::from(vec![
+        Span::styled(format!(" {label}"), t.label()),
+        Span::raw(" ".repeat(pad)),
+        Span::styled(value, t.value()),
+    ])
 }
 
 fn truncate(s: &str, width: usize) -> String {
@@ -388,11 +402,16 @@ fn side_panel(app: &App, f: &mut Frame, area: Rect) {
                 lines.push(Line::styled(format!(" {}", truncate(&l, w - 1)), t.dim()));
             }
             lines.push(Line::styled(
-                truncate(&format!(" L {:.1} m, {:.1} kn, {:.0} rpm", i.l_m, mps_to_kn(i.u0_mps), rps_to_rpm(i.n0_rps)), w),
+                truncate(
+                    &format!(" L {:.1} m, {:.1} kn, {:.0} rpm", i.l_m, mps_to_kn(i.u0_mps), rps_to_rpm(i.n0_rps)),
+                    w,
+                ),
                 t.label(),
             ));
         }
-        None => lines.push(Line::styled(truncate(&app.ship_source().map(|s| s.name()).unwrap_or_default(), w), t.heading())),
+        None => {
+            lines.push(Line::styled(truncate(&app.ship_source().map(|s| s.name()).unwrap_or_default(), w), t.heading()))
+        }
     }
 
     // The helm: the script and its parameters, or the manual orders.
@@ -400,7 +419,13 @@ fn side_panel(app: &App, f: &mut Frame, area: Rect) {
         HelmMode::Manual => {
             lines.push(Line::styled("Manual helm", t.heading()));
             let m = &app.manual;
-            let side = if m.rudder_deg > 0.0 { " stbd" } else if m.rudder_deg < 0.0 { " port" } else { "" };
+            let side = if m.rudder_deg > 0.0 {
+                " stbd"
+            } else if m.rudder_deg < 0.0 {
+                " port"
+            } else {
+                ""
+            };
             lines.push(kv(&t, "rudder order", format!("{:.0}°{side}", m.rudder_deg.abs()), w));
             let rpm = match (m.rpm, &app.run) {
                 (Some(r), _) => format!("{r:.0} rpm"),
@@ -411,7 +436,10 @@ fn side_panel(app: &App, f: &mut Frame, area: Rect) {
         }
         HelmMode::Script => {
             let name = app.script_source().map(|s| s.name()).unwrap_or_default();
-            lines.push(Line::from(vec![Span::styled("Script ", t.heading()), Span::raw(truncate(&name, w.saturating_sub(7)))]));
+            lines.push(Line::from(vec![
+                Span::styled("Script ", t.heading()),
+                Span::raw(truncate(&name, w.saturating_sub(7))),
+            ]));
             let params = app.param_list();
             match &app.focus {
                 Focus::Params { selected, editing } => {
@@ -480,7 +508,8 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
     }
     if let Some(tm) = &m.turning {
         let pt = pinned.and_then(|p| p.turning.as_ref());
-        let l = |v: Option<f64>, p: Option<f64>| v.map(|v| with_pin(format!("{v:.2} L"), p.map(|p| format!("{p:.2} L"))));
+        let l =
+            |v: Option<f64>, p: Option<f64>| v.map(|v| with_pin(format!("{v:.2} L"), p.map(|p| format!("{p:.2} L"))));
         let items = [
             ("advance", l(tm.advance_L, pt.and_then(|p| p.advance_L))),
             ("transfer", l(tm.transfer_L, pt.and_then(|p| p.transfer_L))),
@@ -508,7 +537,13 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
         }
     }
     if let Some(v) = &m.verdict {
-        let word = if !r.ended { Span::styled("so far", t.dim()) } else if v.pass() { Span::styled("pass", t.pass()) } else { Span::styled("FAIL", t.fail()) };
+        let word = if !r.ended {
+            Span::styled("so far", t.dim())
+        } else if v.pass() {
+            Span::styled("pass", t.pass())
+        } else {
+            Span::styled("FAIL", t.fail())
+        };
         let head = format!("IMO {}", v.manoeuvre);
         let pad = w.saturating_sub(head.chars().count() + word.content.chars().count()).max(1);
         lines.push(Line::from(vec![Span::styled(head, t.heading()), Span::raw(" ".repeat(pad)), word]));
@@ -555,9 +590,18 @@ fn now_lines(t: &Theme, r: &RunView, lines: &mut Vec<Line<'static>>, w: usize) {
         l.spans.extend(kv(t, b.0, b.1, w - half).spans);
         l
     };
-    lines.push(pair(("t", format!("{} s", fixed(s.t, 1))), ("heading", format!("{}°", fixed(deg(s.psi).rem_euclid(360.0), 1)))));
-    lines.push(pair(("Δψ", format!("{}°", fixed(deg(s.psi - psi0), 1))), ("rate", format!("{}°/s", fixed(deg(s.r), 2)))));
-    lines.push(pair(("rudder", format!("{}°", fixed(deg(s.delta), 1))), ("order", format!("{}°", fixed(deg(s.delta_c), 1)))));
+    lines.push(pair(
+        ("t", format!("{} s", fixed(s.t, 1))),
+        ("heading", format!("{}°", fixed(deg(s.psi).rem_euclid(360.0), 1))),
+    ));
+    lines.push(pair(
+        ("Δψ", format!("{}°", fixed(deg(s.psi - psi0), 1))),
+        ("rate", format!("{}°/s", fixed(deg(s.r), 2))),
+    ));
+    lines.push(pair(
+        ("rudder", format!("{}°", fixed(deg(s.delta), 1))),
+        ("order", format!("{}°", fixed(deg(s.delta_c), 1))),
+    ));
     lines.push(pair(("roll", format!("{}°", fixed(deg(s.phi), 2))), ("drift", format!("{}°", fixed(deg(s.beta), 1)))));
     lines.push(pair(("speed", format!("{} kn", fixed(mps_to_kn(s.speed), 2))), ("rpm", fixed(rps_to_rpm(s.n), 1))));
     let power = if s.power.is_finite() { format!("{} kW", fixed(s.power / 1000.0, 0)) } else { "n/a".into() };
@@ -573,7 +617,9 @@ fn centered(area: Rect, w: u16, h: u16) -> Rect {
 fn help_overlay(app: &App, f: &mut Frame, area: Rect) {
     let t = app.theme;
     let key_w = 7;
-    let entry = |k: &str, h: &str| Line::from(vec![Span::styled(format!("{k:<key_w$}"), t.value()), Span::raw(format!(" {h}"))]);
+    let entry = |k: &str, h: &str| {
+        Line::from(vec![Span::styled(format!("{k:<key_w$}"), t.value()), Span::raw(format!(" {h}"))])
+    };
     let group = |g: Group| {
         let mut v = vec![Line::styled(g.title(), t.heading())];
         v.extend(BINDINGS.iter().filter(|b| b.group == g).map(|b| entry(b.label, b.help)));
