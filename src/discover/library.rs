@@ -11,6 +11,7 @@ use super::estimate::Estimate;
 use crate::model::Ship;
 use crate::model::approach::thrust_factor;
 use crate::model::dynamics::{Controls, MassMatrix, State, forces, state_derivative};
+use crate::model::effects::hydrodynamic_rudder;
 use crate::model::hull::{DERIVATIVE_NAMES, HullDerivatives};
 
 /// The residual channels.
@@ -267,8 +268,6 @@ impl Propulsion {
 pub fn residual(ship: &Ship, prop: Propulsion, est: &Estimate) -> Vec<[f64; 4]> {
     let mm = MassMatrix::new(ship);
     let (cn, ce) = ship.effects.current_ne_mps;
-    let delay = ship.effects.steering_delay_s;
-    let offset = ship.effects.rudder_offset_rad;
     let roll_on = ship.roll.is_some();
     (0..est.len())
         .map(|i| {
@@ -286,8 +285,10 @@ pub fn residual(ship: &Ship, prop: Propulsion, est: &Estimate) -> Vec<[f64; 4]> 
                 x0: 0.0,
                 y0: 0.0,
             };
-            let delta = if delay > 0.0 { est.delta_at(est.t[i] - delay) } else { est.delta[i] };
-            let c = Controls { delta_rad: delta + offset, n_rps: est.n[i], c_tp: prop.c_tp, c_q: prop.c_q };
+            let delta = hydrodynamic_rudder(&ship.effects, est.t[i], |t| {
+                if t == est.t[i] { est.delta[i] } else { est.delta_at(t) }
+            });
+            let c = Controls { delta_rad: delta, n_rps: est.n[i], c_tp: prop.c_tp, c_q: prop.c_q };
             let f = forces(ship, &s, &c).total();
             let d = state_derivative(ship, &mm, &s, &f);
             let du_w = est.du[i] - r * cb_v;

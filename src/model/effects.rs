@@ -64,6 +64,14 @@ impl Effects {
     }
 }
 
+/// The rudder angle the hydrodynamics see at time `t` [rad]: the actual rudder δ(t − s) of the
+/// `steering_delay` effect plus the `rudder_offset` (MODEL.md §10). The one place both effects
+/// act, for the simulation and for the discovery residuals alike.
+#[inline]
+pub fn hydrodynamic_rudder(e: &Effects, t: f64, actual_rudder_at: impl Fn(f64) -> f64) -> f64 {
+    actual_rudder_at(t - e.steering_delay_s) + e.rudder_offset_rad
+}
+
 /// Forces of the force-bearing effects at one instant, in the order of [`FORCE_EFFECT_NAMES`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct EffectForces {

@@ -7,6 +7,7 @@ pub mod record;
 
 use crate::model::approach::{Approach, ApproachError, solve_approach};
 use crate::model::dynamics::{Controls, ForceBreakdown, MassMatrix, State, forces, state_derivative};
+use crate::model::effects::hydrodynamic_rudder;
 use crate::model::file::Formulation;
 use crate::model::ship::Ship;
 use actuator::{Actuator, Series};
@@ -443,7 +444,7 @@ impl<'a> Simulation<'a> {
             return;
         }
         let Some(engine) = &self.ship.engine else { return };
-        let delta = self.rudder_at(self.t - self.ship.effects.steering_delay_s) + self.ship.effects.rudder_offset_rad;
+        let delta = hydrodynamic_rudder(&self.ship.effects, self.t, |t| self.rudder_at(t));
         let (ship, state, c_tp, c_q) = (self.ship, self.state, self.approach.c_tp, self.approach.c_q);
         // At the current propeller speed the power is already known from the last evaluation.
         let (n_now, p_now) = (self.rps_at(self.t), self.current.0.power_w);
@@ -499,7 +500,7 @@ impl<'a> Simulation<'a> {
     #[inline]
     fn evaluate(&self, t: f64, s: &State) -> (ForceBreakdown, State) {
         let eff = &self.ship.effects;
-        let delta = self.rudder_at(t - eff.steering_delay_s) + eff.rudder_offset_rad;
+        let delta = hydrodynamic_rudder(eff, t, |t| self.rudder_at(t));
         let c = Controls { delta_rad: delta, n_rps: self.rps_at(t), c_tp: self.approach.c_tp, c_q: self.approach.c_q };
         let f = forces(self.ship, s, &c);
         let d = state_derivative(self.ship, &self.mass, s, &f.total());
