@@ -122,9 +122,9 @@ pub fn wind_force(
     v_g: f64,
     g_above_waterline_m: f64,
 ) -> Forces {
-    let rel = from_rad - psi;
-    let u_a = -speed_mps * rel.cos() - u_g;
-    let v_a = -speed_mps * rel.sin() - v_g;
+    let (s_rel, c_rel) = (from_rad - psi).sin_cos();
+    let u_a = -speed_mps * c_rel - u_g;
+    let v_a = -speed_mps * s_rel - v_g;
     let q = 0.5 * RHO_AIR_KGPM3 * (u_a * u_a + v_a * v_a);
     if q == 0.0 {
         return Forces::ZERO;
@@ -132,10 +132,11 @@ pub fn wind_force(
     let gamma = (-v_a).atan2(-u_a);
     let c_dl_af = if gamma.abs() <= FRAC_PI_2 { w.c_dl_af_bow } else { w.c_dl_af_stern };
     let c_dl = c_dl_af * w.frontal_area_m2 / w.lateral_area_m2;
-    let s2 = (2.0 * gamma).sin();
+    let (s_g, c_g) = gamma.sin_cos();
+    let s2 = 2.0 * s_g * c_g; // sin 2γ_A
     let denom = 1.0 - 0.5 * w.delta_b * (1.0 - c_dl / w.c_dt) * s2 * s2;
-    let x = -q * w.frontal_area_m2 * c_dl_af * gamma.cos() / denom;
-    let y = -q * w.lateral_area_m2 * w.c_dt * gamma.sin() / denom;
+    let x = -q * w.frontal_area_m2 * c_dl_af * c_g / denom;
+    let y = -q * w.lateral_area_m2 * w.c_dt * s_g / denom;
     let n = y * w.loa_m * (w.centroid_x_m / w.loa_m - 0.18 * (gamma.abs() - FRAC_PI_2));
     let k = y * (w.kappa * w.centroid_height_m + g_above_waterline_m);
     Forces { x, y, n, k }

@@ -110,7 +110,8 @@ pub fn normal_force_coefficient(model: &RudderModel, alpha: f64) -> f64 {
             let (i, f) = bracket(alpha_rad, a);
             let cl = cl_scale * lerp_at(c_l, i, f) * alpha.signum();
             let cd = lerp_at(c_d, i, f);
-            cl * alpha.cos() + cd * alpha.sin()
+            let (sa, ca) = alpha.sin_cos();
+            cl * ca + cd * sa
         }
         RudderModel::Mmg(m) => m.f_alpha * alpha.sin(),
     }
