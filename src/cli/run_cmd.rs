@@ -41,6 +41,23 @@ pub struct RunSettings {
     pub input: Option<PathBuf>,
 }
 
+impl RunSettings {
+    /// The simulation settings for `ship`. The default duration, 400 L/U0, is only a backstop:
+    /// the standard scripts stop themselves.
+    pub fn run_config(&self, ship: &Ship) -> RunConfig {
+        let speed_mps = self.speed.map(kn_to_mps);
+        let u0 = speed_mps.unwrap_or(ship.approach.speed_mps);
+        RunConfig {
+            duration_s: self.duration.unwrap_or(400.0 * ship.l / u0),
+            dt_s: self.dt,
+            control_dt_s: self.control_dt,
+            speed_mps,
+            rps: self.rpm.map(rpm_to_rps),
+            ..RunConfig::default()
+        }
+    }
+}
+
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
     /// Ship file (TOML)
@@ -92,17 +109,7 @@ pub fn run_script(
         None => None,
     };
     let mut helm = ScriptHelmsman::compile(script_name, source, params, inputs).map_err(|e| anyhow!("{e}"))?;
-    let speed_mps = s.speed.map(kn_to_mps);
-    let u0 = speed_mps.unwrap_or(ship.approach.speed_mps);
-    let cfg = RunConfig {
-        duration_s: s.duration.unwrap_or(400.0 * ship.l / u0),
-        dt_s: s.dt,
-        control_dt_s: s.control_dt,
-        speed_mps,
-        rps: s.rpm.map(rpm_to_rps),
-        ..RunConfig::default()
-    };
-    run(ship, &mut helm, &cfg).map_err(|e| anyhow!("{}: {e}", ship.name))
+    run(ship, &mut helm, &s.run_config(ship)).map_err(|e| anyhow!("{}: {e}", ship.name))
 }
 
 /// The JSON object of `helmsman run --json`.

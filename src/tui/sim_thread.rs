@@ -15,7 +15,6 @@ use crate::sim::{
     Context, End, Event, Events, HelmError, Helmsman, Observation, OrderChange, Orders, Record, RunConfig, Sample,
     Simulation,
 };
-use crate::units::{kn_to_mps, rpm_to_rps};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, TryRecvError};
 use std::thread::JoinHandle;
@@ -321,16 +320,7 @@ fn prepare(spec: &RunSpec) -> Result<Prepared, RunError> {
             (Helm::Manual(ManualHelm { rudder_rad: *rudder_rad, n_rps: *n_rps }), None, Vec::new())
         }
     };
-    let speed_mps = s.speed.map(kn_to_mps);
-    let u0 = speed_mps.unwrap_or(ship.approach.speed_mps);
-    let cfg = RunConfig {
-        duration_s: s.duration.unwrap_or(400.0 * ship.l / u0),
-        dt_s: s.dt,
-        control_dt_s: s.control_dt,
-        speed_mps,
-        rps: s.rpm.map(rpm_to_rps),
-        ..RunConfig::default()
-    };
+    let cfg = s.run_config(&ship);
     if !(cfg.duration_s.is_finite() && cfg.duration_s > 0.0) {
         return Err(RunError::Other(format!(
             "the duration must be a positive number of seconds, not {}",
