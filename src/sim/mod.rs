@@ -513,17 +513,18 @@ impl<'a> Simulation<'a> {
             return Some((EndReason::NonFinite, format!("the state is no longer finite at t = {:.2} s", self.t)));
         }
         let u0 = self.approach.speed_mps;
-        if s.speed() < 0.2 * u0 {
+        // Checked every integration step, so without sqrt and atan2: U < 0.2 U0 ⇔ U² < 0.04 U0²,
+        // and |β| > 45° ⇔ u < |v| for β = atan2(−v, u).
+        if s.u * s.u + s.v * s.v < 0.04 * u0 * u0 {
             return Some((
                 EndReason::LowSpeed,
                 format!("U = {:.2} m/s fell below 0.2 U0 (a forward-speed model)", s.speed()),
             ));
         }
-        let beta = s.drift();
-        if beta.abs() > 45f64.to_radians() {
+        if s.u < s.v.abs() {
             return Some((
                 EndReason::DriftOutOfRange,
-                format!("drift angle {:.1}° is beyond the hull model's ±45°", beta.to_degrees()),
+                format!("drift angle {:.1}° is beyond the hull model's ±45°", s.drift().to_degrees()),
             ));
         }
         if let Some(r) = &self.ship.roll {
