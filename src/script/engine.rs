@@ -144,14 +144,9 @@ fn parse_override(name: &str, text: &str, default: &Dynamic) -> Fallible<Dynamic
         if let Ok(i) = t.parse::<INT>() {
             return Ok(Dynamic::from_int(i));
         }
-        return t
-            .parse::<FLOAT>()
-            .ok()
-            .filter(|f| f.is_finite())
-            .map(Dynamic::from_float)
-            .ok_or_else(|| bad("a number"));
     }
-    if default.is_float() {
+    // An integer default given a fractional value reads it as a float, like a float default.
+    if default.is_int() || default.is_float() {
         return t
             .parse::<FLOAT>()
             .ok()
