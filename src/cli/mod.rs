@@ -120,13 +120,14 @@ pub fn parse_pairs(flag: &str, pairs: &[String]) -> Result<Vec<(String, String)>
 }
 
 /// The ship files compiled into the binary, so helmsman runs from any directory.
-pub const STANDARD_SHIPS: [(&str, &str); 6] = [
+pub const STANDARD_SHIPS: [(&str, &str); 7] = [
     ("otello_ballast.toml", include_str!("../../ships/otello_ballast.toml")),
     ("aida_ballast.toml", include_str!("../../ships/aida_ballast.toml")),
     ("aida_loaded.toml", include_str!("../../ships/aida_loaded.toml")),
     ("faust.toml", include_str!("../../ships/faust.toml")),
     ("esso_osaka.toml", include_str!("../../ships/esso_osaka.toml")),
     ("kvlcc2_model.toml", include_str!("../../ships/kvlcc2_model.toml")),
+    ("kvlcc2_marin.toml", include_str!("../../ships/kvlcc2_marin.toml")),
 ];
 
 /// The embedded default: the Otello in ballast.

@@ -201,34 +201,46 @@ pub fn initial_state(ship: &Ship, m: &Measured) -> InitialState {
     InitialState { u: tr.u[0], v: v_origin, r: tr.r[0], p: tr.p[0], phi: tr.phi[0], psi: tr.psi[0], delta: tr.delta[0] }
 }
 
-/// Simulates the measured run: measured rudder and propeller speed as inputs, open loop, from the
-/// measured initial state, for the measured duration.
-pub fn replay(ship: &Ship, m: &Measured) -> Result<Record, String> {
+/// The run settings of a replay: the measured rudder and propeller speed as inputs, open loop,
+/// from the measured initial state, for the measured duration. The workbench steps a
+/// [`crate::sim::Simulation`] with them (any helmsman: the prescribed inputs override its orders);
+/// [`replay`] runs them at once.
+pub fn replay_config(ship: &Ship, m: &Measured) -> Result<RunConfig, String> {
     let tr = &m.traces;
     if tr.len() < 2 {
         return Err("a replay needs at least two samples".into());
     }
     let rudder = Series::new(tr.t.clone(), tr.delta.clone())?;
     let rps = Series::new(tr.t.clone(), tr.n.clone())?;
-    let cfg = RunConfig {
+    Ok(RunConfig {
         duration_s: m.span_s(),
         speed_mps: Some(tr.speed(0)).filter(|s| *s > 0.0),
         initial: Some(initial_state(ship, m)),
         prescribed_rudder: Some(rudder),
         prescribed_rps: Some(rps),
         ..Default::default()
-    };
+    })
+}
+
+/// Simulates the measured run with the settings of [`replay_config`].
+pub fn replay(ship: &Ship, m: &Measured) -> Result<Record, String> {
+    let cfg = replay_config(ship, m)?;
     run(ship, &mut FixedRudder(0.0), &cfg).map_err(|e| format!("the replay has no approach condition: {e}"))
 }
 
 /// Replays `m` with `ship` and compares.
 pub fn compare(ship: &Ship, m: &Measured) -> Result<Comparison, String> {
+    Ok(compare_replayed(ship, m, replay(ship, m)?))
+}
+
+/// Compares `m` with `sim`, its replay by `ship` (made by [`replay`] or stepped with the
+/// settings of [`replay_config`]; a replay that ended early is compared over its span).
+pub fn compare_replayed(ship: &Ship, m: &Measured, mut sim: Record) -> Comparison {
     let orders = m.orders();
     let mut measured_record = m.record(&orders);
     if measured_record.lpp_m <= 0.0 {
         measured_record.lpp_m = ship.l;
     }
-    let mut sim = replay(ship, m)?;
     apply_orders(&mut sim, &orders);
     let aligned = align(m, &sim);
     let tr = &m.traces;
@@ -255,7 +267,7 @@ pub fn compare(ship: &Ship, m: &Measured) -> Result<Comparison, String> {
         initial_rudder_deg: init.delta.to_degrees(),
         initial_rpm: tr.n[0] * 60.0,
     };
-    Ok(Comparison {
+    Comparison {
         ship: ship.name.clone(),
         measured: m.clone(),
         orders,
@@ -269,7 +281,7 @@ pub fn compare(ship: &Ship, m: &Measured) -> Result<Comparison, String> {
         measured_record,
         simulated_record: sim,
         aligned,
-    })
+    }
 }
 
 /// Both runs at the measured times within the simulated span.

@@ -5,9 +5,12 @@
 use super::catalog::{Catalog, Source};
 use super::charts::ChartKind;
 use super::keys::{self, Action};
-use super::sim_thread::{Command, Delta, HelmSpec, RunError, RunInfo, RunSpec, SimMsg, TimeFactor};
+use super::sim_thread::{
+    Command, Delta, HelmSpec, MeasuredSource, ReplayData, RunError, RunInfo, RunSpec, SimMsg, TimeFactor,
+};
 use super::theme::Theme;
 use crate::cli::run_cmd::RunSettings;
+use crate::data::compare::Comparison;
 use crate::measures::{
     CriteriaBuilder, Criterion, PulloutMeasures, TurningMeasures, ZigzagMeasures, pullouts, turning, zigzag,
 };
@@ -44,6 +47,8 @@ impl MarkerKind {
 pub enum HelmMode {
     Script,
     Manual,
+    /// The measured file's rudder and rpm ([`App::measured`]), replayed over its measurement.
+    Replay,
 }
 
 /// A popup over the view.
@@ -53,6 +58,7 @@ pub enum Overlay {
     Help,
     Ships { selected: usize },
     Scripts { selected: usize },
+    Measured { selected: usize },
 }
 
 /// Where the keys go besides the main view.
@@ -205,6 +211,38 @@ impl RunView {
     }
 }
 
+/// The measurement of the replay on screen and, once the replay has ended, the comparison.
+#[derive(Debug, Clone)]
+pub struct ReplayView {
+    pub file: String,
+    /// Drawn over the simulated run on the track and every chart.
+    pub measured: Record,
+    /// The measures of the measurement, shown beside the simulation's.
+    pub measures: Measures,
+    /// What the import repaired or noted.
+    pub notes: Vec<String>,
+    /// Simulation against measurement, as `helmsman compare` reports it: per-channel
+    /// statistics, the disagreement windows (shaded on the charts) and the measures side by side.
+    pub comparison: Option<Box<Comparison>>,
+}
+
+impl ReplayView {
+    fn new(d: ReplayData) -> ReplayView {
+        ReplayView {
+            measures: Measures::of(&d.measured),
+            file: d.file,
+            measured: d.measured,
+            notes: d.notes,
+            comparison: None,
+        }
+    }
+
+    /// The disagreement windows [s], once known.
+    pub fn windows(&self) -> Vec<(f64, f64)> {
+        self.comparison.as_ref().map_or_else(Vec::new, |c| c.windows.iter().map(|w| (w.t_start_s, w.t_end_s)).collect())
+    }
+}
+
 /// A run kept for comparison.
 #[derive(Debug, Clone)]
 pub struct Pinned {
@@ -261,6 +299,8 @@ pub struct AppConfig {
     /// Start the first run playing.
     pub autoplay: bool,
     pub size: (u16, u16),
+    /// Replay this measured file instead of running the script.
+    pub measured: Option<MeasuredSource>,
 }
 
 impl AppConfig {
@@ -277,6 +317,7 @@ impl AppConfig {
             factor: TimeFactor::X100,
             autoplay: true,
             size: (MIN_COLS, MIN_ROWS),
+            measured: None,
         }
     }
 }
@@ -301,6 +342,10 @@ pub struct App {
     /// The error view was closed (Esc).
     pub error_hidden: bool,
     pub pinned: Option<Pinned>,
+    /// The measured file replayed under [`HelmMode::Replay`].
+    pub measured: Option<MeasuredSource>,
+    /// The measurement and comparison of the replay on screen.
+    pub replay: Option<ReplayView>,
     pub playing: bool,
     pub factor: TimeFactor,
     pub overlay: Overlay,
@@ -327,7 +372,9 @@ impl App {
             ship_overrides: cfg.ship_overrides,
             params: cfg.params,
             settings: cfg.settings,
-            helm: HelmMode::Script,
+            helm: if cfg.measured.is_some() { HelmMode::Replay } else { HelmMode::Script },
+            measured: cfg.measured,
+            replay: None,
             manual: ManualOrders::default(),
             run: None,
             run_id: 0,
@@ -463,8 +510,30 @@ impl App {
 
     fn sim(&mut self, m: SimMsg) {
         match m {
-            SimMsg::Started { id, info, record } if id == self.run_id => {
+            SimMsg::Started { id, info, record, replay } if id == self.run_id => {
                 self.run = Some(RunView::new(id, *info, *record));
+                self.replay = replay.map(|d| ReplayView::new(*d));
+                self.dirty = true;
+            }
+            SimMsg::Compared { id, comparison } if id == self.run_id => {
+                if let Some(r) = &mut self.replay {
+                    let worst = comparison.windows.first().map(|w| {
+                        format!(
+                            "; they disagree most at {:.0}–{:.0} s ({}, {})",
+                            w.t_start_s,
+                            w.t_end_s,
+                            w.regime.label(),
+                            w.worst_channel.key()
+                        )
+                    });
+                    self.status = Some(format!("replay compared with {}{}", r.file, worst.unwrap_or_default()));
+                    // The record exactly as `helmsman compare` measures it.
+                    if let Some(run) = &mut self.run {
+                        run.record = comparison.simulated_record.clone();
+                        run.remeasure();
+                    }
+                    r.comparison = Some(comparison);
+                }
                 self.dirty = true;
             }
             SimMsg::Progress { id, delta } if id == self.run_id => self.progress(delta),
@@ -498,6 +567,7 @@ impl App {
     pub fn start_run(&mut self) {
         self.run_id += 1;
         self.run = None;
+        self.replay = None;
         self.failure = None;
         self.error_hidden = false;
         let helm = match self.helm {
@@ -508,6 +578,13 @@ impl App {
             HelmMode::Manual => {
                 HelmSpec::Manual { rudder_rad: rad(self.manual.rudder_deg), n_rps: self.manual.rpm.map(rpm_to_rps) }
             }
+            HelmMode::Replay => match &self.measured {
+                Some(m) => HelmSpec::Replay(m.clone()),
+                None => {
+                    self.helm = HelmMode::Script;
+                    return self.start_run();
+                }
+            },
         };
         let spec = RunSpec {
             id: self.run_id,
@@ -560,32 +637,43 @@ impl App {
                     return;
                 }
             }
-            Overlay::Ships { selected } | Overlay::Scripts { selected } => {
-                let ships = matches!(self.overlay, Overlay::Ships { .. });
-                let n = if ships { self.catalog.ships.len() } else { self.catalog.scripts.len() };
+            Overlay::Ships { selected } | Overlay::Scripts { selected } | Overlay::Measured { selected } => {
+                let n = match self.overlay {
+                    Overlay::Ships { .. } => self.catalog.ships.len(),
+                    Overlay::Scripts { .. } => self.catalog.scripts.len(),
+                    _ => self.catalog.measured.len(),
+                };
                 let sel = match k.code {
                     KeyCode::Esc | KeyCode::Char('q') => {
                         self.overlay = Overlay::None;
                         return;
                     }
                     KeyCode::Enter => {
-                        self.overlay = Overlay::None;
-                        if ships {
-                            self.ship = selected;
-                        } else {
-                            if self.script != selected {
-                                self.params.clear();
+                        match std::mem::replace(&mut self.overlay, Overlay::None) {
+                            Overlay::Ships { .. } => self.ship = selected,
+                            Overlay::Scripts { .. } => {
+                                if self.script != selected {
+                                    self.params.clear();
+                                }
+                                self.script = selected;
+                                self.helm = HelmMode::Script;
                             }
-                            self.script = selected;
-                            self.helm = HelmMode::Script;
+                            _ => {
+                                let Some(path) = self.catalog.measured.get(selected) else { return };
+                                self.measured = Some(MeasuredSource::detect(path.clone()));
+                                self.helm = HelmMode::Replay;
+                            }
                         }
                         self.start_run();
                         return;
                     }
                     other => move_selection(selected, n, other),
                 };
-                self.overlay =
-                    if ships { Overlay::Ships { selected: sel } } else { Overlay::Scripts { selected: sel } };
+                self.overlay = match self.overlay {
+                    Overlay::Ships { .. } => Overlay::Ships { selected: sel },
+                    Overlay::Scripts { .. } => Overlay::Scripts { selected: sel },
+                    _ => Overlay::Measured { selected: sel },
+                };
                 return;
             }
             Overlay::None => {}
@@ -650,6 +738,8 @@ impl App {
             Action::Params => {
                 if self.helm == HelmMode::Manual {
                     self.status = Some("the manual helm has no parameters (m: back to the script)".into());
+                } else if self.helm == HelmMode::Replay {
+                    self.status = Some("a replay has no parameters: the measurement gives the orders".into());
                 } else if self.param_list().is_empty() {
                     self.status = Some("this script reads no parameters".into());
                 } else {
@@ -663,6 +753,16 @@ impl App {
                 }
                 None => {}
             },
+            Action::PickMeasured => {
+                if self.catalog.measured.is_empty() {
+                    self.status =
+                        Some("no measured files here (*.csv, *.dat, data/): start with --measured FILE".into());
+                } else {
+                    let current =
+                        self.measured.as_ref().and_then(|m| self.catalog.measured.iter().position(|p| p == &m.path));
+                    self.overlay = Overlay::Measured { selected: current.unwrap_or(0) };
+                }
+            }
             Action::Manual => {
                 if self.helm == HelmMode::Manual {
                     self.helm = HelmMode::Script;
@@ -749,6 +849,9 @@ impl App {
 /// A run's name for the pinned legend: ship, script and the parameters set.
 pub fn run_label(r: &RunView, overrides: &[(String, String)]) -> String {
     let helm = r.info.script.clone().unwrap_or_else(|| "manual".into());
+    if let Some(file) = &r.info.replay_of {
+        return format!("{} · replay of {file}", r.info.ship);
+    }
     let params: Vec<String> = overrides.iter().map(|(k, v)| format!("{k}={v}")).collect();
     if params.is_empty() {
         format!("{} · {helm}", r.info.ship)

@@ -1,5 +1,6 @@
 //! What the workbench offers to pick from: the ships and scripts compiled into the binary, the
-//! files in `ships/` and `scripts/` of the working directory, and the user's own files.
+//! files in `ships/` and `scripts/` of the working directory, the measured files beside them,
+//! and the user's own files.
 
 use crate::cli::STANDARD_SHIPS;
 use crate::script::standard_scripts;
@@ -61,11 +62,12 @@ impl Entry {
     }
 }
 
-/// The ships and the scripts on offer, built-in ones first.
+/// The ships and the scripts on offer, built-in ones first, and the measured files to replay.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Catalog {
     pub ships: Vec<Entry>,
     pub scripts: Vec<Entry>,
+    pub measured: Vec<PathBuf>,
 }
 
 impl Catalog {
@@ -74,11 +76,13 @@ impl Catalog {
         Catalog {
             ships: STANDARD_SHIPS.iter().map(|(n, t)| Entry::embedded(n, t)).collect(),
             scripts: standard_scripts().iter().map(|(n, t)| Entry::embedded(n, t)).collect(),
+            measured: Vec::new(),
         }
     }
 
     /// The built-in entries, then `DIR/ships/*.toml`, and `DIR/scripts/*.rhai` and `DIR/*.rhai`
-    /// (the user's own scripts, and copies of built-in ones made to edit them), sorted by name.
+    /// (the user's own scripts, and copies of built-in ones made to edit them), sorted by name;
+    /// the measured files are `DIR/*.csv`, `DIR/*.dat` and the same in `DIR/data/`.
     pub fn discover(dir: &Path) -> Catalog {
         let mut c = Catalog::embedded();
         // `ships/x.toml` rather than `./ships/x.toml` in the lists.
@@ -88,7 +92,25 @@ impl Catalog {
         c.ships.extend(files(&dir.join("ships"), "toml").into_iter().map(tidy).map(Entry::file));
         c.scripts.extend(files(&dir.join("scripts"), "rhai").into_iter().map(tidy).map(Entry::file));
         c.scripts.extend(files(dir, "rhai").into_iter().map(tidy).map(Entry::file));
+        for d in [dir.to_path_buf(), dir.join("data")] {
+            for ext in ["csv", "dat"] {
+                c.measured.extend(files(&d, ext).into_iter().map(tidy));
+            }
+        }
         c
+    }
+
+    /// Index of the measured file named on the command line, added to the list if it is not in
+    /// it; `None` if there is no such file.
+    pub fn find_or_add_measured(&mut self, arg: &Path) -> Option<usize> {
+        if !arg.is_file() {
+            return None;
+        }
+        if let Some(i) = self.measured.iter().position(|p| same_file(p, arg)) {
+            return Some(i);
+        }
+        self.measured.push(arg.to_path_buf());
+        Some(self.measured.len() - 1)
     }
 
     /// Index of the ship named on the command line: a file (added to the list if it is not in
@@ -157,11 +179,18 @@ mod tests {
         std::fs::write(dir.join("ships/mine.toml"), "").unwrap();
         std::fs::write(dir.join("mine.rhai"), "").unwrap();
         std::fs::write(dir.join("notes.txt"), "").unwrap();
-        let c = Catalog::discover(&dir);
+        std::fs::create_dir_all(dir.join("data")).unwrap();
+        std::fs::write(dir.join("data/trial.csv"), "").unwrap();
+        std::fs::write(dir.join("model_test.dat"), "").unwrap();
+        let mut c = Catalog::discover(&dir);
         let e = Catalog::embedded();
         assert_eq!(c.ships.len(), e.ships.len() + 1);
         assert_eq!(c.scripts.len(), e.scripts.len() + 1);
         assert!(c.scripts.last().unwrap().label().ends_with("mine.rhai"));
+        assert_eq!(c.measured, vec![dir.join("model_test.dat"), dir.join("data/trial.csv")]);
+        assert_eq!(c.find_or_add_measured(&dir.join("data/trial.csv")), Some(1), "already listed");
+        assert_eq!(c.find_or_add_measured(&dir.join("notes.txt")), Some(2));
+        assert_eq!(c.find_or_add_measured(&dir.join("no such file.csv")), None);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

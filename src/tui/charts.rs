@@ -69,6 +69,8 @@ pub struct ChartData {
     pub x: AxisData,
     pub y: AxisData,
     pub lines: Vec<ChartLine>,
+    /// Time spans to shade [s]: where a replay disagrees most with its measurement.
+    pub bands: Vec<(f64, f64)>,
 }
 
 /// A run to chart: its record and facts.
@@ -76,6 +78,21 @@ pub struct ChartData {
 pub struct RunRef<'a> {
     pub record: &'a Record,
     pub info: &'a RunInfo,
+}
+
+/// The measurement a replay is drawn over, and where the two disagree most.
+#[derive(Debug, Clone, Copy)]
+pub struct MeasuredRef<'a> {
+    pub record: &'a Record,
+    /// The disagreement windows [s] (empty until the replay has ended).
+    pub windows: &'a [(f64, f64)],
+}
+
+/// Whether a chart line has a measured counterpart worth drawing: the motions, and the
+/// propeller speed (a replay's input, drawn to show that it is followed). The rudder is the
+/// replay's input too; its measured line would hide under the simulated one.
+fn measured_too(s: Series) -> bool {
+    matches!(s, Series::Heading | Series::Roll | Series::Rpm | Series::Speed | Series::Drift)
 }
 
 type Channel = fn(&Sample, &Record, &RunInfo) -> f64;
@@ -149,11 +166,21 @@ fn unit(kind: ChartKind, info: &RunInfo) -> &'static str {
     }
 }
 
-/// The chart of a run (and the pinned run in grey), for a plot `columns` cells wide: at most a
-/// few points per column are kept, the extremes of each among them.
-pub fn chart(kind: ChartKind, run: RunRef, pinned: Option<RunRef>, columns: usize) -> ChartData {
+/// The chart of a run (with the pinned run in grey, and the measurement of a replay with its
+/// disagreement windows), for a plot `columns` cells wide: at most a few points per column are
+/// kept, the extremes of each among them.
+pub fn chart(
+    kind: ChartKind,
+    run: RunRef,
+    pinned: Option<RunRef>,
+    measured: Option<MeasuredRef>,
+    columns: usize,
+) -> ChartData {
     let t_end = |r: &Record| r.samples.last().map_or(0.0, |s| s.t);
-    let t_max = t_end(run.record).max(pinned.map_or(0.0, |p| t_end(p.record))).max(1.0);
+    let t_max = t_end(run.record)
+        .max(pinned.map_or(0.0, |p| t_end(p.record)))
+        .max(measured.map_or(0.0, |m| t_end(m.record)))
+        .max(1.0);
     let x = nice_axis(0.0, t_max, 1.0, true, " s");
     let buckets = (2 * columns).max(8);
     let mut lines = Vec::new();
@@ -162,6 +189,18 @@ pub fn chart(kind: ChartKind, run: RunRef, pinned: Option<RunRef>, columns: usiz
         if let Some((f, _, _)) = channels(kind, p.info).first() {
             let pts = decimate(p.record.samples.iter().map(|s| (s.t, f(s, p.record, p.info))), x.lo, x.hi, buckets);
             lines.push(ChartLine { label: "pinned".into(), series: Series::Pinned, points: pts });
+        }
+    }
+    if let Some(m) = measured {
+        // Drawn under the simulated lines, in the units of the run's (the same ship's).
+        for (f, series, legend) in channels(kind, run.info).into_iter().filter(|c| measured_too(c.1)) {
+            let pts = decimate(m.record.samples.iter().map(|s| (s.t, f(s, m.record, run.info))), x.lo, x.hi, buckets);
+            let label = match (series, m.record.samples.last()) {
+                (Series::Heading, Some(s)) => format!("meas. Δψ {}°", fixed(heading_change(s, m.record, run.info), 1)),
+                (_, Some(s)) => format!("meas. {}", legend(s)),
+                (_, None) => "measured".into(),
+            };
+            lines.push(ChartLine { label, series: Series::Measured, points: pts });
         }
     }
     let last = run.record.samples.last();
@@ -191,7 +230,8 @@ pub fn chart(kind: ChartKind, run: RunRef, pinned: Option<RunRef>, columns: usiz
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     let u = unit(kind, run.info);
     let y = nice_axis(lo, hi, kind.min_span(), false, if u == "°" { "°" } else { "" });
-    ChartData { kind, unit: u, x, y, lines }
+    let bands = measured.map_or_else(Vec::new, |m| m.windows.to_vec());
+    ChartData { kind, unit: u, x, y, lines, bands }
 }
 
 /// `v` with `decimals` decimals, without the minus of a value that rounds to zero.

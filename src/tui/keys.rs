@@ -28,6 +28,8 @@ pub enum Action {
     /// Manual helm: rpm order up (+1) or down (−1) by one step.
     Rpm(i8),
     Pin,
+    /// Pick a measured file and replay it over its measurement.
+    PickMeasured,
     Save,
     Dismiss,
 }
@@ -264,6 +266,14 @@ pub const BINDINGS: &[Binding] = &[
         group: Group::Compare,
     },
     Binding {
+        keys: &[k('d')],
+        label: "d",
+        action: Action::PickMeasured,
+        help: "replay measured data over it",
+        hint: Some("data"),
+        group: Group::Compare,
+    },
+    Binding {
         keys: &[k('w')],
         label: "w",
         action: Action::Save,
@@ -315,7 +325,7 @@ pub const BINDINGS: &[Binding] = &[
 
 /// The order in which the hint bar shows the hints, as far as they fit (help and quit always).
 pub const HINT_ORDER: &[&str] =
-    &["play", "step", "ship", "script", "params", "chart", "manual", "restart", "speed", "edit", "pin", "save"];
+    &["play", "step", "ship", "script", "params", "chart", "manual", "restart", "speed", "edit", "pin", "data", "save"];
 
 /// Keys of the pick lists and the parameter editor (shown in the help).
 pub const LIST_KEYS: &[(&str, &str)] =

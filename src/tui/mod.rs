@@ -36,7 +36,7 @@ use crossterm::terminal::{
 use crossterm::{cursor, execute};
 use ratatui::Terminal;
 use ratatui::backend::CrosstermBackend;
-use sim_thread::{SimHandle, TimeFactor};
+use sim_thread::{MeasuredSource, SimHandle, TimeFactor};
 use std::io::{IsTerminal, Stdout};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -53,6 +53,9 @@ pub const WATCH_INTERVAL: Duration = Duration::from_millis(500);
 /// a panic restores the terminal. Not for anything else.
 #[doc(hidden)]
 pub const TEST_PANIC_ENV: &str = "HELMSMAN_TUI_TEST_PANIC";
+
+/// The ship of the MARIN free-running KVLCC2 records (DATA.md §3).
+const MARIN_SHIP: &str = "kvlcc2_marin.toml";
 
 /// How long the input thread waits for a key before it looks whether it should pause.
 const INPUT_POLL: Duration = Duration::from_millis(250);
@@ -103,6 +106,15 @@ pub struct TuiArgs {
     /// Start paused (space plays)
     #[arg(long)]
     pub paused: bool,
+    /// Replay this measured file (its rudder and rpm, open loop) over its measurement, as
+    /// `helmsman compare` does; MARIN files get the built-in kvlcc2_marin ship unless --ship
+    /// names another
+    #[arg(long)]
+    pub measured: Option<PathBuf>,
+    /// Format of the measured file: csv, marin or a format file [default: marin if its first
+    /// line says MARIN, else csv]
+    #[arg(long, requires = "measured")]
+    pub format: Option<String>,
 }
 
 /// The app's starting point from the arguments and the working directory.
@@ -126,6 +138,17 @@ pub fn configure(args: &TuiArgs, dir: &Path) -> Result<(Catalog, AppConfig)> {
     cfg.theme = theme::Theme::from_env();
     cfg.factor = args.factor.into();
     cfg.autoplay = !args.paused;
+    if let Some(path) = &args.measured {
+        catalog.find_or_add_measured(path).ok_or_else(|| anyhow!("{}: no such measured file", path.display()))?;
+        let mut source = MeasuredSource::detect(path.clone());
+        if let Some(f) = &args.format {
+            source.format.clone_from(f);
+        }
+        if args.ship.is_none() && source.format == "marin" {
+            cfg.ship = catalog.embedded_ship(MARIN_SHIP).unwrap_or(cfg.ship);
+        }
+        cfg.measured = Some(source);
+    }
     Ok((catalog, cfg))
 }
 
@@ -454,9 +477,13 @@ pub fn save(app: &App, dir: &Path) -> std::result::Result<Vec<PathBuf>, String> 
     let helm = match app.helm {
         HelmMode::Manual => "manual".to_string(),
         HelmMode::Script => app.script_source().map(Source::stem).unwrap_or_else(|| "run".into()),
+        HelmMode::Replay => match &app.measured {
+            Some(m) => format!("replay_{}", m.path.file_stem().map_or("data".into(), |s| s.to_string_lossy())),
+            None => "replay".into(),
+        },
     };
     let csv = record_csv::to_csv(&run.record);
-    let svg = svg::charts_svg(run, app.pinned.as_ref())?;
+    let svg = svg::charts_svg(run, app.pinned.as_ref(), app.replay.as_ref())?;
     for n in 1..1000 {
         let base = dir.join(format!("{ship}_{helm}_{n:03}"));
         let (c, s) = (base.with_extension("csv"), base.with_extension("svg"));

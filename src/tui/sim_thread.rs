@@ -7,15 +7,18 @@
 
 use super::catalog::Source;
 use crate::cli::run_cmd::RunSettings;
+use crate::data::compare::{Comparison, compare_replayed, replay_config};
+use crate::data::{Format, Measured, RudderOrders, ShipLimits, import, interpolate};
 use crate::model::Ship;
 use crate::model::approach::{Approach, solve_approach};
 use crate::model::engine::Engine;
 use crate::script::{RecordedInputs, ScriptError, ScriptHelmsman};
 use crate::sim::{
-    Context, End, Event, Events, HelmError, Helmsman, Observation, OrderChange, Orders, Record, RunConfig, Sample,
-    Simulation,
+    Context, End, Event, Events, FixedRudder, HelmError, Helmsman, Observation, OrderChange, Orders, Record, RunConfig,
+    Sample, Simulation,
 };
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::PathBuf;
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, TryRecvError};
 use std::thread::JoinHandle;
 use std::time::Instant;
@@ -66,6 +69,38 @@ pub enum HelmSpec {
     Script { source: Source, params: Vec<(String, String)> },
     /// A person at the keyboard: these orders until the UI sends others.
     Manual { rudder_rad: f64, n_rps: Option<f64> },
+    /// The replay of a measured run: its rudder and propeller speed drive the ship open loop
+    /// from its initial state, as `helmsman compare` does.
+    Replay(MeasuredSource),
+}
+
+/// A measured file and how to read it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MeasuredSource {
+    pub path: PathBuf,
+    /// `csv`, `marin` or the path of a format file (as `--format` of `helmsman compare`).
+    pub format: String,
+}
+
+impl MeasuredSource {
+    /// The file with the format its first line suggests (`marin` or `csv`).
+    pub fn detect(path: PathBuf) -> MeasuredSource {
+        let format = crate::cli::data_cmd::detect_format(&path).to_string();
+        MeasuredSource { path, format }
+    }
+}
+
+/// What a replay shows besides the simulated run: the measurement, and once the replay has
+/// ended, its comparison with the simulation.
+#[derive(Debug, Clone)]
+pub struct ReplayData {
+    /// The measured file's name.
+    pub file: String,
+    /// The measurement as a record (midship positions, the rudder orders found in it), drawn
+    /// over the simulated run.
+    pub measured: Record,
+    /// What the import repaired or noted, for the log.
+    pub notes: Vec<String>,
 }
 
 /// Everything a run is made from.
@@ -124,6 +159,8 @@ pub struct RunInfo {
     pub script: Option<String>,
     /// The parameters the script read, with their values.
     pub params: Vec<(String, String)>,
+    /// The measured file a replay plays.
+    pub replay_of: Option<String>,
 }
 
 /// What failed before a run could start.
@@ -131,6 +168,8 @@ pub struct RunInfo {
 pub enum RunError {
     Ship(String),
     Script(ScriptError),
+    /// The measured file of a replay could not be read or replayed.
+    Measured(String),
     Other(String),
 }
 
@@ -140,6 +179,7 @@ impl RunError {
         match self {
             RunError::Ship(_) => "Ship file error",
             RunError::Script(_) => "Script error",
+            RunError::Measured(_) => "Measured data error",
             RunError::Other(_) => "Cannot run",
         }
     }
@@ -148,7 +188,7 @@ impl RunError {
 impl std::fmt::Display for RunError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            RunError::Ship(m) | RunError::Other(m) => f.write_str(m),
+            RunError::Ship(m) | RunError::Measured(m) | RunError::Other(m) => f.write_str(m),
             RunError::Script(e) => write!(f, "{e}"),
         }
     }
@@ -194,10 +234,17 @@ pub enum SimMsg {
         id: u64,
         info: Box<RunInfo>,
         record: Box<Record>,
+        /// The measurement of a replay.
+        replay: Option<Box<ReplayData>>,
     },
     Progress {
         id: u64,
         delta: Delta,
+    },
+    /// A replay has ended: simulation against measurement (`helmsman compare`'s numbers).
+    Compared {
+        id: u64,
+        comparison: Box<Comparison>,
     },
     /// The run could not start (or the worker failed: then `RunError::Other`).
     Failed {
@@ -244,6 +291,8 @@ const RESEND: usize = 2;
 enum Helm {
     Script(Box<ScriptHelmsman>),
     Manual(ManualHelm),
+    /// Any orders: the replay's prescribed inputs override them.
+    Replay(FixedRudder),
 }
 
 /// The manual helm: gives the orders the UI last sent.
@@ -264,12 +313,14 @@ impl Helmsman for Helm {
         match self {
             Helm::Script(h) => h.init(ctx, obs, events),
             Helm::Manual(h) => h.init(ctx, obs, events),
+            Helm::Replay(h) => h.init(ctx, obs, events),
         }
     }
     fn step(&mut self, ctx: &Context, obs: &Observation, events: &mut Events) -> Result<Orders, HelmError> {
         match self {
             Helm::Script(h) => h.step(ctx, obs, events),
             Helm::Manual(h) => h.step(ctx, obs, events),
+            Helm::Replay(h) => h.step(ctx, obs, events),
         }
     }
 }
@@ -281,6 +332,7 @@ struct Prepared {
     helm: Helm,
     script: Option<String>,
     params: Vec<(String, String)>,
+    measured: Option<Measured>,
 }
 
 /// Loads the ship, compiles the script, settles the run settings (as `helmsman run` does).
@@ -291,6 +343,9 @@ fn prepare(spec: &RunSpec) -> Result<Prepared, RunError> {
     }
     .map_err(|e| RunError::Ship(e.to_string()))?;
     let s = &spec.settings;
+    if let HelmSpec::Replay(source) = &spec.helm {
+        return prepare_replay(ship, source);
+    }
     let (helm, script, params) = match &spec.helm {
         HelmSpec::Script { source, params } => {
             let (name, text) = match source {
@@ -319,6 +374,7 @@ fn prepare(spec: &RunSpec) -> Result<Prepared, RunError> {
         HelmSpec::Manual { rudder_rad, n_rps } => {
             (Helm::Manual(ManualHelm { rudder_rad: *rudder_rad, n_rps: *n_rps }), None, Vec::new())
         }
+        HelmSpec::Replay(_) => unreachable!("prepared above"),
     };
     let cfg = s.run_config(&ship);
     if !(cfg.duration_s.is_finite() && cfg.duration_s > 0.0) {
@@ -328,7 +384,19 @@ fn prepare(spec: &RunSpec) -> Result<Prepared, RunError> {
         )));
     }
     let approach = solve_approach(&ship, cfg.speed_mps).map_err(|e| RunError::Other(format!("{}: {e}", ship.name)))?;
-    Ok(Prepared { ship, approach, cfg, helm, script, params })
+    Ok(Prepared { ship, approach, cfg, helm, script, params, measured: None })
+}
+
+/// Imports the measured file (checked against the ship, as `helmsman compare` does) and sets
+/// up its replay.
+fn prepare_replay(ship: Ship, source: &MeasuredSource) -> Result<Prepared, RunError> {
+    let format = Format::resolve(&source.format).map_err(|e| RunError::Measured(e.to_string()))?;
+    let m = import(&source.path, &format, &ShipLimits::of(&ship)).map_err(|e| RunError::Measured(e.to_string()))?;
+    let cfg = replay_config(&ship, &m).map_err(|e| RunError::Measured(format!("{}: {e}", m.file)))?;
+    let approach = solve_approach(&ship, cfg.speed_mps)
+        .map_err(|e| RunError::Other(format!("{}: the replay has no approach condition: {e}", ship.name)))?;
+    let helm = Helm::Replay(FixedRudder(0.0));
+    Ok(Prepared { ship, approach, cfg, helm, script: None, params: Vec::new(), measured: Some(m) })
 }
 
 /// Keeps track of what the UI has of the record.
@@ -414,6 +482,28 @@ enum Next {
     Quit,
 }
 
+/// A replay's record carries the measured rudder as its order, so that its measures see the
+/// measurement's executes (as [`crate::data::apply_orders`] does for `helmsman compare`; the
+/// comparison at the end brings the record exactly to the CLI's).
+struct MeasuredOrders {
+    orders: RudderOrders,
+    changes: Vec<OrderChange>,
+}
+
+impl MeasuredOrders {
+    fn of(m: &Measured) -> MeasuredOrders {
+        let orders = m.orders();
+        let changes = orders.changes(|t| interpolate(&m.traces.t, &m.traces.n, t));
+        MeasuredOrders { orders, changes }
+    }
+
+    fn relabel(&self, samples: &mut [Sample]) {
+        for s in samples {
+            s.delta_c = self.orders.at(s.t);
+        }
+    }
+}
+
 /// The worker loop: waits for a `Start`, runs, streams, obeys. Returns on `Shutdown` or when the
 /// link closes. A panic inside a run is caught and reported as that run's failure.
 pub fn worker<L: Link>(link: &mut L) {
@@ -453,7 +543,7 @@ fn run_one<L: Link>(spec: RunSpec, link: &mut L) -> Next {
         Ok(p) => p,
         Err(error) => return if link.send(SimMsg::Failed { id, error }) { Next::Idle } else { Next::Quit },
     };
-    let Prepared { ship, approach, cfg, mut helm, script, params } = p;
+    let Prepared { ship, approach, cfg, mut helm, script, params, measured } = p;
     let mut sim = Simulation::new(&ship, approach, &cfg);
     let ok = sim.init(&mut helm);
     let rec = sim.record();
@@ -474,18 +564,38 @@ fn run_one<L: Link>(spec: RunSpec, link: &mut L) -> Next {
         power_limit_scale: ship.effects.power_limit_scale,
         script,
         params,
+        replay_of: measured.as_ref().map(|m| m.file.clone()),
     };
+    let replay = measured.as_ref().map(|m| {
+        let mut notes: Vec<String> = m.repairs.iter().map(|r| format!("repaired: {}", r.detail)).collect();
+        notes.extend(m.notes.iter().cloned());
+        Box::new(ReplayData { file: m.file.clone(), measured: m.record(&m.orders()), notes })
+    });
+    let measured_orders = measured.as_ref().map(MeasuredOrders::of);
     let mut out = Outbox::new(rec);
-    if !link.send(SimMsg::Started { id, info: Box::new(info), record: Box::new(rec.clone()) }) {
+    let mut first = Box::new(rec.clone());
+    if let Some(o) = &measured_orders {
+        o.relabel(&mut first.samples);
+        first.orders.clone_from(&o.changes);
+    }
+    if !link.send(SimMsg::Started { id, info: Box::new(info), record: first, replay }) {
         return Next::Quit;
     }
+    // A replay is compared with its measurement once, when it has ended.
+    let mut to_compare = measured;
     let mut playing = spec.playing && ok;
     let mut factor = spec.factor;
     let control_dt = sim.record().control_dt_s;
     let mut pace = Pace::new(link.now(), sim.time(), factor);
     let mut flush = |sim: &Simulation, link: &mut L| -> bool {
         match out.delta(sim.record(), sim.is_ended()) {
-            Some(delta) => link.send(SimMsg::Progress { id, delta }),
+            Some(mut delta) => {
+                if let Some(o) = &measured_orders {
+                    o.relabel(&mut delta.samples);
+                    delta.orders = None;
+                }
+                link.send(SimMsg::Progress { id, delta })
+            }
             None => true,
         }
     };
@@ -493,6 +603,14 @@ fn run_one<L: Link>(spec: RunSpec, link: &mut L) -> Next {
         return Next::Quit;
     }
     loop {
+        if sim.is_ended()
+            && let Some(m) = to_compare.take()
+        {
+            let comparison = Box::new(compare_replayed(&ship, &m, sim.record().clone()));
+            if !link.send(SimMsg::Compared { id, comparison }) {
+                return Next::Quit;
+            }
+        }
         let deadline = if playing && !sim.is_ended() {
             let now = link.now();
             Some(if factor == TimeFactor::Max { now } else { pace.due(sim.time() + control_dt).max(now + MIN_WAKE_S) })

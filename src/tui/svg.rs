@@ -1,9 +1,10 @@
 //! The charts of a run as one SVG (plotters' SVG backend: no system fonts, text as SVG text):
-//! the track and the four time charts, the pinned run in grey. The same data as on screen
-//! ([`charts`], [`track`]), drawn finer.
+//! the track and the four time charts, the pinned run in grey, a replay's measurement in red
+//! with its disagreement windows shaded. The same data as on screen ([`charts`], [`track`]),
+//! drawn finer.
 
-use super::app::{Pinned, RunView};
-use super::charts::{self, ChartKind, RunRef};
+use super::app::{Pinned, ReplayView, RunView};
+use super::charts::{self, ChartKind, MeasuredRef, RunRef};
 use super::theme::Series;
 use super::track;
 use plotters::prelude::*;
@@ -23,22 +24,28 @@ fn colour(s: Series) -> RGBColor {
         Series::Outline => RGBColor(40, 40, 40),
         Series::Geometry => RGBColor(60, 160, 60),
         Series::Pinned => RGBColor(160, 160, 160),
+        Series::Measured => RGBColor(230, 80, 80),
+        Series::Disagree => RGBColor(180, 0, 0),
     }
 }
 
 /// The SVG text of the run's charts.
-pub fn charts_svg(run: &RunView, pinned: Option<&Pinned>) -> Result<String, String> {
+pub fn charts_svg(run: &RunView, pinned: Option<&Pinned>, replay: Option<&ReplayView>) -> Result<String, String> {
     let mut out = String::new();
-    draw(&mut out, run, pinned).map_err(|e| format!("drawing the SVG: {e}"))?;
+    draw(&mut out, run, pinned, replay).map_err(|e| format!("drawing the SVG: {e}"))?;
     Ok(out)
 }
 
 type Err = Box<dyn std::error::Error>;
 
-fn draw(out: &mut String, run: &RunView, pinned: Option<&Pinned>) -> Result<(), Err> {
+fn draw(out: &mut String, run: &RunView, pinned: Option<&Pinned>, replay: Option<&ReplayView>) -> Result<(), Err> {
     let root = SVGBackend::with_string(out, SIZE).into_drawing_area();
     root.fill(&WHITE)?;
-    let script = run.info.script.clone().unwrap_or_else(|| "manual helm".into());
+    let script = match (&run.info.script, &run.info.replay_of) {
+        (Some(s), _) => s.clone(),
+        (None, Some(file)) => format!("replay of {file}"),
+        (None, None) => "manual helm".into(),
+    };
     let mut title = format!("{} — {}", run.info.ship, script);
     if !run.info.params.is_empty() {
         let p: Vec<String> = run.info.params.iter().map(|(k, v)| format!("{k}={v}")).collect();
@@ -47,13 +54,19 @@ fn draw(out: &mut String, run: &RunView, pinned: Option<&Pinned>) -> Result<(), 
     if let Some(p) = pinned {
         title.push_str(&format!("   grey: {}", p.label));
     }
+    if replay.is_some() {
+        title.push_str("   red: measured, shaded: disagree most");
+    }
+    let windows = replay.map(ReplayView::windows).unwrap_or_default();
+    let measured = replay.map(|r| MeasuredRef { record: &r.measured, windows: &windows });
     let root = root.titled(&title, ("sans-serif", 22))?;
     let (top, bottom) = root.split_vertically(SIZE.1 as i32 * 2 / 5 - 20);
-    draw_track(&top, run, pinned)?;
+    draw_track(&top, run, pinned, measured)?;
     let cells = bottom.split_evenly((2, 2));
     let pinned_ref = pinned.map(|p| RunRef { record: &p.record, info: &p.info });
     for (area, kind) in cells.iter().zip(ChartKind::ALL) {
-        let d = charts::chart(kind, RunRef { record: &run.record, info: &run.info }, pinned_ref, CHART_COLUMNS);
+        let d =
+            charts::chart(kind, RunRef { record: &run.record, info: &run.info }, pinned_ref, measured, CHART_COLUMNS);
         let mut chart = ChartBuilder::on(area)
             .caption(kind.title(), ("sans-serif", 16))
             .margin(8)
@@ -61,6 +74,8 @@ fn draw(out: &mut String, run: &RunView, pinned: Option<&Pinned>) -> Result<(), 
             .y_label_area_size(48)
             .build_cartesian_2d(d.x.lo..d.x.hi, d.y.lo..d.y.hi)?;
         chart.configure_mesh().x_desc("t [s]").y_desc(d.unit).light_line_style(WHITE.mix(0.0)).draw()?;
+        let band = colour(Series::Disagree).mix(0.12).filled();
+        chart.draw_series(d.bands.iter().map(|&(t0, t1)| Rectangle::new([(t0, d.y.lo), (t1, d.y.hi)], band)))?;
         for l in &d.lines {
             let c = colour(l.series);
             chart
@@ -78,6 +93,7 @@ fn draw_track<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     run: &RunView,
     pinned: Option<&Pinned>,
+    measured: Option<MeasuredRef>,
 ) -> Result<(), Err>
 where
     DB::ErrorType: 'static,
@@ -91,6 +107,7 @@ where
         &run.info,
         run.measures.turning.as_ref(),
         pinned.map(|p| &p.record),
+        measured,
         pw as u16,
         (ph as f64 / track::CELL_ASPECT) as u16,
     );
@@ -109,6 +126,13 @@ where
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
     chart.draw_series(LineSeries::new(d.pinned_trail.iter().copied(), colour(Series::Pinned)))?;
+    chart.draw_series(LineSeries::new(d.measured_trail.iter().copied(), colour(Series::Measured)))?;
+    for (n, w) in &d.disagree {
+        chart.draw_series(LineSeries::new(w.iter().copied(), colour(Series::Disagree).stroke_width(3)))?;
+        if let Some(p) = w.first() {
+            chart.draw_series(std::iter::once(Text::new(format!("#{n}"), *p, ("sans-serif", 13))))?;
+        }
+    }
     chart.draw_series(LineSeries::new(d.trail.iter().copied(), colour(Series::Trail)))?;
     for o in &d.outlines {
         chart.draw_series(LineSeries::new(o.iter().copied(), colour(Series::Outline)))?;

@@ -22,6 +22,10 @@ pub enum Series {
     Geometry,
     /// Every line of the pinned run (compare).
     Pinned,
+    /// Every line of the measurement a replay is drawn over.
+    Measured,
+    /// The measured track where a replay disagrees most with it.
+    Disagree,
 }
 
 /// The workbench's styles, with or without colour.
@@ -64,6 +68,8 @@ impl Theme {
             Series::Outline => Color::White,
             Series::Geometry => Color::LightGreen,
             Series::Pinned => Color::DarkGray,
+            Series::Measured => Color::LightRed,
+            Series::Disagree => Color::Red,
         }
     }
 
@@ -155,6 +161,12 @@ impl Theme {
         }
     }
 
+    /// The cells of a chart in a disagreement window: a dark background, or reversed without
+    /// colour.
+    pub fn band(&self) -> Style {
+        if self.color { Style::new().bg(Color::DarkGray) } else { Style::new().add_modifier(Modifier::REVERSED) }
+    }
+
     /// Play/pause/finished state in the title bar.
     pub fn state(&self) -> Style {
         self.title_bar().add_modifier(Modifier::BOLD)
@@ -171,7 +183,7 @@ mod tests {
         for s in [Series::Heading, Series::Pinned, Series::LoadLimit] {
             assert_eq!(t.series(s), Color::Reset);
         }
-        for st in [t.border(), t.error(), t.title_bar(), t.key(), t.selected(), t.dim()] {
+        for st in [t.border(), t.error(), t.title_bar(), t.key(), t.selected(), t.dim(), t.band()] {
             assert_eq!(st.fg, None);
             assert_eq!(st.bg, None);
         }
@@ -180,7 +192,7 @@ mod tests {
     #[test]
     fn colours_are_named_ansi() {
         let t = Theme::default();
-        for st in [t.border(), t.error(), t.title_bar(), t.key(), t.selected(), t.pass()] {
+        for st in [t.border(), t.error(), t.title_bar(), t.key(), t.selected(), t.pass(), t.band()] {
             for c in [st.fg, st.bg].into_iter().flatten() {
                 assert!(!matches!(c, Color::Rgb(..) | Color::Indexed(_)), "{c:?} is not a named colour");
             }

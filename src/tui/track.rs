@@ -3,6 +3,7 @@
 //! the pane; turns keep their sense. Equal scale on both axes, for a terminal cell about twice as
 //! tall as wide. Pure, shared by the terminal view and the SVG.
 
+use super::charts::MeasuredRef;
 use super::sim_thread::RunInfo;
 use crate::measures::TurningMeasures;
 use crate::sim::Record;
@@ -31,6 +32,11 @@ pub struct TrackData {
     /// The midship point's track.
     pub trail: Vec<P>,
     pub pinned_trail: Vec<P>,
+    /// The measured track of a replay.
+    pub measured_trail: Vec<P>,
+    /// The measured track in each disagreement window, numbered from 1 at its start as the
+    /// side panel lists them.
+    pub disagree: Vec<(String, Vec<P>)>,
     /// Closed outlines of the ship to scale at its heading, every few ship lengths and now.
     pub outlines: Vec<Vec<P>>,
     /// Script marks (executes and others) where they happened, with a short label.
@@ -107,18 +113,34 @@ fn turn_geometry(rec: &Record, m: &TurningMeasures) -> Vec<GeoLine> {
     out
 }
 
-/// The track of a run (and of the pinned run) for a pane of `cols` × `rows` cells; with the
-/// run's turning measures (when it is a turn) the advance, transfer and tactical diameter.
+/// The track of a run (and of the pinned run, and of a replay's measurement) for a pane of
+/// `cols` × `rows` cells; with the run's turning measures (when it is a turn) the advance,
+/// transfer and tactical diameter.
 pub fn track(
     rec: &Record,
     info: &RunInfo,
     turn: Option<&TurningMeasures>,
     pinned: Option<&Record>,
+    measured: Option<MeasuredRef>,
     cols: u16,
     rows: u16,
 ) -> TrackData {
-    let trail: Vec<P> = rec.samples.iter().map(|s| plot(s.x, s.y)).collect();
-    let pinned_trail: Vec<P> = pinned.map(|p| p.samples.iter().map(|s| plot(s.x, s.y)).collect()).unwrap_or_default();
+    let points = |r: &Record| -> Vec<P> { r.samples.iter().map(|s| plot(s.x, s.y)).collect() };
+    let trail = points(rec);
+    let pinned_trail = pinned.map(points).unwrap_or_default();
+    let measured_trail = measured.map(|m| points(m.record)).unwrap_or_default();
+    let disagree: Vec<(String, Vec<P>)> = measured
+        .map(|m| {
+            m.windows
+                .iter()
+                .enumerate()
+                .map(|(i, &(t0, t1))| {
+                    let inside = m.record.samples.iter().filter(|s| s.t >= t0 && s.t <= t1);
+                    ((i + 1).to_string(), inside.map(|s| plot(s.x, s.y)).collect())
+                })
+                .collect()
+        })
+        .unwrap_or_default();
     let (l, b) = (info.l_m, info.b_m);
 
     let mut outlines = Vec::new();
@@ -150,7 +172,7 @@ pub fn track(
     // Extent of everything, with half a ship length around it.
     let mut lo = (f64::INFINITY, f64::INFINITY);
     let mut hi = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-    let all = trail.iter().chain(pinned_trail.iter()).chain(outlines.iter().flatten());
+    let all = trail.iter().chain(pinned_trail.iter()).chain(measured_trail.iter()).chain(outlines.iter().flatten());
     for &(x, y) in all.chain(geometry.iter().flat_map(|g| [&g.from, &g.to])) {
         if x.is_finite() && y.is_finite() {
             lo = (lo.0.min(x), lo.1.min(y));
@@ -173,6 +195,8 @@ pub fn track(
         y: [cy - hh, cy + hh],
         trail: thin(&trail, 0.25 * per_col),
         pinned_trail: thin(&pinned_trail, 0.25 * per_col),
+        measured_trail: thin(&measured_trail, 0.25 * per_col),
+        disagree: disagree.into_iter().map(|(n, pts)| (n, thin(&pts, 0.25 * per_col))).collect(),
         outlines,
         marks,
         geometry,

@@ -5,7 +5,7 @@
 //! track runs across the top, the four charts below it and the log at the bottom.
 
 use super::app::{App, Focus, HelmMode, Lower, MIN_COLS, MIN_ROWS, Overlay, RunView};
-use super::charts::{self, ChartKind, RunRef, fixed};
+use super::charts::{self, ChartKind, MeasuredRef, RunRef, fixed};
 use super::keys::{BINDINGS, Group, HINT_ORDER, LIST_KEYS};
 use super::theme::{Series, Theme};
 use super::track;
@@ -78,6 +78,15 @@ pub fn render(app: &App, f: &mut Frame) {
             let items: Vec<String> = app.catalog.scripts.iter().map(|e| e.label()).collect();
             list_overlay(app, f, body, " Script ", &items, *selected, app.script);
         }
+        Overlay::Measured { selected } => {
+            let items: Vec<String> = app.catalog.measured.iter().map(|p| p.display().to_string()).collect();
+            let current = app
+                .measured
+                .as_ref()
+                .and_then(|m| app.catalog.measured.iter().position(|p| *p == m.path))
+                .unwrap_or(usize::MAX);
+            list_overlay(app, f, body, " Measured data to replay ", &items, *selected, current);
+        }
     }
 }
 
@@ -122,6 +131,7 @@ fn title_bar(app: &App, f: &mut Frame, area: Rect) {
     let helm = match app.helm {
         HelmMode::Manual => "manual helm".to_string(),
         HelmMode::Script => app.script_source().map(|s| s.name()).unwrap_or_default(),
+        HelmMode::Replay => format!("replay of {}", measured_name(app)),
     };
     let time = match &app.run {
         Some(r) => format!("t {:.1} s", r.time()),
@@ -139,6 +149,14 @@ fn title_bar(app: &App, f: &mut Frame, area: Rect) {
     f.render_widget(Paragraph::new(Line::from(spans)).style(t.title_bar()), area);
 }
 
+/// The measured file's name (without directories) under replay.
+fn measured_name(app: &App) -> String {
+    app.measured
+        .as_ref()
+        .map(|m| m.path.file_name().map_or_else(|| m.path.display().to_string(), |n| n.to_string_lossy().into_owned()))
+        .unwrap_or_default()
+}
+
 /// The hint bar's entries for the current mode: (keys, word).
 fn hints(app: &App) -> Vec<(&'static str, &'static str)> {
     if let Focus::Params { editing, .. } = &app.focus {
@@ -149,7 +167,7 @@ fn hints(app: &App) -> Vec<(&'static str, &'static str)> {
         };
     }
     match app.overlay {
-        Overlay::Ships { .. } | Overlay::Scripts { .. } => {
+        Overlay::Ships { .. } | Overlay::Scripts { .. } | Overlay::Measured { .. } => {
             return vec![("↑↓", "move"), ("enter", "choose"), ("esc", "close")];
         }
         Overlay::Help => return vec![("esc", "close the help")],
@@ -205,7 +223,17 @@ fn track_pane(app: &App, f: &mut Frame, area: Rect) {
     };
     let inner = Block::bordered().inner(area);
     let pinned = app.pinned.as_ref().map(|p| &p.record);
-    let d = track::track(&run.record, &run.info, run.measures.turning.as_ref(), pinned, inner.width, inner.height);
+    let windows = app.replay.as_ref().map(|r| r.windows()).unwrap_or_default();
+    let measured = app.replay.as_ref().map(|r| MeasuredRef { record: &r.measured, windows: &windows });
+    let d = track::track(
+        &run.record,
+        &run.info,
+        run.measures.turning.as_ref(),
+        pinned,
+        measured,
+        inner.width,
+        inner.height,
+    );
     let title = Line::from(vec![
         Span::styled(" Track ", t.pane_title()),
         Span::styled(format!("x0 → y0 ↓  1 cell = {} m ", fmt_metres(d.metres_per_cell)), t.dim()),
@@ -219,6 +247,10 @@ fn track_pane(app: &App, f: &mut Frame, area: Rect) {
                     }
                 };
                 seg(ctx, &d.pinned_trail, t.series(Series::Pinned));
+                seg(ctx, &d.measured_trail, t.series(Series::Measured));
+                for (_, w) in &d.disagree {
+                    seg(ctx, w, t.series(Series::Disagree));
+                }
                 seg(ctx, &d.trail, t.series(Series::Trail));
                 ctx.layer();
                 for o in &d.outlines {
@@ -235,6 +267,11 @@ fn track_pane(app: &App, f: &mut Frame, area: Rect) {
                 for (p, label) in &d.marks {
                     ctx.draw(&Points { coords: &[*p], color: t.series(Series::Mark) });
                     ctx.print(p.0, p.1, Span::styled(label.clone(), t.series_style(Series::Mark)));
+                }
+                for (n, w) in &d.disagree {
+                    if let Some(p) = w.first() {
+                        ctx.print(p.0, p.1, Span::styled(format!("#{n}"), t.series_style(Series::Disagree)));
+                    }
                 }
             },
         );
@@ -259,8 +296,10 @@ fn chart_pane(app: &App, f: &mut Frame, area: Rect, kind: ChartKind) {
         return;
     };
     let pinned = app.pinned.as_ref().map(|p| RunRef { record: &p.record, info: &p.info });
+    let windows = app.replay.as_ref().map(|r| r.windows()).unwrap_or_default();
+    let measured = app.replay.as_ref().map(|r| MeasuredRef { record: &r.measured, windows: &windows });
     let columns = area.width.saturating_sub(8) as usize;
-    let d = charts::chart(kind, RunRef { record: &run.record, info: &run.info }, pinned, columns);
+    let d = charts::chart(kind, RunRef { record: &run.record, info: &run.info }, pinned, measured, columns);
     let unit = match d.unit {
         "°" => String::new(),
         u => format!("{u} "),
@@ -270,7 +309,7 @@ fn chart_pane(app: &App, f: &mut Frame, area: Rect, kind: ChartKind) {
         title.push(Span::styled("━", t.series_style(l.series)));
         title.push(Span::styled(
             format!("{} ", l.label),
-            if l.series == Series::Pinned { t.dim() } else { Style::new() },
+            if matches!(l.series, Series::Pinned | Series::Measured) { t.dim() } else { Style::new() },
         ));
     }
     let datasets: Vec<Dataset> = d
@@ -290,6 +329,35 @@ fn chart_pane(app: &App, f: &mut Frame, area: Rect, kind: ChartKind) {
         .x_axis(Axis::default().bounds([d.x.lo, d.x.hi]).labels(d.x.labels.clone()).style(t.dim()))
         .y_axis(Axis::default().bounds([d.y.lo, d.y.hi]).labels(d.y.labels.clone()).style(t.dim()));
     f.render_widget(chart, area);
+    shade_bands(f, Block::bordered().inner(area), (d.x.lo, d.x.hi), &d.bands, t.band());
+}
+
+/// Shades the columns of a rendered chart's plot that lie in the time spans `bands`. The plot
+/// is found from the axes ratatui drew: it lies right of and above their corner `└`.
+fn shade_bands(f: &mut Frame, inner: Rect, (lo, hi): (f64, f64), bands: &[(f64, f64)], style: Style) {
+    if bands.is_empty() || hi <= lo {
+        return;
+    }
+    let buf = f.buffer_mut();
+    let corner = (inner.top()..inner.bottom())
+        .rev()
+        .flat_map(|y| (inner.left()..inner.right()).map(move |x| (x, y)))
+        .find(|&(x, y)| buf[(x, y)].symbol() == "└");
+    let Some((cx, cy)) = corner else { return };
+    let (left, width) = (cx + 1, inner.right().saturating_sub(cx + 1));
+    if width == 0 {
+        return;
+    }
+    // The chart maps [lo, hi] onto the plot's columns [left, left + width − 1].
+    let column =
+        |t: f64| left + ((t - lo) / (hi - lo) * f64::from(width - 1)).round().clamp(0.0, f64::from(width - 1)) as u16;
+    for &(t0, t1) in bands {
+        for x in column(t0)..=column(t1) {
+            for y in inner.top()..cy {
+                buf[(x, y)].set_style(style);
+            }
+        }
+    }
 }
 
 fn log_pane(app: &App, f: &mut Frame, area: Rect) {
@@ -301,7 +369,12 @@ fn log_pane(app: &App, f: &mut Frame, area: Rect) {
     ]);
     let block = pane(&t, title, false);
     let h = block.inner(area).height as usize;
-    let lines: Vec<Line> = if logs.is_empty() {
+    let lines: Vec<Line> = if let Some(r) = app.replay.as_ref().filter(|_| logs.is_empty()) {
+        // A replay has no script: the import's repairs and notes instead.
+        let mut l = vec![Line::styled(format!("{}: {} samples", r.file, r.measured.samples.len()), t.dim())];
+        l.extend(r.notes.iter().take(h.saturating_sub(1)).map(|n| Line::raw(n.clone())));
+        l
+    } else if logs.is_empty() {
         vec![Line::styled("the script's log(...) lines appear here", t.dim())]
     } else {
         logs[logs.len().saturating_sub(h)..]
@@ -434,6 +507,11 @@ fn side_panel(app: &App, f: &mut Frame, area: Rect) {
             };
             lines.push(kv(&t, "rpm order", rpm, w));
         }
+        HelmMode::Replay => {
+            lines.push(Line::styled("Replay", t.heading()));
+            lines.push(Line::styled(format!(" {}", truncate(&measured_name(app), w.saturating_sub(1))), t.label()));
+            lines.push(Line::styled(truncate(" measured rudder and rpm, open loop", w), t.dim()));
+        }
         HelmMode::Script => {
             let name = app.script_source().map(|s| s.name()).unwrap_or_default();
             lines.push(Line::from(vec![
@@ -468,6 +546,9 @@ fn side_panel(app: &App, f: &mut Frame, area: Rect) {
     if let Some(r) = &app.run {
         measures_lines(app, r, &mut lines, w, large);
     }
+    if let Some(c) = app.replay.as_ref().and_then(|r| r.comparison.as_deref()) {
+        disagreement_lines(&t, c, &mut lines, w, large);
+    }
     if large && let Some(r) = &app.run {
         now_lines(&t, r, &mut lines, w);
     }
@@ -477,7 +558,13 @@ fn side_panel(app: &App, f: &mut Frame, area: Rect) {
 fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usize, large: bool) {
     let t = app.theme;
     let m = &r.measures;
-    let pinned = app.pinned.as_ref().map(|p| &p.measures);
+    // A replay's measures are shown with the measurement's beside them, else with the pinned
+    // run's.
+    let (pinned, beside) = match (&app.replay, &app.pinned) {
+        (Some(rp), _) => (Some(&rp.measures), " (measured)"),
+        (None, Some(p)) => (Some(&p.measures), " (pinned)"),
+        (None, None) => (None, ""),
+    };
     let mut rows: Vec<(String, String)> = Vec::new();
     // A value with the pinned run's beside it, when there is one.
     let with_pin = |v: String, p: Option<String>| match p {
@@ -531,7 +618,7 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
         rows.push(("max heel".into(), format!("{:.1}°", m.max_heel_deg)));
     }
     if !rows.is_empty() {
-        lines.push(Line::styled("Measures", t.heading()));
+        lines.push(Line::from(vec![Span::styled("Measures", t.heading()), Span::styled(beside, t.dim())]));
         for (k, v) in rows {
             lines.push(kv(&t, &k, v, w));
         }
@@ -576,6 +663,62 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
         if !e.message.is_empty() && e.reason != crate::sim::EndReason::ScriptError {
             lines.push(Line::styled(format!(" {}", truncate(&e.message, w.saturating_sub(1))), t.dim()));
         }
+    }
+}
+
+/// A replay against its measurement: the RMS and bias of simulation minus measurement per
+/// channel, and the windows where they disagree most (numbered as on the track).
+fn disagreement_lines(
+    t: &Theme,
+    c: &crate::data::compare::Comparison,
+    lines: &mut Vec<Line<'static>>,
+    w: usize,
+    large: bool,
+) {
+    use crate::data::compare::Quantity;
+    lines.push(Line::from(vec![Span::styled("Sim − measured", t.heading()), Span::styled(" RMS (bias)", t.dim())]));
+    let short = |q: Quantity| match q {
+        Quantity::Heading => "heading",
+        Quantity::YawRate => "yaw rate",
+        Quantity::Drift => "drift",
+        Quantity::Roll => "heel",
+        Quantity::Speed => "speed",
+        Quantity::Track => "track",
+    };
+    let unit = |q: Quantity| match q {
+        Quantity::Heading | Quantity::Drift | Quantity::Roll => "°",
+        Quantity::YawRate => "°/s",
+        Quantity::Speed => " kn",
+        Quantity::Track => " m",
+    };
+    let digits = |q: Quantity| match q {
+        Quantity::YawRate => 3,
+        Quantity::Track => 0,
+        _ => 2,
+    };
+    for ch in &c.channels {
+        let (q, d) = (ch.channel, digits(ch.channel));
+        let value = if q == Quantity::Track {
+            format!("{} (max {}){}", fixed(ch.rms, d), fixed(ch.max_abs, d), unit(q))
+        } else {
+            format!("{} ({:+.d$}){}", fixed(ch.rms, d), ch.bias, unit(q))
+        };
+        lines.push(kv(t, short(q), value, w));
+    }
+    if c.windows.is_empty() {
+        return;
+    }
+    lines.push(Line::from(vec![Span::styled("Disagree most", t.heading()), Span::styled(" (shaded)", t.dim())]));
+    for (i, win) in c.windows.iter().enumerate().take(if large { 5 } else { 3 }) {
+        let text = format!(
+            "#{} {:.0}–{:.0} s {}, {}",
+            i + 1,
+            win.t_start_s,
+            win.t_end_s,
+            win.regime.label(),
+            short(win.worst_channel)
+        );
+        lines.push(Line::styled(format!(" {}", truncate(&text, w.saturating_sub(1))), t.label()));
     }
 }
 
