@@ -216,6 +216,34 @@ fn e_edits_a_copy_of_the_built_in_script_and_reruns_it() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `helmsman tui --measured FILE` in a real terminal: the MARIN 10°/10° zig-zag replayed with the
+/// built-in MARIN ship, compared at the end, with the same heading RMS as `helmsman compare`.
+#[test]
+fn a_measured_file_is_replayed_and_compared_in_the_terminal() {
+    let dir = empty_dir("replay");
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/kvlcc2-marin/MARIN_FREE_KVLCC2_zz_10_m.dat");
+    let file = data.to_str().expect("a UTF-8 path");
+    let mut tty = Tty::spawn(&["tui", "--measured", file, "--factor", "max"], &dir, 160, 48);
+    tty.wait_text("replay of MARIN_FREE_KVLCC2_zz_10_m.dat");
+    tty.wait_text("Disagree most");
+    let screen = tty.screen();
+    let shown = value_after(&screen, "heading").unwrap_or_else(|| panic!("no heading RMS:\n{screen}"));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_helmsman"))
+        .args(["compare", "--ship", "kvlcc2_marin.toml", "--measured", file, "--json"])
+        .current_dir(&dir)
+        .output()
+        .expect("helmsman compare");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let rms = json["channels"][0]["rms"].as_f64().expect("the heading RMS");
+    assert_eq!(json["channels"][0]["channel"], "heading");
+    assert_eq!(shown, format!("{rms:.2}"), "on screen vs `helmsman compare --json`");
+    tty.send("q");
+    assert!(tty.wait_exit().success());
+    assert!(!tty.parser.screen().alternate_screen());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn ctrl_c_quits_and_restores_the_terminal() {
     let dir = empty_dir("ctrlc");
