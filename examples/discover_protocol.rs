@@ -1,7 +1,7 @@
 //! The full discovery test protocol of DISCOVERY.md (both ships, both sizes, five seeds, null,
 //! pair, out-of-library and thesis cases), writing a JSON report with the pass rates:
 //!
-//!     cargo run --release --example discover_protocol -- --out report.json [--seeds 5]
+//!     cargo run --release --example discover_protocol -- --out report.json [--seeds 5] [--only TEXT]
 //!
 //! Budgets are counts and seeds; cases run in parallel, results are kept in a fixed order.
 
@@ -26,6 +26,10 @@ fn main() {
             .filter(|c| c.label == "wind"),
     );
     all.push(thesis_case(&format!("{root}/ships/otello_ballast.toml")));
+    // `--only TEXT`: the cases whose ship, label or size contains TEXT (to look at one case).
+    if let Some(only) = get("--only") {
+        all.retain(|c| format!("{} {} {}", c.ship_file, c.label, c.size).contains(&only));
+    }
     let jobs: Vec<(usize, u64)> = (0..all.len()).flat_map(|i| (1..=seeds).map(move |s| (i, s))).collect();
     eprintln!("{} cases × {seeds} seeds = {} discoveries", all.len(), jobs.len());
     let results: Vec<serde_json::Value> = jobs.par_iter().map(|&(i, s)| run_case(&all[i], s, true)).collect();

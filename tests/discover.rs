@@ -25,10 +25,22 @@ fn ship(overrides: &[(&str, &str)]) -> Ship {
 
 /// One synthetic trial as measured data.
 fn trial(truth: &Ship, base: &Ship, script: &str, params: &[(&str, &str)], seed: u64, name: &str) -> Measured {
+    trial_with(NoiseLevel::Nominal, truth, base, script, params, seed, name)
+}
+
+fn trial_with(
+    noise: NoiseLevel,
+    truth: &Ship,
+    base: &Ship,
+    script: &str,
+    params: &[(&str, &str)],
+    seed: u64,
+    name: &str,
+) -> Measured {
     let (n, src) = read_script(Path::new(script)).expect("standard script");
     let p: Vec<(String, String)> = params.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
     let rec = run_script(truth, &n, &src, &RunSettings::default(), &p).expect("synthetic run");
-    let data = synth::synthesize(&rec, NoiseLevel::Nominal, seed);
+    let data = synth::synthesize(&rec, noise, seed);
     let text = synth::to_csv(&[synth::ship_comment(&truth.name, truth.l)], &data.noisy);
     import_text(name, &text, &Format::builtin("csv").expect("csv format"), &ShipLimits::of(base))
         .unwrap_or_else(|e| panic!("{e}"))
@@ -148,10 +160,38 @@ fn large_rudder_offset() {
 }
 
 #[test]
-#[ignore = "known miss of the 10 % rule: named first, but fitted ≈ 2.3 s for 2 s (the heavily smoothed rudder biases the delay; the output-error refinement is not implemented)"]
+#[ignore = "known miss of the 10 % rule: named first, but fitted ≈ 2.3 s for 2 s (the heavily smoothed rudder biases the delay; the output-error refinement removes the bias on clean data, see below, but on nominal noise it fits the rudder noise and is off by default)"]
 fn large_steering_delay() {
     let d = run_case(&[("effects.steering_delay.s", "2")], &[], true);
     assert_named(&d, "steering_delay", "s", 2.0);
+}
+
+/// The output-error refinement on clean data: the inverse dynamics see the rudder through the
+/// ±11 s smoother and fit the 2 s delay ≈ 19 % long; the replays' heading and heel put it back
+/// within 5 %, and the refinement is judged significant.
+#[test]
+fn output_error_refinement_removes_the_smoother_bias_on_clean_data() {
+    let base = ship(&[]);
+    let truth = ship(&[("effects.steering_delay.s", "2")]);
+    let none = NoiseLevel::None;
+    let fit = vec![
+        trial_with(none, &truth, &base, "zigzag.rhai", &[("rudder", "10")], 1, "zz10s"),
+        trial_with(none, &truth, &base, "zigzag.rhai", &[("rudder", "10"), ("first", "port")], 2, "zz10p"),
+        trial_with(none, &truth, &base, "zigzag.rhai", &[("rudder", "20")], 3, "zz20s"),
+    ];
+    let delay = |iterations: usize| {
+        let opt = Options { resimulate: false, output_error_iterations: iterations, ..Options::default() };
+        let d = discover(&base, &fit, &[], &opt).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(d.named.first().map(|n| n.effect.as_str()), Some("steering_delay"));
+        (d.named[0].params["s"].as_f64().unwrap(), d.report["output_error"].clone())
+    };
+    let (id, none_report) = delay(0);
+    assert!(none_report.is_null(), "no refinement unless asked");
+    assert!(id > 2.2, "the inverse dynamics alone are biased long: {id} s");
+    let (oe, report) = delay(6);
+    assert_eq!(report["accepted"], true, "{report}");
+    assert!(report["cost_after"].as_f64().unwrap() < 0.1 * report["cost_before"].as_f64().unwrap(), "{report}");
+    assert!((oe - 2.0).abs() <= 0.05 * 2.0, "refined delay {oe} s");
 }
 
 #[test]

@@ -88,6 +88,11 @@ pub struct DiscoverArgs {
     /// Seed of the bootstrap resamples and the noise propagation
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Refine the named effects by output error: at most N Levenberg–Marquardt iterations on
+    /// the open-loop replays' heading and heel, kept only if significantly better (for clean
+    /// data such as tank tests; on noisy trials it fits the rudder noise) [default: 0, off]
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub output_error: usize,
     /// Write the ship with the named effects added (never the input file)
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -162,7 +167,12 @@ pub fn discover_main(a: DiscoverArgs) -> Result<ExitCode> {
     let all: Vec<PathBuf> = a.measured.iter().chain(&a.holdout).cloned().collect();
     let runs = import_runs(&ship, &all, a.format.as_deref())?;
     let (fit, hold) = runs.split_at(a.measured.len());
-    let opt = Options { effects: a.effects.clone(), seed: a.seed, ..Options::default() };
+    let opt = Options {
+        effects: a.effects.clone(),
+        seed: a.seed,
+        output_error_iterations: a.output_error,
+        ..Options::default()
+    };
     let d = discover(&ship, fit, hold, &opt).map_err(|e| anyhow!(e))?;
     if let Some(out) = &a.out {
         let text = format!(

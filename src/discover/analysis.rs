@@ -5,7 +5,7 @@
 //! a fixed order.
 
 use super::estimate::Estimate;
-use super::library::{CHANNELS, Candidate, Propulsion, residual};
+use super::library::{CHANNELS, Candidate, ParamSpec, Propulsion, residual};
 use super::rng::Rng;
 use crate::model::Ship;
 use nalgebra::{DMatrix, DVector};
@@ -394,31 +394,62 @@ pub fn lm_fit(
     x0: &[Vec<f64>],
     iterations: usize,
 ) -> (Vec<Vec<f64>>, Vec<f64>, Vec<Vec<f64>>) {
-    let ship_of = |x: &[Vec<f64>]| {
-        let mut s = base.clone();
-        for (c, v) in set.iter().zip(x) {
-            c.apply_in_place(&mut s, base, v);
-        }
-        s
-    };
-    let flat = |x: &[Vec<f64>]| x.iter().flatten().copied().collect::<Vec<f64>>();
-    let unflat = |f: &[f64]| {
-        let mut out = Vec::new();
-        let mut i = 0;
-        for c in set {
-            out.push(f[i..i + c.params.len()].to_vec());
-            i += c.params.len();
-        }
-        out
-    };
     let specs: Vec<_> = set.iter().flat_map(|c| c.params.iter().cloned()).collect();
-    let mut x = flat(x0);
-    let mut z = pb.whitened(&ship_of(&unflat(&x)));
+    let residual = |x: &[f64]| Some(pb.whitened(&ship_with(base, set, &unflatten(set, x))));
+    let fit = levenberg_marquardt(&residual, &x0.concat(), &specs, iterations).unwrap_or_else(|| Fit {
+        x: x0.concat(),
+        residual: residual(&x0.concat()).unwrap_or_default(),
+        jacobian: Vec::new(),
+    });
+    (unflatten(set, &fit.x), fit.residual, fit.jacobian)
+}
+
+/// `base` with the candidates `set` applied at `values` (one vector per candidate).
+pub fn ship_with(base: &Ship, set: &[&Candidate], values: &[Vec<f64>]) -> Ship {
+    let mut s = base.clone();
+    for (c, v) in set.iter().zip(values) {
+        c.apply_in_place(&mut s, base, v);
+    }
+    s
+}
+
+/// The flat parameter vector of `set` split per candidate.
+pub fn unflatten(set: &[&Candidate], flat: &[f64]) -> Vec<Vec<f64>> {
+    let mut out = Vec::with_capacity(set.len());
+    let mut i = 0;
+    for c in set {
+        out.push(flat[i..i + c.params.len()].to_vec());
+        i += c.params.len();
+    }
+    out
+}
+
+/// A least-squares solution: the parameters, the residual there and the Jacobian columns
+/// (∂ model / ∂ θ_j, i.e. − ∂ residual / ∂ θ_j).
+#[derive(Debug, Clone)]
+pub struct Fit {
+    pub x: Vec<f64>,
+    pub residual: Vec<f64>,
+    pub jacobian: Vec<Vec<f64>>,
+}
+
+/// Bounded Levenberg–Marquardt on a residual function (`None`: the model cannot be evaluated
+/// there, e.g. a replay that diverged), from `x0`, with forward differences of the specs' steps
+/// (columns in parallel, reduced in a fixed order) and at most `iterations` iterations. `None`
+/// if the residual cannot be evaluated at `x0`.
+pub fn levenberg_marquardt(
+    residual: &(dyn Fn(&[f64]) -> Option<Vec<f64>> + Sync),
+    x0: &[f64],
+    specs: &[ParamSpec],
+    iterations: usize,
+) -> Option<Fit> {
+    use rayon::prelude::*;
+    let k = x0.len();
+    let mut x = x0.to_vec();
+    let mut z = residual(&x)?;
     let mut rss: f64 = z.iter().map(|v| v * v).sum();
     let mut lambda = 1e-3;
-    let k = x.len();
     let jac = |x: &[f64], z: &[f64]| -> Vec<Vec<f64>> {
-        use rayon::prelude::*;
         (0..k)
             .into_par_iter()
             .map(|j| {
@@ -428,8 +459,10 @@ pub fn lm_fit(
                     h = -h;
                 }
                 xx[j] += h;
-                let z1 = pb.whitened(&ship_of(&unflat(&xx)));
-                z.iter().zip(&z1).map(|(a, b)| (a - b) / h).collect()
+                match residual(&xx) {
+                    Some(z1) if z1.len() == z.len() => z.iter().zip(&z1).map(|(a, b)| (a - b) / h).collect(),
+                    _ => vec![0.0; z.len()],
+                }
             })
             .collect()
     };
@@ -457,7 +490,10 @@ pub fn lm_fit(
             };
             // z ≈ J Δθ: the model gains J Δθ, so θ moves by +step.
             let xn: Vec<f64> = (0..k).map(|a| (x[a] + step[a]).clamp(specs[a].lo, specs[a].hi)).collect();
-            let zn = pb.whitened(&ship_of(&unflat(&xn)));
+            let Some(zn) = residual(&xn).filter(|zn| zn.len() == z.len()) else {
+                lambda *= 10.0;
+                continue;
+            };
             let rn: f64 = zn.iter().map(|v| v * v).sum();
             if rn.is_finite() && rn < rss {
                 let rel = (rss - rn) / rss.max(1e-300);
@@ -475,7 +511,7 @@ pub fn lm_fit(
         }
         j = jac(&x, &z);
     }
-    (unflat(&x), z, j)
+    Some(Fit { x, residual: z, jacobian: j })
 }
 
 /// Ljung–Box statistic on the residual thinned to every `thin`-th sample (the smoother makes

@@ -12,6 +12,7 @@ pub mod analysis;
 pub mod calibrate;
 pub mod estimate;
 pub mod library;
+pub mod output_error;
 pub mod protocol;
 pub mod report;
 pub mod rng;
@@ -40,6 +41,12 @@ pub struct Options {
     pub ci_resamples: usize,
     /// Levenberg–Marquardt iterations per fit.
     pub lm_iterations: usize,
+    /// Levenberg–Marquardt iterations of the output-error refinement (0, the default: none).
+    /// Off by default: it removes the smoother's bias on clean data (a 2 s steering delay
+    /// fitted at 2.37 s is refined to 2.02 s), but an open-loop replay of runs with sensor
+    /// noise carries the rudder noise into the heading, and on the protocol's nominal noise
+    /// it helps as often as it hurts (see `output_error`).
+    pub output_error_iterations: usize,
     /// Monte-Carlo replicates of the noise propagation (the whitening).
     pub noise_replicates: usize,
     /// Smoother half-width [s]; default 0.25 L/U0.
@@ -57,6 +64,7 @@ impl Default for Options {
             selection_resamples: 50,
             ci_resamples: 200,
             lm_iterations: 20,
+            output_error_iterations: 0,
             noise_replicates: 2,
             half_width_s: None,
             resimulate: true,
@@ -536,6 +544,40 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         }
     }
 
+    // Output-error refinement of what was kept (see `output_error`): kept only if the replays
+    // of the fit runs match better.
+    let replay_runs = floors_of(base, fit, h);
+    let id_vals = vals.clone();
+    let mut oe_half_widths: Vec<Option<f64>> = Vec::new();
+    let mut oe_report = Value::Null;
+    if opt.output_error_iterations > 0 && !kept.is_empty() {
+        let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
+        let x0: Vec<Vec<f64>> = kept.iter().map(|&i| vals[i].clone()).collect();
+        if let Some(r) = output_error::refine(base, &set, &x0, &replay_runs, opt.output_error_iterations) {
+            let accepted = r.significant;
+            if accepted {
+                ship_cur = base.clone();
+                for (k, &i) in kept.iter().enumerate() {
+                    vals[i] = r.values[k].clone();
+                    cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
+                }
+                z_cur = pb.whitened(&ship_cur);
+                oe_half_widths = (0..set.iter().map(|c| c.params.len()).sum())
+                    .map(|j| r.covariance.as_ref().map(|c| 1.96 * c[(j, j)].max(0.0).sqrt()))
+                    .collect();
+            }
+            oe_report = json!({
+                "channels": output_error::CHANNELS.iter().map(|q| q.key()).collect::<Vec<_>>(),
+                "iterations": opt.output_error_iterations,
+                "cost_before": r.cost_before,
+                "cost_after": r.cost_after,
+                "n_eff": r.n_eff,
+                "accepted": accepted,
+                "inverse_dynamics_values": kept.iter().map(|&i| json!({"effect": keys[i], "values": id_vals[i]})).collect::<Vec<_>>(),
+            });
+        }
+    }
+
     // Confidence intervals: block bootstrap of the linearised fit at the solution.
     let kcols = jac_final.len();
     let mut boot: Vec<Vec<f64>> = vec![Vec::new(); kcols];
@@ -565,7 +607,15 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             };
             // Bootstrap spread of the estimate: θ̂ + (quantiles of the resampled shift),
             // symmetric about θ̂ (a percentile interval of the shift, basic bootstrap).
-            lo_hi.push((vals[i][j] - q(0.975) + q(0.5), vals[i][j] - q(0.025) + q(0.5)));
+            let (mut lo, mut hi) = (vals[i][j] - q(0.975) + q(0.5), vals[i][j] - q(0.025) + q(0.5));
+            // After an output-error refinement the interval also covers the refinement's own
+            // (autocorrelation-inflated) Gauss–Newton interval: the bootstrap saw only the
+            // inverse-dynamics estimator.
+            if let Some(Some(w)) = oe_half_widths.get(col + j) {
+                lo = lo.min(vals[i][j] - w);
+                hi = hi.max(vals[i][j] + w);
+            }
+            lo_hi.push((lo, hi));
         }
         col += np;
         let phys = c.physical(&vals[i]);
@@ -736,6 +786,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         ),
     );
     report.insert("rejected_at_bound".into(), json!(rejected_at_bound));
+    report.insert("output_error".into(), oe_report);
     report.insert(
         "rejected_by_stability".into(),
         json!(rejected.iter().map(|(k, p)| json!({"effect": k, "inclusion": p})).collect::<Vec<_>>()),
@@ -755,10 +806,10 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     report.insert("residual".into(), json!(residual_rms));
     report.insert(
         "budgets".into(),
-        json!({"seed": opt.seed, "max_effects": opt.max_effects, "selection_resamples": opt.selection_resamples, "ci_resamples": opt.ci_resamples, "lm_iterations": opt.lm_iterations, "noise_replicates": opt.noise_replicates, "block_samples": block}),
+        json!({"seed": opt.seed, "max_effects": opt.max_effects, "selection_resamples": opt.selection_resamples, "ci_resamples": opt.ci_resamples, "lm_iterations": opt.lm_iterations, "output_error_iterations": opt.output_error_iterations, "noise_replicates": opt.noise_replicates, "block_samples": block}),
     );
     if opt.resimulate {
-        let fit_part = resimulate(base, &improved, &floors_of(base, fit, h));
+        let fit_part = resimulate(base, &improved, &replay_runs);
         for (k, v) in fit_part {
             report.insert(k, v);
         }
@@ -816,6 +867,18 @@ fn floors_of(ship: &Ship, runs: &[Measured], h: f64) -> Vec<(Measured, [f64; 7])
             (estimate::smoothed_measured(m, &e), floors)
         })
         .collect()
+}
+
+/// The RMS per run and channel of the replays of `runs` by `ship`, set up as [`discover`] sets
+/// up its own (the same smoothing, start and channels as `rms_after`). The test protocol
+/// replays with the truth: the floor an open-loop replay of these noisy runs can reach, which
+/// holds the input noise (rudder, rpm) and the initial-state error besides the output noise.
+pub fn replay_rms(base: &Ship, ship: &Ship, runs: &[Measured], opt: &Options) -> Result<Value, String> {
+    let first = runs.first().ok_or("no runs")?;
+    let u0 = estimate::typical_speed(first).max(0.05);
+    let h = opt.half_width_s.unwrap_or_else(|| estimate::default_half_width(base, u0));
+    let mut r = resimulate(base, ship, &floors_of(base, runs, h));
+    Ok(r.remove("rms_after").unwrap_or(Value::Null))
 }
 
 /// Replays every run with the baseline and the improved ship: RMS before/after, the noise

@@ -333,28 +333,10 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
         });
         checks.insert("honest_sets".into(), json!(honest));
         if resimulate && matches!(case.kind, "effect" | "thesis") {
-            // Gap rule on heading and yaw rate: (after − noise)/(before − noise) ≤ 0.5 per run.
-            let mut ok = 0;
-            let mut total = 0;
-            if let Some(b) = d.report["rms_before"].as_object() {
-                for (run, ch) in b {
-                    for k in ["heading_deg", "yaw_rate_degps"] {
-                        let (bf, af, nf) = (
-                            ch[k].as_f64(),
-                            d.report["rms_after"][run][k].as_f64(),
-                            d.report["noise_rms"][run][k].as_f64(),
-                        );
-                        if let (Some(bf), Some(af), Some(nf)) = (bf, af, nf) {
-                            total += 1;
-                            if bf <= nf || (af - nf) / (bf - nf) <= 0.5 {
-                                ok += 1;
-                            }
-                        }
-                    }
-                }
-            }
-            checks.insert("gap".into(), json!(total > 0 && ok == total));
-            checks.insert("gap_share".into(), json!(if total > 0 { ok as f64 / total as f64 } else { 0.0 }));
+            let truth_rms = super::replay_rms(&base, &truth, &fit, &opt)?;
+            let (pass, detail) = gap_rule(&d.report, &truth_rms);
+            checks.insert("gap".into(), json!(pass));
+            checks.insert("gap_detail".into(), detail);
         }
         Ok((d, Value::Object(checks)))
     })();
@@ -368,6 +350,47 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
             json!({"ship": case.ship_file, "case": case.label, "size": case.size, "kind": case.kind, "seed": seed, "error": e})
         }
     }
+}
+
+/// A channel is affected by the effect when the baseline's replay error exceeds the floor by
+/// this factor; elsewhere the effect does not show and there is no gap to close.
+pub const AFFECTED_FACTOR: f64 = 1.25;
+/// The compared channels of the gap rule (keys of `rms_before`).
+const GAP_CHANNELS: [&str; 6] = ["heading_deg", "yaw_rate_degps", "drift_deg", "roll_deg", "speed_kn", "track_m"];
+
+/// The gap rule: (RMS_after − floor)/(RMS_before − floor) ≤ 0.5 on every affected channel of
+/// every run, and at least one affected channel.
+///
+/// The floor is the larger of DISCOVERY.md's noise-only RMS and the RMS of the truth's own
+/// replay of the same runs. The departure is deliberate: an open-loop replay carries the
+/// rudder and rpm noise and the initial-state error through the dynamics, so on a zig-zag the
+/// truth itself stays ~1° of heading from the data against a 0.23° output noise (Aida, 12 m/s
+/// wind, 10°/10° to port: before 2.05°, truth 1.19°) and would fail the rule as written.
+/// Returns the verdict and, per run and channel, [before, after, noise, truth, ratio or null].
+pub fn gap_rule(report: &Value, truth_rms: &Value) -> (bool, Value) {
+    let mut detail = serde_json::Map::new();
+    let (mut affected, mut ok) = (0, 0);
+    if let Some(b) = report["rms_before"].as_object() {
+        for (run, ch) in b {
+            for k in GAP_CHANNELS {
+                let get = |v: &Value| v[run.as_str()][k].as_f64();
+                let (Some(bf), Some(af), Some(nf)) =
+                    (ch[k].as_f64(), get(&report["rms_after"]), get(&report["noise_rms"]))
+                else {
+                    continue;
+                };
+                let tf = get(truth_rms).unwrap_or(0.0);
+                let floor = nf.max(tf);
+                let ratio = (bf > AFFECTED_FACTOR * floor).then(|| (af - floor) / (bf - floor));
+                if let Some(r) = ratio {
+                    affected += 1;
+                    ok += usize::from(r <= 0.5);
+                }
+                detail.insert(format!("{run} {k}"), json!([bf, af, nf, tf, ratio]));
+            }
+        }
+    }
+    (affected > 0 && ok == affected, Value::Object(detail))
 }
 
 /// Pass rates per (ship, kind, size, case) and check.
@@ -385,12 +408,9 @@ pub fn rates(results: &[Value]) -> Value {
         let g = groups.entry(key).or_default();
         g.0 += 1;
         if let Some(c) = r["checks"].as_object() {
-            for (k, v) in c {
-                if v.as_bool() == Some(true) {
-                    *g.1.entry(k.clone()).or_default() += 1;
-                } else {
-                    g.1.entry(k.clone()).or_default();
-                }
+            // Only the verdicts (details such as `gap_detail` are not rates).
+            for (k, pass) in c.iter().filter_map(|(k, v)| v.as_bool().map(|b| (k, b))) {
+                *g.1.entry(k.clone()).or_default() += usize::from(pass);
             }
         }
     }

@@ -1,0 +1,159 @@
+//! Output-error refinement (DISCOVERY.md step 8, "a nonlinear and then an output-error fit").
+//!
+//! The inverse-dynamics fit sees the states through a smoother, and the smoother biases what it
+//! sees of fast effects: a steering delay of 2 s fitted on a rudder smoothed over ±11 s comes out
+//! at 2.3 s. The refinement starts from that fit and moves the named effects' parameters so that
+//! the open-loop replays of the fit runs match the measured heading and heel, each run's
+//! channel scaled alike. It names nothing: it only refines what the selection
+//! kept, and the refined values replace the inverse-dynamics ones only where the replays match
+//! significantly better ([`Refinement::significant`]).
+//!
+//! Only the measured channels (heading and heel) are compared: the rates, drift and speed of a
+//! measured run are themselves smoothed estimates and would bring the smoother's bias back.
+
+use super::analysis::{Fit, levenberg_marquardt, n_eff, ship_with, unflatten};
+use super::estimate::trimmed;
+use super::library::Candidate;
+use crate::data::Measured;
+use crate::data::compare::{Quantity, compare};
+use crate::model::Ship;
+use nalgebra::DMatrix;
+
+/// The compared channels: measured directly, not estimated (see the module's note).
+pub const CHANNELS: [Quantity; 2] = [Quantity::Heading, Quantity::Roll];
+
+/// The result of the refinement.
+#[derive(Debug, Clone)]
+pub struct Refinement {
+    /// Refined values, one vector per candidate.
+    pub values: Vec<Vec<f64>>,
+    /// Σ (scaled replay error)² at the start and at the refined values (each run's channel
+    /// scaled by its start RMS: the start costs the number of samples).
+    pub cost_before: f64,
+    pub cost_after: f64,
+    /// Covariance of the refined values from the Gauss–Newton curvature, its residual variance
+    /// inflated by (1 + ρ)/(1 − ρ) for the lag-1 autocorrelation ρ of the replay error (a
+    /// replay's error is one slow wander, not independent samples); `None` if singular.
+    pub covariance: Option<DMatrix<f64>>,
+    /// Effective sample count of the replay error at the start (see [`effective_samples`]).
+    pub n_eff: f64,
+    /// The refinement is kept: n_eff ln(cost_before / cost_after) > p ln(n_eff), the BIC rule
+    /// of the selection on the effective sample count. An open-loop replay carries the rudder
+    /// noise into the heading, so on noisy runs a small gain is noise being fitted.
+    pub significant: bool,
+}
+
+/// The replay errors (simulated − measured) of `ship` per run and channel of [`CHANNELS`];
+/// `None` if a replay ends before its run does.
+fn replay_errors(ship: &Ship, runs: &[(Measured, [f64; 7])]) -> Option<Vec<Vec<f64>>> {
+    let mut out = Vec::new();
+    for (m, floors) in runs {
+        let c = compare(ship, &trimmed(m, floors[6])).ok()?;
+        if c.replay.end_reason != "duration" {
+            return None;
+        }
+        for q in CHANNELS {
+            let k = Quantity::ALL.iter().position(|a| *a == q).expect("a compared channel");
+            out.push(c.aligned.error[k].clone());
+        }
+    }
+    Some(out)
+}
+
+/// The scale of each run's channel: its replay-error RMS at the start, at least its noise
+/// floor. Each run and channel then weighs alike: an open-loop replay's heading wanders with
+/// the rudder noise far beyond the heading's sensor noise, and scaled by the sensor noise alone
+/// one zig-zag's heading would outweigh everything else.
+fn scales(start: &[Vec<f64>], runs: &[(Measured, [f64; 7])]) -> Vec<f64> {
+    start
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let (run, q) = (i / CHANNELS.len(), CHANNELS[i % CHANNELS.len()]);
+            let k = Quantity::ALL.iter().position(|a| *a == q).expect("a compared channel");
+            let rms = (e.iter().map(|v| v * v).sum::<f64>() / e.len().max(1) as f64).sqrt();
+            rms.max(runs[run].1[k]).max(1e-9)
+        })
+        .collect()
+}
+
+/// Measured − simulated over the scales, all runs and channels in one vector.
+fn scaled(errors: &[Vec<f64>], scales: &[f64]) -> Vec<f64> {
+    errors.iter().zip(scales).flat_map(|(e, s)| e.iter().map(move |v| -v / s)).collect()
+}
+
+/// Refines the values `x0` of the candidates `set` on the runs (as [`super::resimulate`] sees
+/// them: smoothed, with their floors and the smoother half-width in `[6]`), in at most
+/// `iterations` Levenberg–Marquardt iterations. `None` if the replays cannot be evaluated at
+/// `x0`.
+pub fn refine(
+    base: &Ship,
+    set: &[&Candidate],
+    x0: &[Vec<f64>],
+    runs: &[(Measured, [f64; 7])],
+    iterations: usize,
+) -> Option<Refinement> {
+    let specs: Vec<_> = set.iter().flat_map(|c| c.params.iter().cloned()).collect();
+    let start = x0.concat();
+    let errors_at = |x: &[f64]| replay_errors(&ship_with(base, set, &unflatten(set, x)), runs);
+    let first = errors_at(&start)?;
+    let s = scales(&first, runs);
+    let residual = |x: &[f64]| errors_at(x).map(|e| scaled(&e, &s));
+    let cost = |z: &[f64]| z.iter().map(|v| v * v).sum::<f64>();
+    let cost_before = cost(&scaled(&first, &s));
+    let Fit { x, residual: z, jacobian } = levenberg_marquardt(&residual, &start, &specs, iterations)?;
+    let cost_after = cost(&z);
+    let ne = effective_samples(&scaled(&first, &s), &first, thin(runs));
+    let p = start.len() as f64;
+    let significant = cost_after < cost_before && ne * (cost_before / cost_after.max(1e-300)).ln() > p * ne.ln();
+    Some(Refinement {
+        values: unflatten(set, &x),
+        cost_before,
+        cost_after,
+        covariance: covariance(&z, &jacobian),
+        n_eff: ne,
+        significant,
+    })
+}
+
+/// Samples between two nearly independent ones: two smoother half-widths (the width of the
+/// states' own smoothing), at least one.
+fn thin(runs: &[(Measured, [f64; 7])]) -> usize {
+    runs.first()
+        .map(|(m, fl)| {
+            let tr = &m.traces;
+            let dt = if tr.len() > 1 { (tr.t[tr.len() - 1] - tr.t[0]) / (tr.len() - 1) as f64 } else { 1.0 };
+            ((2.0 * fl[6] / dt).round() as usize).max(1)
+        })
+        .unwrap_or(1)
+}
+
+/// Effective sample count of the stacked series `z` (lengths as in `parts`): each series thinned
+/// to every `thin`-th sample, then n (1 − ρ)/(1 + ρ) for the lag-1 autocorrelation ρ of the
+/// thinned series. Thinning first keeps the white part of the sensor noise from hiding the slow
+/// wander that decides how far a parameter is determined.
+fn effective_samples(z: &[f64], parts: &[Vec<f64>], thin: usize) -> f64 {
+    let (mut num, mut den, mut n, mut at) = (0.0, 0.0, 0, 0);
+    for p in parts {
+        let seg: Vec<f64> = z[at..at + p.len()].iter().step_by(thin).copied().collect();
+        num += seg.windows(2).map(|w| w[0] * w[1]).sum::<f64>();
+        den += seg.iter().map(|v| v * v).sum::<f64>();
+        n += seg.len();
+        at += p.len();
+    }
+    n_eff(n, (num / den.max(1e-300)).clamp(0.0, 0.999))
+}
+
+/// s² (JᵀJ)⁻¹ (1 + ρ)/(1 − ρ), with s² = RSS/(n − p) and ρ the lag-1 autocorrelation of `z`.
+fn covariance(z: &[f64], jac: &[Vec<f64>]) -> Option<DMatrix<f64>> {
+    let (n, p) = (z.len(), jac.len());
+    if p == 0 || n <= p + 2 {
+        return None;
+    }
+    let jtj = DMatrix::from_fn(p, p, |a, b| jac[a].iter().zip(&jac[b]).map(|(x, y)| x * y).sum());
+    let rss: f64 = z.iter().map(|v| v * v).sum();
+    let lag1: f64 = z.windows(2).map(|w| w[0] * w[1]).sum();
+    let rho = (lag1 / rss.max(1e-300)).clamp(0.0, 0.999);
+    let s2 = rss / (n - p) as f64 * (1.0 + rho) / (1.0 - rho);
+    jtj.try_inverse().map(|inv| inv * s2)
+}
