@@ -4,7 +4,7 @@
 use super::effects::{EffectForces, roll_coupling_force, test_roll_rate_yaw_force, wind_force, yaw_moment_force};
 use super::file::Formulation;
 use super::fin::fin_force;
-use super::forces::Forces;
+use super::forces::{Forces, angle_of};
 use super::hull::hull_force;
 use super::propeller::{propeller_force, wake_fraction};
 use super::roll::{heeling_moment, restoring_moment};
@@ -57,7 +57,7 @@ impl State {
 
     /// Drift angle β = atan2(−v, u) [rad] (= −asin(v/U) for u > 0).
     pub fn drift(&self) -> f64 {
-        (-self.v).atan2(self.u)
+        angle_of(-self.v, self.u)
     }
 }
 
@@ -136,6 +136,21 @@ pub struct Controls {
 
 /// All forces on the ship in state `s` (MODEL.md §3, §5–7, §9, §10).
 pub fn forces(ship: &Ship, s: &State, c: &Controls) -> ForceBreakdown {
+    forces_with_heading(ship, s, c, None)
+}
+
+/// Forces and state derivative of one evaluation (what the integrator needs), sharing sin ψ and
+/// cos ψ between the kinematics and the wind.
+#[inline]
+pub fn evaluate(ship: &Ship, mm: &MassMatrix, s: &State, c: &Controls) -> (ForceBreakdown, State) {
+    let heading = s.psi.sin_cos();
+    let f = forces_with_heading(ship, s, c, Some(heading));
+    let d = derivative_with_heading(ship, mm, s, &f.total(), heading);
+    (f, d)
+}
+
+/// [`forces`] with (sin ψ, cos ψ) given, or computed here when a component needs them.
+fn forces_with_heading(ship: &Ship, s: &State, c: &Controls, heading: Option<(f64, f64)>) -> ForceBreakdown {
     let u_total = s.speed();
     let beta = s.drift();
     let (v_prime, r_prime) = if u_total > 0.0 { (s.v / u_total, s.r * ship.l / u_total) } else { (0.0, 0.0) };
@@ -192,7 +207,7 @@ pub fn forces(ship: &Ship, s: &State, c: &Controls) -> ForceBreakdown {
         }
     }
     if let (Some((speed, from)), Some(w)) = (eff.wind, &ship.windage) {
-        let (u_g, v_g) = over_ground_body(s, eff.current_ne_mps);
+        let (u_g, v_g) = over_ground_body(s, heading.unwrap_or_else(|| s.psi.sin_cos()), eff.current_ne_mps);
         let g_above_wl = ship.d - ship.kg_m.unwrap_or(ship.d);
         effects.wind = wind_force(w, speed, from, s.psi, u_g, v_g, g_above_wl);
     }
@@ -214,10 +229,11 @@ pub fn forces(ship: &Ship, s: &State, c: &Controls) -> ForceBreakdown {
     }
 }
 
-/// Velocity over ground in body axes: through-water velocity plus the current.
+/// Velocity over ground in body axes [m/s]: through-water velocity plus the current
+/// (`heading` = (sin ψ, cos ψ)).
 #[inline]
-pub fn over_ground_body(s: &State, current_ne: (f64, f64)) -> (f64, f64) {
-    let (sn, cs) = s.psi.sin_cos();
+pub fn over_ground_body(s: &State, heading: (f64, f64), current_ne: (f64, f64)) -> (f64, f64) {
+    let (sn, cs) = heading;
     let (cn, ce) = current_ne;
     (s.u + cn * cs + ce * sn, s.v - cn * sn + ce * cs)
 }
@@ -225,6 +241,12 @@ pub fn over_ground_body(s: &State, current_ne: (f64, f64)) -> (f64, f64) {
 /// Time derivative of the state under total force `f` (MODEL.md §2, §3, §9).
 #[inline]
 pub fn state_derivative(ship: &Ship, mm: &MassMatrix, s: &State, f: &Forces) -> State {
+    derivative_with_heading(ship, mm, s, f, s.psi.sin_cos())
+}
+
+/// [`state_derivative`] with `heading` = (sin ψ, cos ψ) given.
+#[inline]
+fn derivative_with_heading(ship: &Ship, mm: &MassMatrix, s: &State, f: &Forces, heading: (f64, f64)) -> State {
     let m = ship.mass_kg;
     let (u_dot, v_dot, r_dot) = match ship.form {
         Formulation::Thesis => {
@@ -244,7 +266,7 @@ pub fn state_derivative(ship: &Ship, mm: &MassMatrix, s: &State, f: &Forces) -> 
     };
     let p_dot = f.k * mm.inv_roll;
     let (u_g, v_g) = (s.u, s.v);
-    let (sn, cs) = s.psi.sin_cos();
+    let (sn, cs) = heading;
     let (cn, ce) = ship.effects.current_ne_mps;
     State {
         u: u_dot,

@@ -7,7 +7,7 @@
 //! `power_limit` scales P_lim, and `current` enters the kinematics (the equations of motion are
 //! written in velocities through the water, which is exact for a uniform steady current).
 
-use super::forces::Forces;
+use super::forces::{Forces, angle_of};
 use crate::units::RHO_AIR_KGPM3;
 use std::f64::consts::FRAC_PI_2;
 
@@ -129,10 +129,12 @@ pub fn wind_force(
     if q == 0.0 {
         return Forces::ZERO;
     }
-    let gamma = (-v_a).atan2(-u_a);
+    // Angle of attack γ_A = atan2(−v_a, −u_a); its sine and cosine straight from the velocity.
+    let gamma = angle_of(-v_a, -u_a);
+    let v_abs = (u_a * u_a + v_a * v_a).sqrt();
+    let (s_g, c_g) = (-v_a / v_abs, -u_a / v_abs);
     let c_dl_af = if gamma.abs() <= FRAC_PI_2 { w.c_dl_af_bow } else { w.c_dl_af_stern };
     let c_dl = c_dl_af * w.frontal_area_m2 / w.lateral_area_m2;
-    let (s_g, c_g) = gamma.sin_cos();
     let s2 = 2.0 * s_g * c_g; // sin 2γ_A
     let denom = 1.0 - 0.5 * w.delta_b * (1.0 - c_dl / w.c_dt) * s2 * s2;
     let x = -q * w.frontal_area_m2 * c_dl_af * c_g / denom;

@@ -23,6 +23,13 @@ impl Forces {
     }
 }
 
+/// atan2(y, x) [rad]. In the right half-plane as atan(y/x), which is the same angle at half the
+/// cost of libm's atan2; the drift and wind angles of a ship under way are nearly always there.
+#[inline]
+pub fn angle_of(y: f64, x: f64) -> f64 {
+    if x > 0.0 { (y / x).atan() } else { y.atan2(x) }
+}
+
 impl Add for Forces {
     type Output = Forces;
     #[inline]

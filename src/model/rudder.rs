@@ -91,7 +91,15 @@ pub struct RudderOutput {
 /// C_R = 1 − a tanh(δ/1°): 0.935 to starboard, 1.065 to port, continuous (MODEL.md §6).
 #[inline]
 pub fn propeller_rotation_factor(a: f64, delta_rad: f64) -> f64 {
-    1.0 - a * (delta_rad / 1f64.to_radians()).tanh()
+    1.0 - a * tanh(delta_rad / 1f64.to_radians())
+}
+
+/// tanh x = sign(x) (1 − e^(−2|x|))/(1 + e^(−2|x|)): one exp, half the cost of libm's tanh, and
+/// odd by construction (port mirrors starboard exactly).
+#[inline]
+fn tanh(x: f64) -> f64 {
+    let e = (-2.0 * x.abs()).exp();
+    ((1.0 - e) / (1.0 + e)).copysign(x)
 }
 
 /// Thesis slipstream factor g(s) = η κ [2 − (2 − κ)s] s/(1 − s)² (MODEL.md §6).

@@ -6,7 +6,7 @@ pub mod actuator;
 pub mod record;
 
 use crate::model::approach::{Approach, ApproachError, solve_approach};
-use crate::model::dynamics::{Controls, ForceBreakdown, MassMatrix, State, forces, state_derivative};
+use crate::model::dynamics::{Controls, ForceBreakdown, MassMatrix, State, evaluate, forces};
 use crate::model::effects::hydrodynamic_rudder;
 use crate::model::file::Formulation;
 use crate::model::ship::Ship;
@@ -502,9 +502,7 @@ impl<'a> Simulation<'a> {
         let eff = &self.ship.effects;
         let delta = hydrodynamic_rudder(eff, t, |t| self.rudder_at(t));
         let c = Controls { delta_rad: delta, n_rps: self.rps_at(t), c_tp: self.approach.c_tp, c_q: self.approach.c_q };
-        let f = forces(self.ship, s, &c);
-        let d = state_derivative(self.ship, &self.mass, s, &f.total());
-        (f, d)
+        evaluate(self.ship, &self.mass, s, &c)
     }
 
     fn range_check(&self) -> Option<(EndReason, String)> {
