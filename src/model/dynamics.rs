@@ -144,9 +144,10 @@ pub fn forces(ship: &Ship, s: &State, c: &Controls) -> ForceBreakdown {
 #[inline]
 pub fn evaluate(ship: &Ship, mm: &MassMatrix, s: &State, c: &Controls) -> (ForceBreakdown, State) {
     let heading = s.psi.sin_cos();
-    let f = forces_with_heading(ship, s, c, Some(heading));
-    let d = derivative_with_heading(ship, mm, s, &f.total(), heading);
-    (f, d)
+    // Built in place: the breakdown is written once, straight into the result.
+    let mut out = (forces_with_heading(ship, s, c, Some(heading)), State::default());
+    out.1 = derivative_with_heading(ship, mm, s, &out.0.total(), heading);
+    out
 }
 
 /// [`forces`] with (sin ψ, cos ψ) given, or computed here when a component needs them.

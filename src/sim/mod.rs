@@ -479,30 +479,39 @@ impl<'a> Simulation<'a> {
 
     fn rk4_step(&mut self, h: f64) {
         let t = self.t;
+        // The actuators depend on time only: the two stages at t + h/2 share their controls, and
+        // so do the last stage and the new current state at t + h.
+        let (c_mid, c_end) = (self.controls_at(t + 0.5 * h), self.controls_at(t + h));
         let y = self.state.to_array();
         let k1 = self.current.1.to_array();
-        let s2 = State::from_array(axpy(&y, 0.5 * h, &k1));
-        let k2 = self.evaluate(t + 0.5 * h, &s2).1.to_array();
-        let s3 = State::from_array(axpy(&y, 0.5 * h, &k2));
-        let k3 = self.evaluate(t + 0.5 * h, &s3).1.to_array();
-        let s4 = State::from_array(axpy(&y, h, &k3));
-        let k4 = self.evaluate(t + h, &s4).1.to_array();
+        let k2 = self.derivative(&State::from_array(axpy(&y, 0.5 * h, &k1)), &c_mid).to_array();
+        let k3 = self.derivative(&State::from_array(axpy(&y, 0.5 * h, &k2)), &c_mid).to_array();
+        let k4 = self.derivative(&State::from_array(axpy(&y, h, &k3)), &c_end).to_array();
         let mut next = [0.0; State::LEN];
         for i in 0..State::LEN {
             next[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
         self.state = State::from_array(next);
         self.t = t + h;
-        self.current = self.evaluate(self.t, &self.state);
+        self.current = evaluate(self.ship, &self.mass, &self.state, &c_end);
     }
 
-    /// Forces and state derivative at time `t`: the actuators are exact functions of time.
+    /// The hydrodynamic inputs at time `t`: the actuators are exact functions of time.
     #[inline]
+    fn controls_at(&self, t: f64) -> Controls {
+        let delta = hydrodynamic_rudder(&self.ship.effects, t, |t| self.rudder_at(t));
+        Controls { delta_rad: delta, n_rps: self.rps_at(t), c_tp: self.approach.c_tp, c_q: self.approach.c_q }
+    }
+
+    /// Forces and state derivative at time `t`.
     fn evaluate(&self, t: f64, s: &State) -> (ForceBreakdown, State) {
-        let eff = &self.ship.effects;
-        let delta = hydrodynamic_rudder(eff, t, |t| self.rudder_at(t));
-        let c = Controls { delta_rad: delta, n_rps: self.rps_at(t), c_tp: self.approach.c_tp, c_q: self.approach.c_q };
-        evaluate(self.ship, &self.mass, s, &c)
+        evaluate(self.ship, &self.mass, s, &self.controls_at(t))
+    }
+
+    /// State derivative of an RK4 stage: the force breakdown is not kept.
+    #[inline]
+    fn derivative(&self, s: &State, c: &Controls) -> State {
+        evaluate(self.ship, &self.mass, s, c).1
     }
 
     fn range_check(&self) -> Option<(EndReason, String)> {
@@ -542,7 +551,10 @@ impl<'a> Simulation<'a> {
 
     fn midship(&self, s: &State) -> (f64, f64) {
         match self.ship.form {
-            Formulation::Thesis => (s.x0 - self.ship.x_g * s.psi.cos(), s.y0 - self.ship.x_g * s.psi.sin()),
+            Formulation::Thesis => {
+                let (sn, cs) = s.psi.sin_cos();
+                (s.x0 - self.ship.x_g * cs, s.y0 - self.ship.x_g * sn)
+            }
             Formulation::Mmg => (s.x0, s.y0),
         }
     }
@@ -577,8 +589,8 @@ impl<'a> Simulation<'a> {
     }
 
     fn push_sample(&mut self) {
-        let sn = self.snap;
-        let f = self.current.0;
+        let sn = &self.snap;
+        let f = &self.current.0;
         self.record.slip_clamped |= f.slip_clamped;
         self.record.samples.push(Sample {
             t: sn.t,
@@ -598,7 +610,7 @@ impl<'a> Simulation<'a> {
             n_c: sn.n_c,
             thrust: f.thrust_n,
             power: f.power_w,
-            forces: f,
+            forces: *f,
         });
     }
 
