@@ -6,7 +6,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use helmsman::measures::{turning, zigzag};
 use helmsman::model::Ship;
 use helmsman::model::approach::solve_approach;
-use helmsman::model::dynamics::{Controls, MassMatrix, State, evaluate};
+use helmsman::model::dynamics::{Controls, Inputs, MassMatrix, State, evaluate};
 use helmsman::sim::{Context, Events, HelmError, Helmsman, Observation, Orders, RunConfig, run};
 use std::hint::black_box;
 use std::path::Path;
@@ -34,8 +34,12 @@ fn bench(c: &mut Criterion) {
     let state = State { u: a.speed_mps * 0.9, v: -0.8, r: 0.004, p: 0.001, phi: 0.02, psi: 0.3, ..State::default() };
     let controls = Controls { delta_rad: 0.15, n_rps: a.n_rps, c_tp: a.c_tp, c_q: a.c_q };
     c.bench_function("force evaluation (all components + derivative)", |b| {
-        // `evaluate` is forces() and state_derivative() of one state, as the integrator calls them.
-        b.iter(|| evaluate(black_box(&ship), &mm, black_box(&state), black_box(&controls)))
+        // `evaluate` is forces() and state_derivative() of one state, as the integrator calls them;
+        // the δ-only rudder terms (`Inputs`) are computed in every iteration too.
+        b.iter(|| {
+            let inputs = Inputs::new(black_box(&ship), *black_box(&controls));
+            evaluate(black_box(&ship), &mm, black_box(&state), &inputs)
+        })
     });
     let plain = Ship::load(Path::new("ships/otello_ballast.toml"), &[]).unwrap();
     let cfg = RunConfig { duration_s: 1000.0, ..Default::default() };

@@ -8,7 +8,7 @@ use super::forces::{Forces, angle_of};
 use super::hull::hull_force;
 use super::propeller::{propeller_force, wake_fraction};
 use super::roll::{heeling_moment, restoring_moment};
-use super::rudder::{RudderInflow, rudder_force};
+use super::rudder::{RudderAngle, RudderInflow, rudder_force};
 use super::ship::Ship;
 use crate::units::NU_M2PS;
 
@@ -134,24 +134,39 @@ pub struct Controls {
     pub c_q: f64,
 }
 
+/// The controls of one instant with the rudder terms that depend on δ alone (sin δ, cos δ, C_R),
+/// so that evaluations at the same instant (RK4 stages) share them.
+#[derive(Debug, Clone, Copy)]
+pub struct Inputs {
+    pub controls: Controls,
+    pub rudder: RudderAngle,
+}
+
+impl Inputs {
+    pub fn new(ship: &Ship, controls: Controls) -> Self {
+        Inputs { controls, rudder: RudderAngle::new(&ship.rudder, controls.delta_rad) }
+    }
+}
+
 /// All forces on the ship in state `s` (MODEL.md §3, §5–7, §9, §10).
 pub fn forces(ship: &Ship, s: &State, c: &Controls) -> ForceBreakdown {
-    forces_with_heading(ship, s, c, None)
+    forces_with_heading(ship, s, &Inputs::new(ship, *c), None)
 }
 
 /// Forces and state derivative of one evaluation (what the integrator needs), sharing sin ψ and
 /// cos ψ between the kinematics and the wind.
 #[inline]
-pub fn evaluate(ship: &Ship, mm: &MassMatrix, s: &State, c: &Controls) -> (ForceBreakdown, State) {
+pub fn evaluate(ship: &Ship, mm: &MassMatrix, s: &State, inputs: &Inputs) -> (ForceBreakdown, State) {
     let heading = s.psi.sin_cos();
     // Built in place: the breakdown is written once, straight into the result.
-    let mut out = (forces_with_heading(ship, s, c, Some(heading)), State::default());
+    let mut out = (forces_with_heading(ship, s, inputs, Some(heading)), State::default());
     out.1 = derivative_with_heading(ship, mm, s, &out.0.total(), heading);
     out
 }
 
 /// [`forces`] with (sin ψ, cos ψ) given, or computed here when a component needs them.
-fn forces_with_heading(ship: &Ship, s: &State, c: &Controls, heading: Option<(f64, f64)>) -> ForceBreakdown {
+fn forces_with_heading(ship: &Ship, s: &State, inputs: &Inputs, heading: Option<(f64, f64)>) -> ForceBreakdown {
+    let c = &inputs.controls;
     let u_total = s.speed();
     let beta = s.drift();
     let (v_prime, r_prime) = if u_total > 0.0 { (s.v / u_total, s.r * ship.l / u_total) } else { (0.0, 0.0) };
@@ -178,7 +193,8 @@ fn forces_with_heading(ship: &Ship, s: &State, c: &Controls, heading: Option<(f6
         j_p: p_out.j_p,
         k_t: p_out.k_t,
     };
-    let (mut rudder, r_out) = rudder_force(&ship.rudder, &inflow, c.delta_rad, eff.rudder_lift_scale, ship.rho, ship.l);
+    let (mut rudder, r_out) =
+        rudder_force(&ship.rudder, &inflow, &inputs.rudder, eff.rudder_lift_scale, ship.rho, ship.l);
 
     let mut fin = match &ship.fin {
         Some(f) => {

@@ -88,6 +88,30 @@ pub struct RudderOutput {
     pub slip_clamped: bool,
 }
 
+/// The rudder angle δ with the terms that depend on δ alone, computed once per instant and
+/// shared by the evaluations at that instant.
+#[derive(Debug, Clone, Copy)]
+pub struct RudderAngle {
+    /// Hydrodynamic rudder angle δ [rad].
+    pub rad: f64,
+    /// sin δ and cos δ.
+    pub sin: f64,
+    pub cos: f64,
+    /// Propeller-rotation factor C_R(δ) of the thesis rudders (1 for the MMG rudder).
+    pub c_r: f64,
+}
+
+impl RudderAngle {
+    pub fn new(rd: &Rudder, delta: f64) -> Self {
+        let (sin, cos) = delta.sin_cos();
+        let c_r = match rd.model {
+            RudderModel::Mmg(_) => 1.0,
+            _ => propeller_rotation_factor(rd.c_r_asymmetry, delta),
+        };
+        RudderAngle { rad: delta, sin, cos, c_r }
+    }
+}
+
 /// C_R = 1 − a tanh(δ/1°): 0.935 to starboard, 1.065 to port, continuous (MODEL.md §6).
 #[inline]
 pub fn propeller_rotation_factor(a: f64, delta_rad: f64) -> f64 {
@@ -125,23 +149,23 @@ pub fn normal_force_coefficient(model: &RudderModel, alpha: f64) -> f64 {
     }
 }
 
-/// Rudder force (X_R, Y_R, N_R about midship) at hydrodynamic rudder angle `delta` [rad].
+/// Rudder force (X_R, Y_R, N_R about midship) at hydrodynamic rudder angle `delta`.
 /// `lift_scale` is the `rudder_lift` effect (MODEL.md §10); `rho`, `l` water density and L.
 #[inline]
 pub fn rudder_force(
     rd: &Rudder,
     flow: &RudderInflow,
-    delta: f64,
+    delta: &RudderAngle,
     lift_scale: f64,
     rho: f64,
     l: f64,
 ) -> (Forces, RudderOutput) {
     let (f_n, out) = match &rd.model {
-        RudderModel::Mmg(m) => mmg_normal_force(rd, m, flow, delta, rho, l),
-        model => thesis_normal_force(rd, model, flow, delta, rho),
+        RudderModel::Mmg(m) => mmg_normal_force(rd, m, flow, delta.rad, rho, l),
+        model => thesis_normal_force(rd, model, flow, delta.rad, delta.c_r, rho),
     };
     let f_n = f_n * lift_scale;
-    let (s, c) = delta.sin_cos();
+    let (s, c) = (delta.sin, delta.cos);
     let forces = Forces {
         x: -rd.one_minus_t_r * f_n * s,
         y: -(1.0 + rd.a_h) * f_n * c,
@@ -151,12 +175,13 @@ pub fn rudder_force(
     (forces, RudderOutput { f_n, ..out })
 }
 
-/// F_N = ½ ρ A_R U² C_N(α_R) U'_R² (MODEL.md §6).
+/// F_N = ½ ρ A_R U² C_N(α_R) U'_R² (MODEL.md §6); `c_r` = C_R(δ).
 fn thesis_normal_force(
     rd: &Rudder,
     model: &RudderModel,
     f: &RudderInflow,
     delta: f64,
+    c_r: f64,
     rho: f64,
 ) -> (f64, RudderOutput) {
     let beta_r = f.beta - 2.0 * rd.x_r_prime * f.r_prime;
@@ -170,7 +195,6 @@ fn thesis_normal_force(
     };
     let eta = f.prop_diameter_m / rd.height_m;
     let kappa = rd.k_x * (1.0 - f.w_p) / (1.0 - w_r);
-    let c_r = propeller_rotation_factor(rd.c_r_asymmetry, delta);
     let u_r2_ratio = (1.0 - w_r).powi(2) * (1.0 + c_r * slipstream_g(eta, kappa, s));
     let f_n = 0.5 * rho * rd.area_m2 * f.u_total * f.u_total * normal_force_coefficient(model, alpha_r) * u_r2_ratio;
     (f_n, RudderOutput { alpha_r, f_n, u_r2_ratio, slip_clamped })

@@ -6,7 +6,7 @@ pub mod actuator;
 pub mod record;
 
 use crate::model::approach::{Approach, ApproachError, solve_approach};
-use crate::model::dynamics::{Controls, ForceBreakdown, MassMatrix, State, evaluate, forces};
+use crate::model::dynamics::{Controls, ForceBreakdown, Inputs, MassMatrix, State, evaluate, forces};
 use crate::model::effects::hydrodynamic_rudder;
 use crate::model::file::Formulation;
 use crate::model::ship::Ship;
@@ -481,7 +481,7 @@ impl<'a> Simulation<'a> {
         let t = self.t;
         // The actuators depend on time only: the two stages at t + h/2 share their controls, and
         // so do the last stage and the new current state at t + h.
-        let (c_mid, c_end) = (self.controls_at(t + 0.5 * h), self.controls_at(t + h));
+        let (c_mid, c_end) = (self.inputs_at(t + 0.5 * h), self.inputs_at(t + h));
         let y = self.state.to_array();
         let k1 = self.current.1.to_array();
         let k2 = self.derivative(&State::from_array(axpy(&y, 0.5 * h, &k1)), &c_mid).to_array();
@@ -498,19 +498,20 @@ impl<'a> Simulation<'a> {
 
     /// The hydrodynamic inputs at time `t`: the actuators are exact functions of time.
     #[inline]
-    fn controls_at(&self, t: f64) -> Controls {
+    fn inputs_at(&self, t: f64) -> Inputs {
         let delta = hydrodynamic_rudder(&self.ship.effects, t, |t| self.rudder_at(t));
-        Controls { delta_rad: delta, n_rps: self.rps_at(t), c_tp: self.approach.c_tp, c_q: self.approach.c_q }
+        let c = Controls { delta_rad: delta, n_rps: self.rps_at(t), c_tp: self.approach.c_tp, c_q: self.approach.c_q };
+        Inputs::new(self.ship, c)
     }
 
     /// Forces and state derivative at time `t`.
     fn evaluate(&self, t: f64, s: &State) -> (ForceBreakdown, State) {
-        evaluate(self.ship, &self.mass, s, &self.controls_at(t))
+        evaluate(self.ship, &self.mass, s, &self.inputs_at(t))
     }
 
     /// State derivative of an RK4 stage: the force breakdown is not kept.
     #[inline]
-    fn derivative(&self, s: &State, c: &Controls) -> State {
+    fn derivative(&self, s: &State, c: &Inputs) -> State {
         evaluate(self.ship, &self.mass, s, c).1
     }
 
