@@ -84,23 +84,30 @@ fn top_level_error_comes_from_compile() {
 
 #[test]
 fn runaway_loop_is_stopped_by_the_operation_limit() {
-    // Rhai does not say where inside a function the limit was hit: the error is shown at the
-    // function that was called.
+    // Shown at the loop that ran away, with its source line and a caret.
     let rec = run_src("let a = 1;\nfn step(s) {\n    let i = 0;\n    loop { i += 1; }\n}", &[], 10.0);
     let m = script_error(&rec);
-    assert!(m.starts_with("t.rhai:2:1: `step` ran more than 100000 operations"), "{m}");
-    assert!(m.ends_with("fn step(s) {\n^"), "{m}");
+    assert!(m.starts_with("t.rhai:4:5: `step` ran more than 100000 operations"), "{m}");
+    assert!(m.ends_with("    loop { i += 1; }\n    ^"), "{m}");
+    // The loop still running, not one that has ended before it.
+    let src = "fn step(s) {\n  for i in 0..3 { }\n  let x = 0;\n  while x >= 0 { x += 1; }\n}";
+    let m = script_error(&run_src(src, &[], 10.0)).to_string();
+    assert!(m.starts_with("t.rhai:4:3: "), "{m}");
     // In init too, named.
     let rec = run_src("fn step(s) { 0.0 }\nfn init(s) { while true { } }", &[], 10.0);
     let m = script_error(&rec);
-    assert!(m.starts_with("t.rhai:2:1:") && m.contains("`init`"), "{m}");
-    // A loop in a helper: shown at `fn step` too.
+    assert!(m.starts_with("t.rhai:2:14:") && m.contains("`init`"), "{m}");
+    // A loop in a helper: shown in the helper, which is named.
     let rec = run_src("fn spin() { loop { } }\nfn step(s) {\n  spin()\n}", &[], 10.0);
     let m = script_error(&rec);
-    assert!(m.starts_with("t.rhai:2:1:") && m.contains("operations"), "{m}");
+    assert!(m.starts_with("t.rhai:1:13:") && m.contains("operations") && m.contains("(in fn spin)"), "{m}");
+    // A loop that runs away only on the state the failed step found: shown at `fn step`.
+    let src = "let n = 0;\nfn step(s) {\n  n += 1;\n  if n == 1 { loop { } }\n  0.0\n}";
+    let m = script_error(&run_src(src, &[], 10.0)).to_string();
+    assert!(m.starts_with("t.rhai:2:1: `step` ran more than"), "{m}");
     // And at the top level, from compile.
     let e = compile("let n = 0;\nwhile true { n += 1; }\nfn step(s) { 0.0 }").unwrap_err();
-    assert!(e.to_string().starts_with("t.rhai:2:") && e.message.contains("operations"), "{e}");
+    assert!(e.to_string().starts_with("t.rhai:2:1: ") && e.message.contains("operations"), "{e}");
 }
 
 #[test]
@@ -116,7 +123,7 @@ fn the_operation_limit_is_per_step() {
 fn runaway_recursion_is_stopped() {
     let rec = run_src("fn f(n) { f(n + 1) }\nfn step(s) { f(0) }", &[], 1.0);
     let m = script_error(&rec);
-    assert!(m.contains("nested deeper"), "{m}");
+    assert!(m.starts_with("t.rhai:1:11: ") && m.contains("nested deeper") && m.contains("(in fn f)"), "{m}");
 }
 
 #[test]

@@ -7,17 +7,22 @@
 //! network function; `eval` is disabled as a symbol; the module resolver is a dummy and at most
 //! zero modules may be loaded, so `import` fails; `print` and `debug` go to the run's log. Every
 //! limit of [`super::limits`] is set explicitly, so debug and release builds behave the same.
+//!
+//! Rhai is built with its `debugging` feature for one purpose: [`build_tracing`], the engine that
+//! re-runs a call which hit a limit to find where it was. The engine of a normal run registers no
+//! debugger (scripts get no debugging functions either).
 
 use super::RecordedInputs;
 use super::limits::*;
 use super::state::{channel, channel_names};
 use crate::sim::{Event, Events, Snapshot};
+use rhai::debugger::{DebuggerCommand, DebuggerEvent};
 use rhai::module_resolvers::DummyModuleResolver;
 use rhai::packages::{
     ArithmeticPackage, BasicArrayPackage, BasicFnPackage, BasicIteratorPackage, BasicMapPackage, BasicMathPackage,
     BasicStringPackage, BitFieldPackage, LogicPackage, MoreStringPackage, Package,
 };
-use rhai::{Dynamic, Engine, EvalAltResult, FLOAT, INT, ImmutableString, OptimizationLevel, Shared};
+use rhai::{ASTNode, Dynamic, Engine, EvalAltResult, FLOAT, INT, ImmutableString, OptimizationLevel, Position, Shared};
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 
 type Fallible<T> = Result<T, Box<EvalAltResult>>;
@@ -39,6 +44,17 @@ pub(crate) struct Host {
 }
 
 impl Host {
+    /// A copy with the same observation and inputs but no events, for a call run again.
+    pub fn scratch(&self) -> Host {
+        Host {
+            now: self.now,
+            prev: self.prev,
+            overrides: self.overrides.clone(),
+            inputs: self.inputs.clone(),
+            ..Host::default()
+        }
+    }
+
     fn t(&self) -> f64 {
         self.now.map_or(0.0, |s| s.t)
     }
@@ -104,6 +120,43 @@ pub(crate) fn build(host: &SharedHost) -> Engine {
     register_param(&mut engine, host);
     register_events(&mut engine, host);
     register_inputs(&mut engine, host);
+    engine
+}
+
+/// The statement a traced call was running, and the script functions it was in.
+#[derive(Debug, Default)]
+pub(crate) struct Trace {
+    /// The last statement started.
+    pub pos: Position,
+    /// The functions on the call stack at that statement, outermost (the one called) first.
+    pub functions: Vec<ImmutableString>,
+}
+
+/// [`build`] plus a debugger that records each statement started into `trace`.
+///
+/// Rhai reports a limit hit inside a function (operations, call depth, data size, variables) at
+/// the function's call site, which for a call from the host is nowhere; only a debugger sees the
+/// statement that was running. It slows every statement down, so this engine is built only to
+/// re-run a call that failed so.
+#[allow(deprecated)] // `register_debugger` is marked "volatile", not deprecated
+pub(crate) fn build_tracing(host: &SharedHost, trace: &Arc<Mutex<Trace>>) -> Engine {
+    let mut engine = build(host);
+    let trace = trace.clone();
+    engine.register_debugger(
+        |_, debugger| debugger,
+        move |context, event, node, _, pos| {
+            // (Function exits come as events too, at the closing brace.)
+            if matches!(event, DebuggerEvent::Step) && matches!(node, ASTNode::Stmt(_)) {
+                let mut t = trace.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+                t.pos = pos;
+                t.functions.clear();
+                if let Some(debugger) = context.debugger() {
+                    t.functions.extend(debugger.call_stack().iter().map(|frame| frame.fn_name.clone()));
+                }
+            }
+            Ok(DebuggerCommand::StepInto)
+        },
+    );
     engine
 }
 

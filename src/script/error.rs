@@ -65,7 +65,7 @@ impl ScriptError {
     /// Rhai replaces the position of its "system" errors — the operation, call-depth, size and
     /// variable limits — by the call site of each function they leave, so for a limit hit inside
     /// `step` the innermost place it knows is the call from the host: none. Those errors are
-    /// shown at `fallback`.
+    /// shown at `fallback` unless the call could be traced ([`Self::from_limit`]).
     pub(crate) fn from_eval(
         script: &str,
         source: &str,
@@ -82,6 +82,23 @@ impl ScriptError {
         }
         if pos.is_none() {
             return Self::at_line_col(script, source, fallback, message);
+        }
+        Self::at(script, source, pos, message)
+    }
+
+    /// A limit error at the place a traced re-run found (`pos`), in the script functions
+    /// `functions` (innermost first, the function called from the host left out).
+    pub(crate) fn from_limit(
+        script: &str,
+        source: &str,
+        err: EvalAltResult,
+        during: &str,
+        pos: Position,
+        functions: &[String],
+    ) -> Self {
+        let mut message = describe(err, during);
+        if !functions.is_empty() {
+            message.push_str(&format!(" (in fn {})", functions.join(" ← ")));
         }
         Self::at(script, source, pos, message)
     }

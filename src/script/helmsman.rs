@@ -1,12 +1,12 @@
 //! [`ScriptHelmsman`]: a Rhai script as a [`Helmsman`].
 
 use super::RecordedInputs;
-use super::engine::{Host, SharedHost, build, lock};
+use super::engine::{Host, SharedHost, Trace, build, build_tracing, lock};
 use super::error::ScriptError;
 use super::state::StateMap;
 use crate::sim::{Context, Events, HelmError, Helmsman, Observation, Orders, Snapshot};
 use crate::units::{rad, rpm_to_rps};
-use rhai::{AST, CallFnOptions, Dynamic, Engine, FLOAT, Map, Scope};
+use rhai::{AST, ASTNode, CallFnOptions, Dynamic, Engine, EvalAltResult, FLOAT, Map, Position, Scope, Stmt};
 use std::sync::{Arc, Mutex};
 
 /// A compiled manoeuvre script (see the [module docs](super) for the contract).
@@ -90,9 +90,14 @@ impl ScriptHelmsman {
         };
 
         let mut scope = Scope::new();
-        engine
-            .run_ast_with_scope(&mut scope, &ast)
-            .map_err(|e| ScriptError::from_eval(name, source, *e, "the top level", None))?;
+        engine.run_ast_with_scope(&mut scope, &ast).map_err(|e| {
+            // At the top level rhai keeps the place of the statement that hit the limit.
+            let mut e = *e;
+            if let EvalAltResult::ErrorTooManyOperations(pos) = &mut e {
+                *pos = enclosing_loop(&ast, *pos);
+            }
+            ScriptError::from_eval(name, source, e, "the top level", None)
+        })?;
 
         let used = {
             let h = lock(&host);
@@ -172,9 +177,53 @@ impl ScriptHelmsman {
             self.engine.call_fn_with_options::<Dynamic>(options, &mut self.scope, &self.ast, f, ())
         };
         result.map_err(|e| {
-            let place = find_fn(&self.source, f);
-            HelmError(ScriptError::from_eval(&self.name, &self.source, *e, &format!("`{f}`"), place).to_string())
+            let during = format!("`{f}`");
+            let error = match self.trace(f, arity, &e) {
+                Some((pos, functions)) => {
+                    ScriptError::from_limit(&self.name, &self.source, *e, &during, pos, &functions)
+                }
+                None => ScriptError::from_eval(&self.name, &self.source, *e, &during, find_fn(&self.source, f)),
+            };
+            HelmError(error.to_string())
         })
+    }
+
+    /// Where a call of `f` that failed with the limit error `err` was: the statement it was
+    /// running (for the operation limit, the innermost loop around it) and the script functions
+    /// it was in, innermost first. `None` for other errors, which rhai places itself.
+    ///
+    /// The call is run again on a tracing engine ([`build_tracing`]), from copies of the memory
+    /// and the top-level variables as the failed call left them, with events going nowhere; so
+    /// only a failed call pays for the debugger. A loop that ran away once runs away again; if
+    /// the re-run does not fail the same way, `None` (the error is then shown at the `fn`).
+    fn trace(&self, f: &str, arity: usize, err: &EvalAltResult) -> Option<(Position, Vec<String>)> {
+        use EvalAltResult::*;
+        if !matches!(
+            err,
+            ErrorTooManyOperations(_) | ErrorStackOverflow(_) | ErrorDataTooLarge(..) | ErrorTooManyVariables(_)
+        ) {
+            return None;
+        }
+        let host: SharedHost = Arc::new(Mutex::new(lock(&self.host).scratch()));
+        let trace = Arc::new(Mutex::new(Trace::default()));
+        let engine = build_tracing(&host, &trace);
+        let (mut scope, mut this) = (self.scope.clone(), self.this.clone());
+        let options = CallFnOptions::new().eval_ast(false).rewind_scope(true).bind_this_ptr(&mut this);
+        let args = if arity == 1 { vec![self.state.handle()] } else { Vec::new() };
+        let again = engine.call_fn_with_options::<Dynamic>(options, &mut scope, &self.ast, f, args).err()?;
+        if std::mem::discriminant(&*again) != std::mem::discriminant(err) {
+            return None;
+        }
+        let trace = trace.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let pos = match err {
+            ErrorTooManyOperations(_) => enclosing_loop(&self.ast, trace.pos),
+            _ => trace.pos,
+        };
+        // The stack starts with `f` itself, which the message names already; a recursion is
+        // named once.
+        let mut functions: Vec<String> = trace.functions.iter().skip(1).rev().map(|name| name.to_string()).collect();
+        functions.dedup();
+        Some((pos, functions))
     }
 
     fn order_error(&self, message: String) -> HelmError {
@@ -286,6 +335,23 @@ fn describe(v: &Dynamic) -> String {
     } else {
         format!("a value of type {}", v.type_name())
     }
+}
+
+/// The innermost loop (`loop`, `while`, `do`, `for`) around the statement or expression at
+/// `pos`, or `pos` itself when it is in none: where a runaway is.
+fn enclosing_loop(ast: &AST, pos: Position) -> Position {
+    let mut found = pos;
+    ast.walk(&mut |path: &[ASTNode]| {
+        if path.last().is_none_or(|node| node.position() != pos) {
+            return true;
+        }
+        let is_loop = |n: &&ASTNode| matches!(n, ASTNode::Stmt(Stmt::While(..) | Stmt::Do(..) | Stmt::For(..)));
+        if let Some(l) = path.iter().rev().find(is_loop) {
+            found = l.position();
+        }
+        false
+    });
+    found
 }
 
 /// 1-based (line, column) of `fn NAME(` in the source, for errors about that function.

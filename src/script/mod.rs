@@ -57,8 +57,10 @@
 //! resolver, zero modules allowed); `print`/`debug` go to the log. Every limit in [`limits`] is
 //! set explicitly, so debug and release builds behave the same. The operation limit applies per
 //! call (the top level, `init`, each `step`): a runaway loop stops the run with the script's name
-//! and a position (rhai does not report where inside a function such a limit was hit, so the
-//! position is that of the function called: `fn step` or `fn init`). No result depends on the
+//! and the position of the loop, also inside a helper function (which is named). Rhai reports a
+//! limit hit inside a function at the call from the host, so the failed call is run once more on
+//! an engine with a debugger to find the statement; should that re-run not fail again, the
+//! position is that of the function called (`fn step` or `fn init`). No result depends on the
 //! clock.
 //!
 //! # Errors
@@ -140,11 +142,16 @@ impl RecordedInputs {
     }
 
     /// A channel by name, or by name plus a unit suffix (`rudder` finds `rudder_deg`).
+    ///
+    /// Scripts call this every step (`input("rudder")`), so the suffixed names are matched in
+    /// place rather than built as strings.
     pub fn channel(&self, name: &str) -> Option<&[f64]> {
         if let Some(v) = self.channels.get(name) {
             return Some(v);
         }
-        UNIT_SUFFIXES.iter().find_map(|u| self.channels.get(&format!("{name}_{u}"))).map(|v| v.as_slice())
+        let suffixed =
+            |key: &str, unit: &str| key.strip_prefix(name).and_then(|rest| rest.strip_prefix('_')) == Some(unit);
+        UNIT_SUFFIXES.iter().find_map(|u| self.channels.iter().find(|(k, _)| suffixed(k, u))).map(|(_, v)| v.as_slice())
     }
 
     /// The channel's value at `t`, linear between samples, held outside the recorded times.

@@ -135,6 +135,11 @@ impl StateMap {
         self.shared.clone()
     }
 
+    /// A handle to the map as last written (to run a call again).
+    pub fn handle(&self) -> Dynamic {
+        self.shared.clone()
+    }
+
     /// Writes the values in the map's key order; false if the map is not the one built here.
     fn write(&mut self, vals: &[f64; N]) -> bool {
         let Some(mut map) = self.shared.write_lock::<Map>() else { return false };
