@@ -413,3 +413,30 @@ fn import_json_lists_channels_repairs_and_measures() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("nan.csv:9: column `heading_deg` (heading)"));
 }
+
+/// A GPS-like trial (the synth's nominal noise: 0.4 m on the Otello's positions at 10 Hz)
+/// without velocity columns: the importer differentiates the positions with a local quadratic
+/// over ±0.1 L/U and the replay starts from a fit over the first half length, so the truth's
+/// own replay shows speed and drift errors of the noise's size, not of its central difference
+/// (±3 m/s, tens of degrees of drift).
+#[test]
+fn noisy_positions_give_a_sane_initial_state_and_smooth_velocities() {
+    use helmsman::cli::run_cmd::{RunSettings, read_script, run_script};
+    use helmsman::discover::synth::{self, NoiseLevel};
+    let s = ship("ships/otello_ballast.toml");
+    let (name, src) = read_script(std::path::Path::new("zigzag.rhai")).expect("standard script");
+    let rec = run_script(&s, &name, &src, &RunSettings::default(), &[]).expect("run");
+    let data = synth::synthesize(&rec, NoiseLevel::Nominal, 7);
+    let text = synth::to_csv(&[synth::ship_comment(&s.name, s.l)], &data.noisy);
+    let m = helmsman::data::import_text("noisy.csv", &text, &Format::builtin("csv").unwrap(), &ShipLimits::of(&s))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(m.velocity_from_positions);
+    assert!(m.notes.iter().any(|n| n.contains("local quadratic fit")), "{:?}", m.notes);
+    let (u0, v0) = helmsman::data::compare::initial_velocity(&s, &m);
+    let truth = rec.samples[0].u;
+    assert!((u0 - truth).abs() < 0.02 * truth && v0.abs() < 0.3, "initial u {u0} (truth {truth}), v {v0}");
+    let c = compare(&s, &m).expect("replay");
+    let rms = |q: Quantity| c.channels.iter().find(|ch| ch.channel == q).unwrap().rms;
+    assert!(rms(Quantity::Speed) < 0.6, "speed RMS {} kn", rms(Quantity::Speed));
+    assert!(rms(Quantity::Drift) < 1.5, "drift RMS {}°", rms(Quantity::Drift));
+}

@@ -7,7 +7,7 @@
 //! the measures of both records side by side, computed by the same functions with the same rudder
 //! orders.
 
-use super::{Measured, RecordMeasures, RudderOrders, apply_orders, interpolate};
+use super::{Measured, RecordMeasures, RudderOrders, apply_orders, initial_slope, interpolate};
 use crate::model::Ship;
 use crate::model::file::Formulation;
 use crate::sim::actuator::Series;
@@ -191,14 +191,36 @@ pub struct Comparison {
     pub aligned: Aligned,
 }
 
+/// The stretch over which velocities differentiated from positions are fitted at the start: the
+/// time to run this many ship lengths.
+pub const INITIAL_FIT_L: f64 = 0.5;
+
+/// The measured velocity (u, v) of the midship point over ground at the first sample [m/s].
+/// Velocities that the import differentiated from positions are taken from a quadratic fit over
+/// the first [`INITIAL_FIT_L`] ship lengths of track instead of the first sample's difference:
+/// with a GPS's 0.4 m noise at 10 Hz that difference is off by metres per second.
+pub fn initial_velocity(ship: &Ship, m: &Measured) -> (f64, f64) {
+    let tr = &m.traces;
+    if !(m.velocity_from_positions && tr.len() > 2) {
+        return (tr.u[0], tr.v[0]);
+    }
+    let start = |(x, y): (&f64, &f64)| (x - tr.x[0]).hypot(y - tr.y[0]) >= INITIAL_FIT_L * ship.l;
+    let travelled = tr.x.iter().zip(&tr.y).position(start);
+    let window = travelled.map_or(tr.t[tr.len() - 1] - tr.t[0], |k| tr.t[k] - tr.t[0]);
+    let (vx, vy) = (initial_slope(&tr.t, &tr.x, window), initial_slope(&tr.t, &tr.y, window));
+    let (s, c) = tr.psi[0].sin_cos();
+    (vx * c + vy * s, -vx * s + vy * c)
+}
+
 /// The measured initial state in the ship's body origin (at G in the thesis form: v_G = v + x_G r).
 pub fn initial_state(ship: &Ship, m: &Measured) -> InitialState {
     let tr = &m.traces;
+    let (u, v) = initial_velocity(ship, m);
     let v_origin = match ship.form {
-        Formulation::Thesis => tr.v[0] + ship.x_g * tr.r[0],
-        Formulation::Mmg => tr.v[0],
+        Formulation::Thesis => v + ship.x_g * tr.r[0],
+        Formulation::Mmg => v,
     };
-    InitialState { u: tr.u[0], v: v_origin, r: tr.r[0], p: tr.p[0], phi: tr.phi[0], psi: tr.psi[0], delta: tr.delta[0] }
+    InitialState { u, v: v_origin, r: tr.r[0], p: tr.p[0], phi: tr.phi[0], psi: tr.psi[0], delta: tr.delta[0] }
 }
 
 /// The run settings of a replay: the measured rudder and propeller speed as inputs, open loop,
@@ -212,9 +234,10 @@ pub fn replay_config(ship: &Ship, m: &Measured) -> Result<RunConfig, String> {
     }
     let rudder = Series::new(tr.t.clone(), tr.delta.clone())?;
     let rps = Series::new(tr.t.clone(), tr.n.clone())?;
+    let (u, v) = initial_velocity(ship, m);
     Ok(RunConfig {
         duration_s: m.span_s(),
-        speed_mps: Some(tr.speed(0)).filter(|s| *s > 0.0),
+        speed_mps: Some(u.hypot(v)).filter(|s| *s > 0.0),
         initial: Some(initial_state(ship, m)),
         prescribed_rudder: Some(rudder),
         prescribed_rps: Some(rps),
@@ -244,7 +267,8 @@ pub fn compare_replayed(ship: &Ship, m: &Measured, mut sim: Record) -> Compariso
     apply_orders(&mut sim, &orders);
     let aligned = align(m, &sim);
     let tr = &m.traces;
-    let u0 = if tr.speed(0) > 0.0 { tr.speed(0) } else { sim.approach_speed_mps };
+    let (u, v) = initial_velocity(ship, m);
+    let u0 = if u.hypot(v) > 0.0 { u.hypot(v) } else { sim.approach_speed_mps };
     let window_s = ship.l / u0;
     let channels = statistics(&aligned);
     let regimes = regimes(ship, m, aligned.t.len());

@@ -1232,13 +1232,25 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         ));
         (xs, ys)
     };
+    // Rates and velocities the file lacks are differentiated; with the ship's length known, by
+    // a local quadratic fit over ±0.1 L/U (a central difference of a GPS fix or a gyro at 10 Hz
+    // is mostly noise: 0.4 m of position noise is ±3 m/s).
+    let half_width = lpp_m.and_then(|l| differentiation_half_width(&t, &x, &y, l));
+    let how = match half_width {
+        Some(h) => format!("by a local quadratic fit over ±{h:.2} s (0.1 L/U)"),
+        None => "by central differences (no ship length to set a smoothing width)".to_string(),
+    };
+    let differentiate = |v: &[f64]| match half_width {
+        Some(h) => local_slope(&t, v, h),
+        None => central_difference(&t, v),
+    };
     let r: Vec<f64> = columns.get(&Channel::YawRate).map(Column::si).unwrap_or_else(|| {
-        notes.push("yaw rate: differentiated from the heading (no yaw-rate column)".into());
-        central_difference(&t, &psi)
+        notes.push(format!("yaw rate: differentiated from the heading {how} (no yaw-rate column)"));
+        differentiate(&psi)
     });
     let p: Vec<f64> = columns.get(&Channel::RollRate).map(Column::si).unwrap_or_else(|| {
-        notes.push("roll rate: differentiated from the roll angle (no roll-rate column)".into());
-        central_difference(&t, &phi)
+        notes.push(format!("roll rate: differentiated from the roll angle {how} (no roll-rate column)"));
+        differentiate(&phi)
     });
     // Velocity over ground of the sensor, earth-fixed.
     let ground: Option<(Vec<f64>, Vec<f64>, &str)> = if have(Channel::Vx) && have(Channel::Vy) {
@@ -1267,6 +1279,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         }
         repairs.push(Repair::new("antenna_to_midship", format!("positions moved from the antenna ({ax} m forward, {ay} m to starboard of midship) to midship with the heading")));
     }
+    let velocity_from_positions = ground.is_none();
     let (vx, vy) = match ground {
         Some((mut vx, mut vy, _)) => {
             if let Some((ax, ay)) = format.antenna_m {
@@ -1281,8 +1294,8 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
             (vx, vy)
         }
         None => {
-            notes.push("velocity over ground: differentiated from the positions (no velocity, speed-and-course or surge-and-sway columns)".into());
-            (central_difference(&t, &x), central_difference(&t, &y))
+            notes.push(format!("velocity over ground: differentiated from the positions {how} (no velocity, speed-and-course or surge-and-sway columns)"));
+            (differentiate(&x), differentiate(&y))
         }
     };
     let (x0, y0) = (x[0], y[0]);
@@ -1372,6 +1385,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         channels,
         repairs,
         notes,
+        velocity_from_positions,
         traces,
     })
 }
@@ -1415,6 +1429,62 @@ pub fn local_tangent_plane(lat0: f64, lon0: f64, lat: f64, lon: f64) -> (f64, f6
     let east = -lon0.sin() * dx + lon0.cos() * dy;
     let north = -lat0.sin() * lon0.cos() * dx - lat0.sin() * lon0.sin() * dy + lat0.cos() * dz;
     (north, east)
+}
+
+/// Half-width of the differentiation [s]: 0.1 L/U, U the median speed over ground of 1 s
+/// chords (robust to the noise of single fixes); `None` for a record that does not move.
+fn differentiation_half_width(t: &[f64], x: &[f64], y: &[f64], lpp_m: f64) -> Option<f64> {
+    let mut speeds = Vec::new();
+    let mut j = 0;
+    for i in 0..t.len() {
+        while j < t.len() && t[j] < t[i] + 1.0 {
+            j += 1;
+        }
+        if j < t.len() {
+            speeds.push((x[j] - x[i]).hypot(y[j] - y[i]) / (t[j] - t[i]));
+        }
+    }
+    speeds.sort_by(f64::total_cmp);
+    let u = *speeds.get(speeds.len() / 2)?;
+    (u > 0.0).then(|| 0.1 * lpp_m / u)
+}
+
+/// The slope of a least-squares quadratic through the samples within ±`half_width` of each one
+/// (one-sided at the ends; at least 5 samples): a differentiating filter of known width.
+pub fn local_slope(t: &[f64], v: &[f64], half_width: f64) -> Vec<f64> {
+    let n = v.len();
+    if n < 3 {
+        return central_difference(t, v);
+    }
+    let (mut lo, mut hi) = (0, 0);
+    (0..n)
+        .map(|i| {
+            while t[lo] < t[i] - half_width {
+                lo += 1;
+            }
+            while hi < n && t[hi] <= t[i] + half_width {
+                hi += 1;
+            }
+            let (mut a, mut b) = (lo, hi);
+            while b - a < 5 && (a > 0 || b < n) {
+                if a > 0 {
+                    a -= 1;
+                }
+                if b - a < 5 && b < n {
+                    b += 1;
+                }
+            }
+            let mut ata = nalgebra::Matrix3::<f64>::zeros();
+            let mut atb = nalgebra::Vector3::<f64>::zeros();
+            for j in a..b {
+                let s = t[j] - t[i];
+                let row = nalgebra::Vector3::new(1.0, s, s * s);
+                ata += row * row.transpose();
+                atb += row * v[j];
+            }
+            ata.lu().solve(&atb).map_or_else(|| central_difference(&t[a..b], &v[a..b])[i - a], |c| c[1])
+        })
+        .collect()
 }
 
 /// Central differences (one-sided at the ends).

@@ -153,6 +153,26 @@ pub fn interpolate(t: &[f64], v: &[f64], tq: f64) -> f64 {
     v[i] + f * (v[i + 1] - v[i])
 }
 
+/// The slope at `t[0]` of a least-squares quadratic through the samples up to `t[0] + window`
+/// (all of them if fewer than 5 are that early): the derivative at the start of a noisy record,
+/// whose one-sided difference there is as noisy as two samples.
+pub fn initial_slope(t: &[f64], y: &[f64], window: f64) -> f64 {
+    let k = t.partition_point(|&s| s <= t[0] + window).max(5.min(t.len()));
+    if k < 3 {
+        return if t.len() > 1 { (y[1] - y[0]) / (t[1] - t[0]) } else { 0.0 };
+    }
+    let scale = (t[k - 1] - t[0]).max(f64::MIN_POSITIVE);
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    let mut atb = nalgebra::Vector3::<f64>::zeros();
+    for i in 0..k {
+        let s = (t[i] - t[0]) / scale;
+        let row = nalgebra::Vector3::new(1.0, s, s * s);
+        ata += row * row.transpose();
+        atb += row * y[i];
+    }
+    ata.lu().solve(&atb).map_or((y[1] - y[0]) / (t[1] - t[0]), |c| c[1] / scale)
+}
+
 /// An imported measured run.
 #[derive(Debug, Clone, Serialize)]
 pub struct Measured {
@@ -175,6 +195,10 @@ pub struct Measured {
     pub channels: Vec<ChannelInfo>,
     pub repairs: Vec<Repair>,
     pub notes: Vec<String>,
+    /// The velocities u, v are central differences of the positions (the file has no velocity
+    /// columns): at the first sample one noisy difference, so a replay starts from a fit over
+    /// the first stretch instead (see `compare::initial_state`).
+    pub velocity_from_positions: bool,
     #[serde(skip)]
     pub traces: Traces,
 }

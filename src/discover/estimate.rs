@@ -238,6 +238,7 @@ pub fn smoothed_measured(m: &Measured, e: &Estimate) -> Measured {
     out.traces.v = sf.v_m.clone();
     out.traces.r = sf.r.clone();
     out.traces.p = sf.p.clone();
+    out.velocity_from_positions = false;
     out
 }
 
