@@ -371,7 +371,9 @@ fn log_pane(app: &App, f: &mut Frame, area: Rect) {
     let h = block.inner(area).height as usize;
     let lines: Vec<Line> = if let Some(r) = app.replay.as_ref().filter(|_| logs.is_empty()) {
         // A replay has no script: the import's repairs and notes instead.
-        let mut l = vec![Line::styled(format!("{}: {} samples", r.file, r.measured.samples.len()), t.dim())];
+        let name =
+            std::path::Path::new(&r.file).file_name().map_or(r.file.clone(), |n| n.to_string_lossy().into_owned());
+        let mut l = vec![Line::styled(format!("{name}: {} samples", r.measured.samples.len()), t.dim())];
         l.extend(r.notes.iter().take(h.saturating_sub(1)).map(|n| Line::raw(n.clone())));
         l
     } else if logs.is_empty() {
