@@ -8,9 +8,9 @@
 //! Cases marked `#[ignore]` are known misses of this implementation (see the reason); run them
 //! with `cargo test --release --test discover -- --ignored`.
 
-use helmsman::cli::run_cmd::{RunSettings, read_script, run_script};
-use helmsman::data::{Format, Measured, ShipLimits, import::import_text};
-use helmsman::discover::synth::{self, NoiseLevel};
+use helmsman::data::Measured;
+use helmsman::discover::protocol::synthetic_trial;
+use helmsman::discover::synth::NoiseLevel;
 use helmsman::discover::{Discovery, Options, discover};
 use helmsman::model::Ship;
 use std::path::Path;
@@ -37,13 +37,7 @@ fn trial_with(
     seed: u64,
     name: &str,
 ) -> Measured {
-    let (n, src) = read_script(Path::new(script)).expect("standard script");
-    let p: Vec<(String, String)> = params.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
-    let rec = run_script(truth, &n, &src, &RunSettings::default(), &p).expect("synthetic run");
-    let data = synth::synthesize(&rec, noise, seed);
-    let text = synth::to_csv(&[synth::ship_comment(&truth.name, truth.l)], &data.noisy);
-    import_text(name, &text, &Format::builtin("csv").expect("csv format"), &ShipLimits::of(base))
-        .unwrap_or_else(|e| panic!("{e}"))
+    synthetic_trial(noise, truth, base, script, params, seed, name).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The standard manoeuvre set: (fit runs, held-out runs).

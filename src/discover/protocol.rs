@@ -35,10 +35,25 @@ fn trial(
     seed: u64,
     name: &str,
 ) -> Result<Measured, String> {
+    synthetic_trial(NoiseLevel::Nominal, truth, base, script, params, seed, name)
+}
+
+/// One synthetic trial as measured data: `script` with `params` run by `truth`, written with
+/// the sensor noise of `noise` (seeded) as `synth` writes it, and imported for `base` under the
+/// run name `name`.
+pub fn synthetic_trial(
+    noise: NoiseLevel,
+    truth: &Ship,
+    base: &Ship,
+    script: &str,
+    params: &[(&str, &str)],
+    seed: u64,
+    name: &str,
+) -> Result<Measured, String> {
     let (n, src) = read_script(Path::new(script)).map_err(|e| e.to_string())?;
     let p: Vec<(String, String)> = params.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
     let rec = run_script(truth, &n, &src, &RunSettings::default(), &p).map_err(|e| e.to_string())?;
-    let data = synth::synthesize(&rec, NoiseLevel::Nominal, seed);
+    let data = synth::synthesize(&rec, noise, seed);
     let text = synth::to_csv(&[synth::ship_comment(&truth.name, truth.l)], &data.noisy);
     import_text(name, &text, &Format::builtin("csv").expect("csv"), &ShipLimits::of(base)).map_err(|e| e.to_string())
 }
