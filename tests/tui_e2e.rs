@@ -244,6 +244,26 @@ fn a_measured_file_is_replayed_and_compared_in_the_terminal() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `kill` from outside (SIGTERM, and SIGHUP as when an SSH connection drops) quits the
+/// workbench as `q` does: the alternate screen is left, the cursor shown, and the exit status
+/// is the shell's 128 + the signal's number.
+#[test]
+fn sigterm_and_sighup_restore_the_terminal() {
+    for (signal, number) in [("TERM", 15), ("HUP", 1)] {
+        let dir = empty_dir(&format!("signal-{signal}"));
+        let mut tty = Tty::spawn(&["tui", "--paused"], &dir, 100, 30);
+        tty.wait_text("paused");
+        let pid = tty.child.process_id().expect("the child's pid");
+        let kill = std::process::Command::new("kill").args([format!("-{signal}"), pid.to_string()]).status();
+        assert!(kill.is_ok_and(|s| s.success()), "kill -{signal} {pid}");
+        let status = tty.wait_exit();
+        assert_eq!(status.exit_code(), 128 + number, "SIG{signal}: {status:?}");
+        assert!(!tty.parser.screen().alternate_screen(), "SIG{signal}: left the alternate screen");
+        assert!(!tty.parser.screen().hide_cursor(), "SIG{signal}: the cursor is visible again");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
 #[test]
 fn ctrl_c_quits_and_restores_the_terminal() {
     let dir = empty_dir("ctrlc");

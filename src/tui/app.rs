@@ -283,6 +283,8 @@ pub enum Event {
     ScriptChanged(PathBuf),
     /// The terminal's input is gone.
     InputClosed,
+    /// A signal from outside (SIGTERM, SIGHUP, SIGINT, SIGQUIT): quit, restoring the terminal.
+    Signal(i32),
 }
 
 /// How the workbench starts.
@@ -504,7 +506,7 @@ impl App {
                     self.start_run();
                 }
             }
-            Event::InputClosed => self.quit = true,
+            Event::InputClosed | Event::Signal(_) => self.quit = true,
         }
     }
 

@@ -8,8 +8,10 @@
 //! at most [`FRAME`] apart and only when something changed, carries out the app's effects (save,
 //! edit), and watches the script file.
 //!
-//! The terminal is always restored: on quitting, on an error, and on a panic (a hook restores it
-//! before the message is printed). Ctrl-C is a key in raw mode and quits.
+//! The terminal is always restored: on quitting, on an error, on a panic (a hook restores it
+//! before the message is printed), and on SIGTERM, SIGHUP, SIGINT and SIGQUIT from outside (a
+//! thread turns them into an event, and the workbench quits as on `q`, exiting 128 + the
+//! signal's number). Ctrl-C is a key in raw mode and quits.
 
 pub mod app;
 pub mod catalog;
@@ -168,7 +170,43 @@ pub fn tui_main(args: TuiArgs) -> Result<ExitCode> {
     let result = event_loop(app, &mut term, &guard);
     drop(term);
     drop(guard);
-    result.map(|()| ExitCode::SUCCESS)
+    result.map(|signal| match signal {
+        // The shell's convention for a process ended by a signal.
+        Some(s) => ExitCode::from(u8::try_from(128 + s).unwrap_or(u8::MAX)),
+        None => ExitCode::SUCCESS,
+    })
+}
+
+/// The signals that end the workbench from outside, each turned into [`Event::Signal`].
+const QUIT_SIGNALS: [i32; 4] = [
+    signal_hook::consts::SIGTERM,
+    signal_hook::consts::SIGHUP,
+    signal_hook::consts::SIGINT,
+    signal_hook::consts::SIGQUIT,
+];
+
+/// The thread that waits for [`QUIT_SIGNALS`]; closed when dropped.
+struct SignalThread {
+    handle: signal_hook::iterator::Handle,
+}
+
+impl SignalThread {
+    fn spawn(tx: Sender<Event>) -> std::io::Result<SignalThread> {
+        let mut signals = signal_hook::iterator::Signals::new(QUIT_SIGNALS)?;
+        let handle = signals.handle();
+        std::thread::Builder::new().name("helmsman-signals".into()).spawn(move || {
+            if let Some(s) = signals.forever().next() {
+                let _ = tx.send(Event::Signal(s));
+            }
+        })?;
+        Ok(SignalThread { handle })
+    }
+}
+
+impl Drop for SignalThread {
+    fn drop(&mut self) {
+        self.handle.close();
+    }
 }
 
 type Term = Terminal<CrosstermBackend<Stdout>>;
@@ -360,8 +398,11 @@ fn watched_script(app: &App) -> Option<&Path> {
     if app.helm == HelmMode::Script { app.script_source().and_then(Source::path) } else { None }
 }
 
-fn event_loop(mut app: App, term: &mut Term, guard: &TermGuard) -> Result<()> {
+/// Runs until the user quits; `Some(signal)` if a signal ended it.
+fn event_loop(mut app: App, term: &mut Term, guard: &TermGuard) -> Result<Option<i32>> {
     let (tx, rx) = mpsc::channel::<Event>();
+    let _signals = SignalThread::spawn(tx.clone()).context("cannot watch for signals")?;
+    let mut signal = None;
     let input = InputThread::spawn(tx.clone()).context("cannot start the input thread")?;
     let sim_tx = tx.clone();
     let sim =
@@ -379,7 +420,7 @@ fn event_loop(mut app: App, term: &mut Term, guard: &TermGuard) -> Result<()> {
             }
         }
         if app.quit {
-            return Ok(());
+            return Ok(signal);
         }
         // Right after the editor, look at the file at once: it was probably saved.
         if let Some(p) = watcher.changed(watched_script(&app), edited) {
@@ -403,14 +444,16 @@ fn event_loop(mut app: App, term: &mut Term, guard: &TermGuard) -> Result<()> {
                 if panic_key && matches!(&ev, Event::Key(k) if k.code == cevent::KeyCode::Char('!')) {
                     panic!("a test panic ({TEST_PANIC_ENV} is set)");
                 }
-                app.update(ev);
                 // Whatever else has arrived goes into the same frame.
-                while let Ok(ev) = rx.try_recv() {
+                for ev in std::iter::once(ev).chain(std::iter::from_fn(|| rx.try_recv().ok())) {
+                    if let Event::Signal(s) = ev {
+                        signal = Some(s);
+                    }
                     app.update(ev);
                 }
             }
             Err(RecvTimeoutError::Timeout) => {}
-            Err(RecvTimeoutError::Disconnected) => return Ok(()),
+            Err(RecvTimeoutError::Disconnected) => return Ok(signal),
         }
     }
 }
