@@ -343,10 +343,8 @@ fn prepare(spec: &RunSpec) -> Result<Prepared, RunError> {
     }
     .map_err(|e| RunError::Ship(e.to_string()))?;
     let s = &spec.settings;
-    if let HelmSpec::Replay(source) = &spec.helm {
-        return prepare_replay(ship, source);
-    }
     let (helm, script, params) = match &spec.helm {
+        HelmSpec::Replay(source) => return prepare_replay(ship, source),
         HelmSpec::Script { source, params } => {
             let (name, text) = match source {
                 Source::Embedded { name, text } => (name.to_string(), text.to_string()),
@@ -374,7 +372,6 @@ fn prepare(spec: &RunSpec) -> Result<Prepared, RunError> {
         HelmSpec::Manual { rudder_rad, n_rps } => {
             (Helm::Manual(ManualHelm { rudder_rad: *rudder_rad, n_rps: *n_rps }), None, Vec::new())
         }
-        HelmSpec::Replay(_) => unreachable!("prepared above"),
     };
     let cfg = s.run_config(&ship);
     if !(cfg.duration_s.is_finite() && cfg.duration_s > 0.0) {
