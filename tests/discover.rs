@@ -25,19 +25,7 @@ fn ship(overrides: &[(&str, &str)]) -> Ship {
 
 /// One synthetic trial as measured data.
 fn trial(truth: &Ship, base: &Ship, script: &str, params: &[(&str, &str)], seed: u64, name: &str) -> Measured {
-    trial_with(NoiseLevel::Nominal, truth, base, script, params, seed, name)
-}
-
-fn trial_with(
-    noise: NoiseLevel,
-    truth: &Ship,
-    base: &Ship,
-    script: &str,
-    params: &[(&str, &str)],
-    seed: u64,
-    name: &str,
-) -> Measured {
-    synthetic_trial(noise, truth, base, script, params, seed, name).unwrap_or_else(|e| panic!("{e}"))
+    synthetic_trial(NoiseLevel::Nominal, truth, base, script, params, seed, name).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The standard manoeuvre set: (fit runs, held-out runs).
@@ -167,11 +155,14 @@ fn large_steering_delay() {
 fn output_error_refinement_removes_the_smoother_bias_on_clean_data() {
     let base = ship(&[]);
     let truth = ship(&[("effects.steering_delay.s", "2")]);
-    let none = NoiseLevel::None;
+    let clean = |params: &[(&str, &str)], name: &str| {
+        synthetic_trial(NoiseLevel::None, &truth, &base, "zigzag.rhai", params, 1, name)
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
     let fit = vec![
-        trial_with(none, &truth, &base, "zigzag.rhai", &[("rudder", "10")], 1, "zz10s"),
-        trial_with(none, &truth, &base, "zigzag.rhai", &[("rudder", "10"), ("first", "port")], 2, "zz10p"),
-        trial_with(none, &truth, &base, "zigzag.rhai", &[("rudder", "20")], 3, "zz20s"),
+        clean(&[("rudder", "10")], "zz10s"),
+        clean(&[("rudder", "10"), ("first", "port")], "zz10p"),
+        clean(&[("rudder", "20")], "zz20s"),
     ];
     let delay = |iterations: usize| {
         let opt = Options { resimulate: false, output_error_iterations: iterations, ..Options::default() };

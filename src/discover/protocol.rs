@@ -27,16 +27,8 @@ pub struct Case {
     pub turns: bool,
 }
 
-fn trial(
-    truth: &Ship,
-    base: &Ship,
-    script: &str,
-    params: &[(&str, &str)],
-    seed: u64,
-    name: &str,
-) -> Result<Measured, String> {
-    synthetic_trial(NoiseLevel::Nominal, truth, base, script, params, seed, name)
-}
+/// The protocol's noise (DISCOVERY.md: "nominal").
+const NOMINAL: NoiseLevel = NoiseLevel::Nominal;
 
 /// One synthetic trial as measured data: `script` with `params` run by `truth`, written with
 /// the sensor noise of `noise` (seeded) as `synth` writes it, and imported for `base` under the
@@ -65,17 +57,18 @@ pub fn standard_set(
     seed: u64,
     turns: bool,
 ) -> Result<(Vec<Measured>, Vec<Measured>), String> {
+    let run = |script: &str, params: &[(&str, &str)], seed: u64, name: &str| {
+        synthetic_trial(NOMINAL, truth, base, script, params, seed, name)
+    };
     let mut fit = vec![
-        trial(truth, base, "zigzag.rhai", &[("rudder", "10")], seed, "zz10s")?,
-        trial(truth, base, "zigzag.rhai", &[("rudder", "10"), ("first", "port")], seed + 100, "zz10p")?,
-        trial(truth, base, "zigzag.rhai", &[("rudder", "20")], seed + 200, "zz20s")?,
+        run("zigzag.rhai", &[("rudder", "10")], seed, "zz10s")?,
+        run("zigzag.rhai", &[("rudder", "10"), ("first", "port")], seed + 100, "zz10p")?,
+        run("zigzag.rhai", &[("rudder", "20")], seed + 200, "zz20s")?,
     ];
     let mut hold = Vec::new();
     if turns {
         let tc = |side: &str, s: u64, n: &str| {
-            trial(
-                truth,
-                base,
+            run(
                 "turning.rhai",
                 &[("rudder", "20"), ("side", side), ("until_heading", "360"), ("pullout", "true")],
                 s,
