@@ -192,7 +192,8 @@ pub struct Comparison {
 }
 
 /// The stretch over which velocities differentiated from positions are fitted at the start: the
-/// time to run this many ship lengths.
+/// time to run this many ship lengths (a choice: long enough to average the fixes' noise, short
+/// enough that a quadratic follows the start of a manoeuvre).
 pub const INITIAL_FIT_L: f64 = 0.5;
 
 /// The measured velocity (u, v) of the midship point over ground at the first sample [m/s].

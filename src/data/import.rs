@@ -42,7 +42,7 @@
 //! rudder = { column = "Rudder", unit = "deg", sign = -1 }   # value = sign × raw + offset
 //! ```
 
-use super::{ChannelInfo, Manoeuvre, Measured, Repair, Traces};
+use super::{ChannelInfo, Manoeuvre, Measured, Repair, Traces, quadratic_slope};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::f64::consts::{PI, TAU};
@@ -1431,8 +1431,9 @@ pub fn local_tangent_plane(lat0: f64, lon0: f64, lat: f64, lon: f64) -> (f64, f6
     (north, east)
 }
 
-/// Half-width of the differentiation [s]: 0.1 L/U, U the median speed over ground of 1 s
-/// chords (robust to the noise of single fixes); `None` for a record that does not move.
+/// Half-width of the differentiation [s]: 0.1 L/U (a choice: short against a manoeuvre's
+/// time scale of several L/U, long against the 0.1 s of a fix), U the median speed over ground
+/// of 1 s chords (robust to the noise of single fixes); `None` for a record that does not move.
 fn differentiation_half_width(t: &[f64], x: &[f64], y: &[f64], lpp_m: f64) -> Option<f64> {
     let mut speeds = Vec::new();
     let mut j = 0;
@@ -1474,15 +1475,7 @@ pub fn local_slope(t: &[f64], v: &[f64], half_width: f64) -> Vec<f64> {
                     b += 1;
                 }
             }
-            let mut ata = nalgebra::Matrix3::<f64>::zeros();
-            let mut atb = nalgebra::Vector3::<f64>::zeros();
-            for j in a..b {
-                let s = t[j] - t[i];
-                let row = nalgebra::Vector3::new(1.0, s, s * s);
-                ata += row * row.transpose();
-                atb += row * v[j];
-            }
-            ata.lu().solve(&atb).map_or_else(|| central_difference(&t[a..b], &v[a..b])[i - a], |c| c[1])
+            quadratic_slope(&t[a..b], &v[a..b], t[i]).unwrap_or_else(|| central_difference(&t[a..b], &v[a..b])[i - a])
         })
         .collect()
 }

@@ -153,24 +153,31 @@ pub fn interpolate(t: &[f64], v: &[f64], tq: f64) -> f64 {
     v[i] + f * (v[i + 1] - v[i])
 }
 
-/// The slope at `t[0]` of a least-squares quadratic through the samples up to `t[0] + window`
-/// (all of them if fewer than 5 are that early): the derivative at the start of a noisy record,
-/// whose one-sided difference there is as noisy as two samples.
-pub fn initial_slope(t: &[f64], y: &[f64], window: f64) -> f64 {
-    let k = t.partition_point(|&s| s <= t[0] + window).max(5.min(t.len()));
-    if k < 3 {
-        return if t.len() > 1 { (y[1] - y[0]) / (t[1] - t[0]) } else { 0.0 };
+/// The slope at `at` of the least-squares quadratic through the samples (`t`, `v`); `None` for
+/// fewer than three samples or a singular fit. Time is scaled by the span for conditioning.
+pub fn quadratic_slope(t: &[f64], v: &[f64], at: f64) -> Option<f64> {
+    if t.len() < 3 {
+        return None;
     }
-    let scale = (t[k - 1] - t[0]).max(f64::MIN_POSITIVE);
+    let scale = (t[t.len() - 1] - t[0]).max(f64::MIN_POSITIVE);
     let mut ata = nalgebra::Matrix3::<f64>::zeros();
     let mut atb = nalgebra::Vector3::<f64>::zeros();
-    for i in 0..k {
-        let s = (t[i] - t[0]) / scale;
+    for (ti, vi) in t.iter().zip(v) {
+        let s = (ti - at) / scale;
         let row = nalgebra::Vector3::new(1.0, s, s * s);
         ata += row * row.transpose();
-        atb += row * y[i];
+        atb += row * *vi;
     }
-    ata.lu().solve(&atb).map_or((y[1] - y[0]) / (t[1] - t[0]), |c| c[1] / scale)
+    ata.lu().solve(&atb).map(|c| c[1] / scale)
+}
+
+/// The slope at `t[0]` of a least-squares quadratic through the samples up to `t[0] + window`
+/// (the first 5 if fewer are that early): the derivative at the start of a noisy record, whose
+/// one-sided difference there is as noisy as two samples.
+pub fn initial_slope(t: &[f64], y: &[f64], window: f64) -> f64 {
+    let k = t.partition_point(|&s| s <= t[0] + window).max(5).min(t.len());
+    quadratic_slope(&t[..k], &y[..k], t[0])
+        .unwrap_or_else(|| if t.len() > 1 { (y[1] - y[0]) / (t[1] - t[0]) } else { 0.0 })
 }
 
 /// An imported measured run.

@@ -110,7 +110,7 @@ pub fn refine(
         values: unflatten(set, &x),
         cost_before,
         cost_after,
-        covariance: covariance(&z, &jacobian),
+        covariance: covariance(&z, &first, &jacobian),
         n_eff: ne,
         significant,
     })
@@ -133,6 +133,13 @@ fn thin(runs: &[(Measured, [f64; 7])]) -> usize {
 /// thinned series. Thinning first keeps the white part of the sensor noise from hiding the slow
 /// wander that decides how far a parameter is determined.
 fn effective_samples(z: &[f64], parts: &[Vec<f64>], thin: usize) -> f64 {
+    let (rho, n) = lag1(z, parts, thin);
+    n_eff(n, rho)
+}
+
+/// The lag-1 autocorrelation, within each series, of the stacked series `z` (lengths as in
+/// `parts`) thinned to every `thin`-th sample, and the number of samples kept.
+fn lag1(z: &[f64], parts: &[Vec<f64>], thin: usize) -> (f64, usize) {
     let (mut num, mut den, mut n, mut at) = (0.0, 0.0, 0, 0);
     for p in parts {
         let seg: Vec<f64> = z[at..at + p.len()].iter().step_by(thin).copied().collect();
@@ -141,19 +148,19 @@ fn effective_samples(z: &[f64], parts: &[Vec<f64>], thin: usize) -> f64 {
         n += seg.len();
         at += p.len();
     }
-    n_eff(n, (num / den.max(1e-300)).clamp(0.0, 0.999))
+    ((num / den.max(1e-300)).clamp(0.0, 0.999), n)
 }
 
-/// s² (JᵀJ)⁻¹ (1 + ρ)/(1 − ρ), with s² = RSS/(n − p) and ρ the lag-1 autocorrelation of `z`.
-fn covariance(z: &[f64], jac: &[Vec<f64>]) -> Option<DMatrix<f64>> {
+/// s² (JᵀJ)⁻¹ (1 + ρ)/(1 − ρ), with s² = RSS/(n − p) and ρ the lag-1 autocorrelation of `z`
+/// within its series (lengths as in `parts`).
+fn covariance(z: &[f64], parts: &[Vec<f64>], jac: &[Vec<f64>]) -> Option<DMatrix<f64>> {
     let (n, p) = (z.len(), jac.len());
     if p == 0 || n <= p + 2 {
         return None;
     }
     let jtj = DMatrix::from_fn(p, p, |a, b| jac[a].iter().zip(&jac[b]).map(|(x, y)| x * y).sum());
     let rss: f64 = z.iter().map(|v| v * v).sum();
-    let lag1: f64 = z.windows(2).map(|w| w[0] * w[1]).sum();
-    let rho = (lag1 / rss.max(1e-300)).clamp(0.0, 0.999);
+    let (rho, _) = lag1(z, parts, 1);
     let s2 = rss / (n - p) as f64 * (1.0 + rho) / (1.0 - rho);
     jtj.try_inverse().map(|inv| inv * s2)
 }

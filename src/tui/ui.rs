@@ -149,12 +149,14 @@ fn title_bar(app: &App, f: &mut Frame, area: Rect) {
     f.render_widget(Paragraph::new(Line::from(spans)).style(t.title_bar()), area);
 }
 
-/// The measured file's name (without directories) under replay.
+/// The measured file's name under replay.
 fn measured_name(app: &App) -> String {
-    app.measured
-        .as_ref()
-        .map(|m| m.path.file_name().map_or_else(|| m.path.display().to_string(), |n| n.to_string_lossy().into_owned()))
-        .unwrap_or_default()
+    app.measured.as_ref().map(|m| file_name(&m.path)).unwrap_or_default()
+}
+
+/// A path's last component (the whole path if it has none).
+fn file_name(path: &std::path::Path) -> String {
+    path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned())
 }
 
 /// The hint bar's entries for the current mode: (keys, word).
@@ -371,8 +373,7 @@ fn log_pane(app: &App, f: &mut Frame, area: Rect) {
     let h = block.inner(area).height as usize;
     let lines: Vec<Line> = if let Some(r) = app.replay.as_ref().filter(|_| logs.is_empty()) {
         // A replay has no script: the import's repairs and notes instead.
-        let name =
-            std::path::Path::new(&r.file).file_name().map_or(r.file.clone(), |n| n.to_string_lossy().into_owned());
+        let name = file_name(std::path::Path::new(&r.file));
         let mut l = vec![Line::styled(format!("{name}: {} samples", r.measured.samples.len()), t.dim())];
         l.extend(r.notes.iter().take(h.saturating_sub(1)).map(|n| Line::raw(n.clone())));
         l
