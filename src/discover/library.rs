@@ -11,7 +11,7 @@ use super::estimate::Estimate;
 use crate::model::Ship;
 use crate::model::approach::thrust_factor;
 use crate::model::dynamics::{Controls, MassMatrix, State, forces, state_derivative};
-use crate::model::effects::hydrodynamic_rudder;
+use crate::model::effects::{TrueWind, hydrodynamic_rudder};
 use crate::model::hull::{DERIVATIVE_NAMES, HullDerivatives};
 
 /// The residual channels.
@@ -85,7 +85,7 @@ pub fn library(ship: &Ship, only: Option<&[String]>) -> (Vec<Candidate>, Vec<(St
                     left_out.push((key.to_string(), "the ship file has no [windage] data".to_string()));
                     continue;
                 }
-                let (sp, from) = e.wind.unwrap_or((0.0, 0.0));
+                let (sp, from) = e.wind.map_or((0.0, 0.0), |w| (w.speed_mps(), w.from_rad()));
                 Candidate {
                     key: key.into(),
                     params: vec![p("north_mps", 0.5, -40.0, 40.0), p("east_mps", 0.5, -40.0, 40.0)],
@@ -195,7 +195,7 @@ impl Candidate {
             "wind" => {
                 let (n, east) = (values[0], values[1]);
                 let sp = n.hypot(east);
-                e.wind = Some((sp, east.atan2(n)));
+                e.wind = Some(TrueWind::new(sp, east.atan2(n)));
             }
             "current" => e.current_ne_mps = (values[0], values[1]),
             "roll_coupling" => e.roll_coupling = Some((values[0], values[1])),

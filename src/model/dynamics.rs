@@ -6,6 +6,7 @@ use super::file::Formulation;
 use super::fin::fin_force;
 use super::forces::{Forces, angle_of};
 use super::hull::hull_force;
+use super::math;
 use super::propeller::{propeller_force, wake_fraction};
 use super::roll::{heeling_moment, restoring_moment};
 use super::rudder::{RudderAngle, RudderInflow, rudder_force};
@@ -157,7 +158,7 @@ pub fn forces(ship: &Ship, s: &State, c: &Controls) -> ForceBreakdown {
 /// cos ψ between the kinematics and the wind.
 #[inline]
 pub fn evaluate(ship: &Ship, mm: &MassMatrix, s: &State, inputs: &Inputs) -> (ForceBreakdown, State) {
-    let heading = s.psi.sin_cos();
+    let heading = math::sin_cos(s.psi);
     // Built in place: the breakdown is written once, straight into the result.
     let mut out = (forces_with_heading(ship, s, inputs, Some(heading)), State::default());
     out.1 = derivative_with_heading(ship, mm, s, &out.0.total(), heading);
@@ -223,10 +224,12 @@ fn forces_with_heading(ship: &Ship, s: &State, inputs: &Inputs, heading: Option<
             effects.test_roll_rate_yaw = test_roll_rate_yaw_force(eff.test_roll_rate_yaw_np, s.p, u_total, q, ship.l);
         }
     }
-    if let (Some((speed, from)), Some(w)) = (eff.wind, &ship.windage) {
-        let (u_g, v_g) = over_ground_body(s, heading.unwrap_or_else(|| s.psi.sin_cos()), eff.current_ne_mps);
+    if let (Some(wind), Some(w)) = (&eff.wind, &ship.windage) {
+        let heading = heading.unwrap_or_else(|| math::sin_cos(s.psi));
+        let (u_g, v_g) = over_ground_body(s, heading, eff.current_ne_mps);
+        let (u_a, v_a) = wind.apparent_body(heading, u_g, v_g);
         let g_above_wl = ship.d - ship.kg_m.unwrap_or(ship.d);
-        effects.wind = wind_force(w, speed, from, s.psi, u_g, v_g, g_above_wl);
+        effects.wind = wind_force(w, u_a, v_a, g_above_wl);
     }
     if eff.yaw_moment_n0 != 0.0 {
         effects.yaw_moment = yaw_moment_force(eff.yaw_moment_n0, q, ship.l);
@@ -258,7 +261,7 @@ pub fn over_ground_body(s: &State, heading: (f64, f64), current_ne: (f64, f64)) 
 /// Time derivative of the state under total force `f` (MODEL.md §2, §3, §9).
 #[inline]
 pub fn state_derivative(ship: &Ship, mm: &MassMatrix, s: &State, f: &Forces) -> State {
-    derivative_with_heading(ship, mm, s, f, s.psi.sin_cos())
+    derivative_with_heading(ship, mm, s, f, math::sin_cos(s.psi))
 }
 
 /// [`state_derivative`] with `heading` = (sin ψ, cos ψ) given.

@@ -32,8 +32,8 @@ pub const FORCE_EFFECT_NAMES: [&str; 4] = ["wind", "roll_coupling", "yaw_moment"
 /// The effects of a ship, SI, with "no effect" values where a table is absent.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Effects {
-    /// True wind speed [m/s] and the direction it comes from [rad].
-    pub wind: Option<(f64, f64)>,
+    /// The true wind.
+    pub wind: Option<TrueWind>,
     /// Current velocity over ground, earth-fixed (north, east) [m/s].
     pub current_ne_mps: (f64, f64),
     /// ΔY'_H and ΔN'_H per radian of heel.
@@ -50,6 +50,41 @@ pub struct Effects {
     pub test_roll_rate_yaw_np: f64,
     /// Keys of the effects whose tables are present.
     pub active: Vec<&'static str>,
+}
+
+/// The true wind of the `wind` effect: its speed and the direction it comes from, with the air's
+/// velocity over ground derived once (the fields are private so the three always agree).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrueWind {
+    speed_mps: f64,
+    from_rad: f64,
+    /// The air's velocity over ground, earth-fixed (north, east) [m/s].
+    air_ne_mps: (f64, f64),
+}
+
+impl TrueWind {
+    /// Wind of `speed_mps` [m/s] coming from `from_rad` [rad, 0 = from the north, + clockwise].
+    pub fn new(speed_mps: f64, from_rad: f64) -> Self {
+        let (s, c) = from_rad.sin_cos();
+        TrueWind { speed_mps, from_rad, air_ne_mps: (-speed_mps * c, -speed_mps * s) }
+    }
+
+    pub fn speed_mps(&self) -> f64 {
+        self.speed_mps
+    }
+
+    pub fn from_rad(&self) -> f64 {
+        self.from_rad
+    }
+
+    /// The apparent wind in body axes [m/s]: the air's velocity relative to a ship moving over
+    /// ground at (`u_g`, `v_g`) (body axes) with heading ψ given as (sin ψ, cos ψ).
+    #[inline]
+    pub fn apparent_body(&self, heading: (f64, f64), u_g: f64, v_g: f64) -> (f64, f64) {
+        let (sn, cs) = heading;
+        let (an, ae) = self.air_ne_mps;
+        (an * cs + ae * sn - u_g, ae * cs - an * sn - v_g)
+    }
 }
 
 impl Effects {
@@ -111,34 +146,25 @@ pub struct Windage {
 }
 
 /// Wind force and moments (MODEL.md §10, Blendermann 1994 as in Fossen's Handbook §10.1).
-/// `u_g`, `v_g`: ship velocity over ground in body axes [m/s]; `psi` heading [rad];
-/// `g_above_waterline_m` = d − KG (negative when G is above the waterline).
-pub fn wind_force(
-    w: &Windage,
-    speed_mps: f64,
-    from_rad: f64,
-    psi: f64,
-    u_g: f64,
-    v_g: f64,
-    g_above_waterline_m: f64,
-) -> Forces {
-    let (s_rel, c_rel) = (from_rad - psi).sin_cos();
-    let u_a = -speed_mps * c_rel - u_g;
-    let v_a = -speed_mps * s_rel - v_g;
-    let q = 0.5 * RHO_AIR_KGPM3 * (u_a * u_a + v_a * v_a);
-    if q == 0.0 {
+/// `u_a`, `v_a`: the apparent wind, the air's velocity relative to the ship, in body axes [m/s]
+/// (see [`TrueWind::apparent_body`]); `g_above_waterline_m` = d − KG (negative when G is above
+/// the waterline).
+pub fn wind_force(w: &Windage, u_a: f64, v_a: f64, g_above_waterline_m: f64) -> Forces {
+    let v2 = u_a * u_a + v_a * v_a;
+    if v2 == 0.0 {
         return Forces::ZERO;
     }
-    // Angle of attack γ_A = atan2(−v_a, −u_a); its sine and cosine straight from the velocity.
+    // Angle of attack γ_A = atan2(−v_a, −u_a); its sine and cosine are −v_a/V and −u_a/V.
     let gamma = angle_of(-v_a, -u_a);
-    let v_abs = (u_a * u_a + v_a * v_a).sqrt();
-    let (s_g, c_g) = (-v_a / v_abs, -u_a / v_abs);
+    let v_abs = v2.sqrt();
     let c_dl_af = if gamma.abs() <= FRAC_PI_2 { w.c_dl_af_bow } else { w.c_dl_af_stern };
     let c_dl = c_dl_af * w.frontal_area_m2 / w.lateral_area_m2;
-    let s2 = 2.0 * s_g * c_g; // sin 2γ_A
+    let s2 = 2.0 * u_a * v_a / v2; // sin 2γ_A
     let denom = 1.0 - 0.5 * w.delta_b * (1.0 - c_dl / w.c_dt) * s2 * s2;
-    let x = -q * w.frontal_area_m2 * c_dl_af * c_g / denom;
-    let y = -q * w.lateral_area_m2 * w.c_dt * s_g / denom;
+    // −q A C cos γ_A / D with q = ½ ρ_a V² and cos γ_A = −u_a/V, so ½ ρ_a A C u_a V / D (and so Y).
+    let half_rho_v_over_d = 0.5 * RHO_AIR_KGPM3 * v_abs / denom;
+    let x = half_rho_v_over_d * w.frontal_area_m2 * c_dl_af * u_a;
+    let y = half_rho_v_over_d * w.lateral_area_m2 * w.c_dt * v_a;
     let n = y * w.loa_m * (w.centroid_x_m / w.loa_m - 0.18 * (gamma.abs() - FRAC_PI_2));
     let k = y * (w.kappa * w.centroid_height_m + g_above_waterline_m);
     Forces { x, y, n, k }
@@ -185,9 +211,50 @@ mod tests {
         }
     }
 
+    /// The wind force on the PCTC at rest with heading `psi` [rad], G 9 m above the waterline.
+    fn wind_at(speed: f64, from: f64, psi: f64) -> Forces {
+        let (u_a, v_a) = TrueWind::new(speed, from).apparent_body(psi.sin_cos(), 0.0, 0.0);
+        wind_force(&pctc(), u_a, v_a, -9.0)
+    }
+
+    /// The apparent wind depends only on the wind relative to the heading and on the ship's own
+    /// motion: a wind from 30° on a ship heading 0 is one from 100° on a ship heading 70°.
+    #[test]
+    fn apparent_wind_is_relative_to_heading_and_motion() {
+        let a = TrueWind::new(12.0, 30f64.to_radians()).apparent_body(0f64.sin_cos(), 5.0, 0.5);
+        let b = TrueWind::new(12.0, 100f64.to_radians()).apparent_body(70f64.to_radians().sin_cos(), 5.0, 0.5);
+        assert!((a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12);
+        // Head wind on a ship making 5 m/s: 17 m/s from ahead.
+        let h = TrueWind::new(12.0, 0.0).apparent_body(0f64.sin_cos(), 5.0, 0.0);
+        assert!((h.0 + 17.0).abs() < 1e-12 && h.1.abs() < 1e-12);
+    }
+
+    /// The rewritten formula equals Blendermann's as MODEL.md writes it (q, γ_A, cos γ_A, D) at
+    /// every angle of attack.
+    #[test]
+    fn matches_blendermann_written_out() {
+        let w = pctc();
+        for i in 0..36 {
+            let gamma = (i as f64 * 10.0 - 175.0).to_radians();
+            let v = 15.0;
+            let (u_a, v_a) = (-v * gamma.cos(), -v * gamma.sin());
+            let f = wind_force(&w, u_a, v_a, -9.0);
+            let q = 0.5 * RHO_AIR_KGPM3 * v * v;
+            let c_dl_af = if gamma.abs() <= FRAC_PI_2 { w.c_dl_af_bow } else { w.c_dl_af_stern };
+            let c_dl = c_dl_af * w.frontal_area_m2 / w.lateral_area_m2;
+            let d = 1.0 - 0.5 * w.delta_b * (1.0 - c_dl / w.c_dt) * (2.0 * gamma).sin().powi(2);
+            let x = -q * w.frontal_area_m2 * c_dl_af * gamma.cos() / d;
+            let y = -q * w.lateral_area_m2 * w.c_dt * gamma.sin() / d;
+            let n = y * (w.centroid_x_m - 0.18 * (gamma.abs() - FRAC_PI_2) * w.loa_m);
+            let tol = 1e-9 * q * w.lateral_area_m2;
+            assert!((f.x - x).abs() < tol && (f.y - y).abs() < tol, "at γ = {}°", gamma.to_degrees());
+            assert!((f.n - n).abs() < tol * w.loa_m, "N at γ = {}°", gamma.to_degrees());
+        }
+    }
+
     #[test]
     fn head_wind_only_resists() {
-        let f = wind_force(&pctc(), 10.0, 0.0, 0.0, 0.0, 0.0, -9.0);
+        let f = wind_at(10.0, 0.0, 0.0);
         assert!(f.x < 0.0);
         assert!(f.y.abs() < 1e-9 && f.n.abs() < 1e-6);
         // ½ ρ_a V² A_F C_Dl,AF at γ_A = 0, D = 1.
@@ -196,10 +263,10 @@ mod tests {
 
     #[test]
     fn beam_wind_from_starboard_pushes_to_port_and_heels_to_port() {
-        let f = wind_force(&pctc(), 10.0, 90f64.to_radians(), 0.0, 0.0, 0.0, -9.0);
+        let f = wind_at(10.0, 90f64.to_radians(), 0.0);
         assert!(f.y < 0.0);
         assert!(f.k < 0.0, "heel to leeward (port), K = {}", f.k);
-        let mirrored = wind_force(&pctc(), 10.0, -90f64.to_radians(), 0.0, 0.0, 0.0, -9.0);
+        let mirrored = wind_at(10.0, -90f64.to_radians(), 0.0);
         assert!((f.y + mirrored.y).abs() < 1e-6 && (f.n + mirrored.n).abs() < 1e-3);
     }
 }

@@ -1,6 +1,7 @@
 //! Optional fixed fin aft, in the rudder's inflow (MODEL.md §6a; thesis eq. 39–48).
 
 use super::forces::Forces;
+use super::math;
 use std::f64::consts::PI;
 
 #[derive(Debug, Clone, Copy)]
@@ -41,7 +42,7 @@ pub fn fin_force(
     let c_d = c_d0 + c_l * c_l / (PI * fin.efficiency * fin.aspect_ratio);
     let scale = fin.area_m2 / (l * d) * u_r2_ratio;
     let (lift, drag) = (scale * c_l, scale * c_d);
-    let (sb, cb) = beta_f.sin_cos();
+    let (sb, cb) = math::sin_cos(beta_f);
     let x = lift * sb - drag * cb;
     let y = lift * cb + drag * sb;
     let q = 0.5 * rho * l * d * u_total * u_total;

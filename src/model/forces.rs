@@ -1,6 +1,7 @@
 //! Generalised force of one component in body axes: X surge [N], Y sway [N], N yaw [N·m] about
 //! the body origin (midship for N as in MODEL.md §3), K roll [N·m].
 
+use super::math;
 use std::ops::{Add, AddAssign};
 
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
@@ -27,7 +28,7 @@ impl Forces {
 /// cost of libm's atan2; the drift and wind angles of a ship under way are nearly always there.
 #[inline]
 pub fn angle_of(y: f64, x: f64) -> f64 {
-    if x > 0.0 { (y / x).atan() } else { y.atan2(x) }
+    if x > 0.0 { math::atan(y / x) } else { math::atan2(y, x) }
 }
 
 impl Add for Forces {

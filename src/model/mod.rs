@@ -10,6 +10,7 @@ pub mod fin;
 pub mod forces;
 pub mod hull;
 pub mod mass;
+pub mod math;
 pub mod open_water;
 pub mod plausibility;
 pub mod propeller;

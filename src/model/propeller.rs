@@ -1,5 +1,6 @@
 //! Propeller thrust and torque (MODEL.md §5.1, §5.3; MMG wake of §9).
 
+use super::math;
 use super::open_water::OpenWater;
 use std::f64::consts::PI;
 
@@ -49,10 +50,10 @@ pub struct PropellerOutput {
 #[inline]
 pub fn wake_fraction(p: &Propeller, beta_p: f64) -> f64 {
     match p.wake {
-        WakeModel::Thesis { decay } => p.w_p0 * (-decay * beta_p * beta_p).exp(),
+        WakeModel::Thesis { decay } => p.w_p0 * math::exp(-decay * beta_p * beta_p),
         WakeModel::Mmg { c1, c2_plus, c2_minus } => {
             let c2 = if beta_p > 0.0 { c2_plus } else { c2_minus };
-            1.0 - (1.0 - p.w_p0) * (1.0 + (1.0 - (-c1 * beta_p.abs()).exp()) * (c2 - 1.0))
+            1.0 - (1.0 - p.w_p0) * (1.0 + (1.0 - math::exp(-c1 * beta_p.abs())) * (c2 - 1.0))
         }
     }
 }

@@ -2,6 +2,7 @@
 //! rudder (§9; Yasukawa & Yoshimura 2015).
 
 use super::forces::Forces;
+use super::math;
 
 /// Normal-force model of the rudder.
 #[derive(Debug, Clone)]
@@ -103,7 +104,7 @@ pub struct RudderAngle {
 
 impl RudderAngle {
     pub fn new(rd: &Rudder, delta: f64) -> Self {
-        let (sin, cos) = delta.sin_cos();
+        let (sin, cos) = math::sin_cos(delta);
         let c_r = match rd.model {
             RudderModel::Mmg(_) => 1.0,
             _ => propeller_rotation_factor(rd.c_r_asymmetry, delta),
@@ -122,7 +123,7 @@ pub fn propeller_rotation_factor(a: f64, delta_rad: f64) -> f64 {
 /// odd by construction (port mirrors starboard exactly).
 #[inline]
 fn tanh(x: f64) -> f64 {
-    let e = (-2.0 * x.abs()).exp();
+    let e = math::exp(-2.0 * x.abs());
     ((1.0 - e) / (1.0 + e)).copysign(x)
 }
 
@@ -136,16 +137,16 @@ pub fn slipstream_g(eta: f64, kappa: f64, s: f64) -> f64 {
 #[inline]
 pub fn normal_force_coefficient(model: &RudderModel, alpha: f64) -> f64 {
     match model {
-        RudderModel::Fujii { slope } => slope * alpha.sin(),
+        RudderModel::Fujii { slope } => slope * math::sin(alpha),
         RudderModel::Flap { alpha_rad, c_l, c_d, cl_scale } => {
             let a = alpha.abs();
             let (i, f) = bracket(alpha_rad, a);
             let cl = cl_scale * lerp_at(c_l, i, f) * alpha.signum();
             let cd = lerp_at(c_d, i, f);
-            let (sa, ca) = alpha.sin_cos();
+            let (sa, ca) = math::sin_cos(alpha);
             cl * ca + cd * sa
         }
-        RudderModel::Mmg(m) => m.f_alpha * alpha.sin(),
+        RudderModel::Mmg(m) => m.f_alpha * math::sin(alpha),
     }
 }
 
@@ -221,8 +222,8 @@ fn mmg_normal_force(
     let gamma_r = if beta_r < 0.0 { m.gamma_r_minus } else { m.gamma_r_plus };
     let v_r = f.u_total * gamma_r * beta_r;
     let u_r2 = u_r * u_r + v_r * v_r;
-    let alpha_r = delta - v_r.atan2(u_r);
-    let f_n = 0.5 * rho * rd.area_m2 * u_r2 * m.f_alpha * alpha_r.sin();
+    let alpha_r = delta - math::atan2(v_r, u_r);
+    let f_n = 0.5 * rho * rd.area_m2 * u_r2 * m.f_alpha * math::sin(alpha_r);
     let u_r2_ratio = if f.u_total > 0.0 { u_r2 / (f.u_total * f.u_total) } else { 0.0 };
     (f_n, RudderOutput { alpha_r, f_n, u_r2_ratio, slip_clamped: false })
 }

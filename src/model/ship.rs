@@ -4,7 +4,7 @@
 //! fields rejected) → optional `--set` overrides → [`Ship`] with every check of the data done
 //! here, each error naming the file, line and field.
 
-use super::effects::{Effects, Windage};
+use super::effects::{Effects, TrueWind, Windage};
 use super::engine::Engine;
 use super::file::*;
 use super::fin::Fin;
@@ -926,7 +926,7 @@ fn effects(
         if !(w.speed_mps >= 0.0 && w.speed_mps < 80.0) {
             return Err(at.at("effects.wind.speed_mps", format!("must lie in [0, 80) m/s, got {}", w.speed_mps)));
         }
-        out.wind = Some((w.speed_mps, rad(w.from_deg)));
+        out.wind = Some(TrueWind::new(w.speed_mps, rad(w.from_deg)));
         out.active.push("wind");
     }
     if let Some(c) = &e.current {

@@ -2,6 +2,8 @@
 //! governor both follow ẋ = clamp((x_target − x)/T, ±ẋ_max). With T = 0 this is a rate-limited
 //! ramp; it is evaluated in closed form, never integrated as a stiff or discontinuous ODE.
 
+use crate::model::math;
+
 /// x(t) of a rate-limited first-order lag started at `x0` towards `target`, `t` ≥ 0 after start.
 /// `time_constant` T ≥ 0, `max_rate` > 0 (infinite: a step to the target).
 #[inline]
@@ -12,7 +14,7 @@ pub fn rate_limited_lag(x0: f64, target: f64, time_constant: f64, max_rate: f64,
         return if t <= 0.0 { x0 } else { target };
     }
     if !max_rate.is_finite() {
-        return if time_constant > 0.0 { target - e0 * (-t / time_constant).exp() } else { target };
+        return if time_constant > 0.0 { target - e0 * math::exp(-t / time_constant) } else { target };
     }
     let sign = e0.signum();
     // Below |e| = T ẋ_max the lag is linear (exponential); above, the rate limit holds.
@@ -24,7 +26,7 @@ pub fn rate_limited_lag(x0: f64, target: f64, time_constant: f64, max_rate: f64,
     if time_constant <= 0.0 {
         return target;
     }
-    target - sign * e_start_exp * (-(t - t_linear_end) / time_constant).exp()
+    target - sign * e_start_exp * math::exp(-(t - t_linear_end) / time_constant)
 }
 
 /// One piece of an actuator's history: from `t0` it moves from `x0` towards `target`.

@@ -9,6 +9,7 @@ use crate::model::approach::{Approach, ApproachError, solve_approach};
 use crate::model::dynamics::{Controls, ForceBreakdown, Inputs, MassMatrix, State, evaluate, forces};
 use crate::model::effects::hydrodynamic_rudder;
 use crate::model::file::Formulation;
+use crate::model::math;
 use crate::model::ship::Ship;
 use actuator::{Actuator, Series};
 pub use record::{End, EndReason, Event, OrderChange, Record, Sample};
@@ -553,7 +554,7 @@ impl<'a> Simulation<'a> {
     fn midship(&self, s: &State) -> (f64, f64) {
         match self.ship.form {
             Formulation::Thesis => {
-                let (sn, cs) = s.psi.sin_cos();
+                let (sn, cs) = math::sin_cos(s.psi);
                 (s.x0 - self.ship.x_g * cs, s.y0 - self.ship.x_g * sn)
             }
             Formulation::Mmg => (s.x0, s.y0),
