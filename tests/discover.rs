@@ -291,6 +291,64 @@ fn thesis_as_truth() {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Real data (DISCOVERY.md): the MARIN KVLCC2 runs, zz_10 and zz_20 fitted, tc_35 held out.
+
+/// `discover --json` on the MARIN runs: the report.
+fn marin_discovery() -> serde_json::Value {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/kvlcc2-marin");
+    let run = |n: &str| data.join(format!("MARIN_FREE_KVLCC2_{n}_m.dat")).to_string_lossy().into_owned();
+    let ship = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_marin.toml");
+    let (zz10, zz20, tc35) = (run("zz_10"), run("zz_20"), run("tc_35"));
+    let out = Command::new(env!("CARGO_BIN_EXE_helmsman"))
+        .args(["discover", "--ship", ship, "--measured", &zz10, "--measured", &zz20, "--holdout", &tc35, "--json"])
+        .output()
+        .expect("run helmsman");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("one JSON object")
+}
+
+/// Whatever is named must not make the ship steer worse: on the held-out turn the heading and
+/// yaw-rate RMS do not grow, and on the fit runs the named set's replays steer no worse than the
+/// replay guard allows. (Before the guard, Y'_r × 0.36 was named from the inverse dynamics and
+/// the held-out heading RMS grew from 7.1° to 16°.)
+#[test]
+fn real_data_names_nothing_that_steers_worse() {
+    let d = marin_discovery();
+    let ratios = |part: &serde_json::Value| -> Vec<f64> {
+        let mut out = Vec::new();
+        for (run, before) in part["rms_before"].as_object().expect("rms_before per run") {
+            for k in ["heading_deg", "yaw_rate_degps"] {
+                let (b, a) = (before[k].as_f64().unwrap(), part["rms_after"][run][k].as_f64().unwrap());
+                eprintln!("{run} {k}: RMS {b} before, {a} after");
+                out.push(a / b);
+            }
+        }
+        out
+    };
+    let held_out = ratios(&d["holdout"]);
+    assert!(!held_out.is_empty() && held_out.iter().all(|r| *r <= 1.0 + 1e-9), "held-out RMS grew: {held_out:?}");
+    let fit = ratios(&d);
+    let cost = fit.iter().map(|r| r * r).sum::<f64>() / fit.len() as f64;
+    assert!(cost <= 2.0, "the named set steers worse in the fit runs' replays: cost {cost}");
+    for r in d["rejected_by_replay"].as_array().unwrap() {
+        assert!(r["replay_steering_cost"].as_f64().unwrap() > 2.0, "{r}");
+    }
+}
+
+#[test]
+#[ignore = "known miss of the real-data rule: no library effect is named with ΔBIC > 10 that also steers better (the inverse dynamics' best, Y'_r × 0.36 at ΔBIC 15.9, is rejected by the replay guard: replay steering cost 4.3; a rudder offset of ≈0.4° halves the zig-zags' heading RMS in replays but the inverse dynamics do not select it)"]
+fn real_data_names_an_effect_that_shrinks_the_held_out_gap() {
+    let d = marin_discovery();
+    let named = d["named"].as_array().unwrap();
+    assert!(named.iter().any(|n| n["delta_bic"].as_f64().unwrap() > 10.0), "nothing named with ΔBIC > 10");
+    let h = &d["holdout"];
+    for (run, before) in h["rms_before"].as_object().unwrap() {
+        let (b, a) = (before["heading_deg"].as_f64().unwrap(), h["rms_after"][run]["heading_deg"].as_f64().unwrap());
+        assert!(a <= 0.8 * b, "{run}: held-out heading RMS {b} → {a}, the goal is a 20 % drop");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
 // Bad input, through the command line.
 
 fn helmsman(args: &[&str]) -> (bool, String) {

@@ -522,7 +522,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             (v - p.lo).abs() < tol || (p.hi - v).abs() < tol
         })
     };
-    let kept: Vec<usize> = sel.iter().copied().filter(|&i| inclusion[i] >= INCLUSION_MIN && !at_bound(i)).collect();
+    let mut kept: Vec<usize> = sel.iter().copied().filter(|&i| inclusion[i] >= INCLUSION_MIN && !at_bound(i)).collect();
     let rejected: Vec<(String, f64)> =
         sel.iter().filter(|i| !kept.contains(i)).map(|&i| (keys[i].clone(), inclusion[i])).collect();
     let rejected_at_bound: Vec<String> = sel.iter().filter(|&&i| at_bound(i)).map(|&i| keys[i].clone()).collect();
@@ -544,13 +544,72 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         }
     }
 
+    // Replay guard (DISCOVERY.md step 8, validation by replay). The inverse-dynamics residual
+    // weighs the four equations by their noise; a replay shows what the ship then does. A set
+    // whose replays of the fit runs steer worse than the baseline's (heading and yaw rate, see
+    // [`replay_steering_cost`]) has not carried over to the motion: its last-selected effect is
+    // dropped and the rest refitted, until the set steers no worse or is empty.
+    //
+    // Before an effect is dropped, its values are refitted by output error (the inverse
+    // dynamics' values can be biased by the smoother: a 0.3 s steering delay of the KVLCC2
+    // model comes out at 0.4–0.46 s); the refitted set is kept if it then steers better than
+    // the baseline.
+    let replay_runs = floors_of(base, fit, h);
+    let mut rejected_by_replay: Vec<(String, f64)> = Vec::new();
+    let mut rescued_by_replay: Option<(f64, f64)> = None;
+    let mut oe_half_widths: Vec<Option<f64>> = Vec::new();
+    if let Some(base_rms) = steering_rms(base, &replay_runs) {
+        let cost_of = |ship: &Ship| {
+            steering_rms(ship, &replay_runs).map_or(f64::INFINITY, |r| replay_steering_cost(&base_rms, &r))
+        };
+        while let Some(&last) = kept.last() {
+            let cost = cost_of(&ship_cur);
+            if cost <= REPLAY_STEERING_COST_MAX {
+                break;
+            }
+            let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
+            let x0: Vec<Vec<f64>> = kept.iter().map(|&i| vals[i].clone()).collect();
+            if let Some(r) = output_error::refine(base, &set, &x0, &replay_runs, REPLAY_RESCUE_ITERATIONS) {
+                let refitted = analysis::ship_with(base, &set, &r.values);
+                let cost_refitted = cost_of(&refitted);
+                if cost_refitted <= 1.0 {
+                    for (k, &i) in kept.iter().enumerate() {
+                        vals[i] = r.values[k].clone();
+                    }
+                    ship_cur = refitted;
+                    z_cur = pb.whitened(&ship_cur);
+                    oe_half_widths = (0..set.iter().map(|c| c.params.len()).sum())
+                        .map(|j| r.covariance.as_ref().map(|c| 1.96 * c[(j, j)].max(0.0).sqrt()))
+                        .collect();
+                    rescued_by_replay = Some((cost, cost_refitted));
+                    break;
+                }
+            }
+            rejected_by_replay.push((keys[last].clone(), cost));
+            kept.pop();
+            vals = base_vals.clone();
+            ship_cur = base.clone();
+            z_cur = z_base.clone();
+            jac_final = Vec::new();
+            if !kept.is_empty() {
+                let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
+                let x0: Vec<Vec<f64>> = kept.iter().map(|&i| base_vals[i].clone()).collect();
+                let (x, z, j) = analysis::lm_fit(&pb, base, &set, &x0, opt.lm_iterations);
+                for (k, &i) in kept.iter().enumerate() {
+                    vals[i] = x[k].clone();
+                    cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
+                }
+                z_cur = z;
+                jac_final = j;
+            }
+        }
+    }
+
     // Output-error refinement of what was kept (see `output_error`): kept only if the replays
     // of the fit runs match better.
-    let replay_runs = floors_of(base, fit, h);
     let id_vals = vals.clone();
-    let mut oe_half_widths: Vec<Option<f64>> = Vec::new();
     let mut oe_report = Value::Null;
-    if opt.output_error_iterations > 0 && !kept.is_empty() {
+    if opt.output_error_iterations > 0 && !kept.is_empty() && rescued_by_replay.is_none() {
         let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
         let x0: Vec<Vec<f64>> = kept.iter().map(|&i| vals[i].clone()).collect();
         if let Some(r) = output_error::refine(base, &set, &x0, &replay_runs, opt.output_error_iterations) {
@@ -786,7 +845,22 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         ),
     );
     report.insert("rejected_at_bound".into(), json!(rejected_at_bound));
+    report.insert(
+        "rejected_by_replay".into(),
+        json!(
+            rejected_by_replay
+                .iter()
+                .map(|(k, c)| json!({"effect": k, "replay_steering_cost": c, "limit": REPLAY_STEERING_COST_MAX}))
+                .collect::<Vec<_>>()
+        ),
+    );
     report.insert("output_error".into(), oe_report);
+    if let Some((before, after)) = rescued_by_replay {
+        report.insert(
+            "refitted_by_replay".into(),
+            json!({"effects": kept.iter().map(|&i| keys[i].clone()).collect::<Vec<_>>(), "replay_steering_cost_before": before, "replay_steering_cost_after": after}),
+        );
+    }
     report.insert(
         "rejected_by_stability".into(),
         json!(rejected.iter().map(|(k, p)| json!({"effect": k, "inclusion": p})).collect::<Vec<_>>()),
@@ -831,6 +905,46 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         .collect();
     let grid_t = ests.iter().map(|e| e.t.clone()).collect();
     Ok(Discovery { report: Value::Object(report), named, improved, ship_text, rejected, grid_t, z_base, explained })
+}
+
+/// The largest [`replay_steering_cost`] a named set may have: twice the baseline's mean square
+/// (about 40 % more RMS). Not less: an open-loop replay of a noisy run wanders with the rudder
+/// noise, so even the right effect at the right size moves the cost by ±50 % when the effect is
+/// small (the protocol's 5 m/s wind on the Otello: 1.2 to 1.5) — the guard can only catch a set
+/// that clearly steers worse (on the MARIN runs, Y'_r × 0.36 from the inverse dynamics: 5.1).
+pub const REPLAY_STEERING_COST_MAX: f64 = 2.0;
+
+/// Levenberg–Marquardt iterations of the output-error refit the replay guard tries before it
+/// drops an effect.
+pub const REPLAY_RESCUE_ITERATIONS: usize = 6;
+
+/// Heading and yaw-rate RMS of `ship`'s replays of `runs` (trimmed as in [`resimulate`]), per
+/// run; `None` if a replay cannot be set up. A replay that ends early (a ship that runs away,
+/// as the measured one may have done) counts over the part it ran.
+fn steering_rms(ship: &Ship, runs: &[(Measured, [f64; 7])]) -> Option<Vec<[f64; 2]>> {
+    runs.iter()
+        .map(|(m, fl)| {
+            let c = compare(ship, &estimate::trimmed(m, fl[6])).ok()?;
+            let rms = |key: &str| c.channels.iter().find(|ch| ch.channel.key() == key).map(|ch| ch.rms);
+            Some([rms("heading")?, rms("yaw_rate")?])
+        })
+        .collect()
+}
+
+/// How much worse a ship steers than the baseline in replays: the geometric mean over runs and
+/// the two channels (heading, yaw rate) of (RMS / baseline RMS)², 1 for the baseline itself.
+/// Each run and channel weighs alike whatever its units and size, and a ratio and its inverse
+/// cancel: an open-loop zig-zag replay is so sensitive to the rudder noise that the truth's own
+/// replay of one run can stray 2.8 times as far as the baseline's (the protocol's KVLCC2 with a
+/// 2 s steering delay, seed 1, 10°/10° to starboard) while it is closer on all the others, and
+/// an arithmetic mean would let that one run decide.
+pub fn replay_steering_cost(base: &[[f64; 2]], ship: &[[f64; 2]]) -> f64 {
+    let logs: Vec<f64> = base
+        .iter()
+        .zip(ship)
+        .flat_map(|(b, s)| (0..2).map(move |k| if b[k] > 0.0 { 2.0 * (s[k] / b[k]).ln() } else { 0.0 }))
+        .collect();
+    (logs.iter().sum::<f64>() / logs.len().max(1) as f64).exp()
 }
 
 /// The runs as the replays see them (velocities and rates smoothed, see
@@ -955,4 +1069,22 @@ pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 7])]) -
         out.insert("replay_notes".into(), json!(errors));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn replay_steering_cost_weighs_runs_and_channels_alike() {
+        let base = [[2.0, 0.05], [8.0, 0.2]];
+        assert_eq!(replay_steering_cost(&base, &base), 1.0);
+        // The first run's heading RMS doubled: (4 · 1 · 1 · 1)^(1/4), whatever the units.
+        assert!((replay_steering_cost(&base, &[[4.0, 0.05], [8.0, 0.2]]) - 2f64.sqrt()).abs() < 1e-12);
+        assert!((replay_steering_cost(&base, &[[2.0, 0.05], [8.0, 0.4]]) - 2f64.sqrt()).abs() < 1e-12);
+        // One run twice as far, another half as far: even.
+        assert!((replay_steering_cost(&base, &[[4.0, 0.05], [4.0, 0.2]]) - 1.0).abs() < 1e-12);
+        // Better everywhere: below 1.
+        assert!(replay_steering_cost(&base, &[[1.0, 0.025], [4.0, 0.1]]) < 1.0);
+    }
 }

@@ -353,6 +353,8 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
             "ship": case.ship_file, "case": case.label, "size": case.size, "kind": case.kind, "seed": seed,
             "named": d.named.iter().map(|n| json!({"effect": n.effect, "params": n.params, "ci95": n.ci95, "inclusion": n.inclusion, "delta_bic": n.delta_bic, "confusion_set": n.confusion_set})).collect::<Vec<_>>(),
             "checks": checks,
+            "rejected_by_replay": d.report["rejected_by_replay"],
+            "refitted_by_replay": d.report.get("refitted_by_replay"),
         }),
         Err(e) => {
             json!({"ship": case.ship_file, "case": case.label, "size": case.size, "kind": case.kind, "seed": seed, "error": e})

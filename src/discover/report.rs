@@ -54,8 +54,18 @@ pub fn to_text(d: &Discovery) -> String {
             c.as_array().into_iter().flatten().filter_map(|x| x.as_str()).collect::<Vec<_>>().join(", ")
         );
     }
+    for x in r["rejected_by_replay"].as_array().into_iter().flatten() {
+        let _ = writeln!(
+            s,
+            "not named: {} — selected from the inverse dynamics, but the fit runs' replays then steer worse (heading and yaw-rate cost {} × the baseline's, limit {})",
+            x["effect"].as_str().unwrap_or(""),
+            f(&x["replay_steering_cost"]),
+            f(&x["limit"])
+        );
+    }
     if d.named.is_empty() {
-        let _ = writeln!(s, "named: none (no effect reaches ΔBIC > 10 and 80 % inclusion)");
+        let _ =
+            writeln!(s, "named: none (no effect reaches ΔBIC > 10 and 80 % inclusion, and steers no worse in replays)");
     }
     for n in &d.named {
         let _ = writeln!(s, "named: {}", n.sentence);
