@@ -200,10 +200,14 @@ fn large_roll_lever() {
 }
 
 #[test]
-#[ignore = "known miss: doubling ζ = 0.045 changes K only through the small roll rate of these manoeuvres; not resolved (ΔBIC < 10)"]
 fn large_roll_damping() {
+    // Named by the output-error screen on the heel: the inverse dynamics alone do not resolve
+    // it (ΔBIC < 10; see output_error::HEEL_EFFECTS).
     let d = run_case(&[("effects.roll_damping.scale", "2")], &[], true);
     assert_named(&d, "roll_damping", "scale", 2.0);
+    let ci = d.named[0].ci95["scale"].as_array().expect("an interval").clone();
+    let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+    assert!(lo <= 2.0 && 2.0 <= hi && hi - lo < 2.0, "95 % interval [{lo}, {hi}] for a scale of 2");
 }
 
 #[test]

@@ -93,6 +93,11 @@ pub struct DiscoverArgs {
     /// data such as tank tests; on noisy trials it fits the rudder noise) [default: 0, off]
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub output_error: usize,
+    /// Screen the effects that act on the heel alone (roll damping, roll lever) by output
+    /// error on the replays' heel: at most N Levenberg–Marquardt iterations each; 0 turns the
+    /// screen off
+    #[arg(long, value_name = "N", default_value_t = crate::discover::Options::default().output_error_screen_iterations)]
+    pub output_error_screen: usize,
     /// Write the ship with the named effects added (never the input file)
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -171,6 +176,7 @@ pub fn discover_main(a: DiscoverArgs) -> Result<ExitCode> {
         effects: a.effects.clone(),
         seed: a.seed,
         output_error_iterations: a.output_error,
+        output_error_screen_iterations: a.output_error_screen,
         ..Options::default()
     };
     let d = discover(&ship, fit, hold, &opt).map_err(|e| anyhow!(e))?;

@@ -86,9 +86,14 @@ pub struct Estimate {
     /// Smoothed rudder [rad] and propeller speed [rev/s] on the grid.
     pub delta: Vec<f64>,
     pub n: Vec<f64>,
-    /// The smoothed rudder at every sample (for delayed rudder angles).
+    /// The rudder smoothed like the heel (half-width [`roll_half_width`]) on the grid: the heel
+    /// equation's input, filtered like its response (see [`estimate`]).
+    pub delta_roll: Vec<f64>,
+    /// The smoothed rudder at every sample (for delayed rudder angles), and the same smoothed
+    /// like the heel.
     pub delta_t_full: Vec<f64>,
     pub delta_full: Vec<f64>,
+    pub delta_roll_full: Vec<f64>,
     /// Half-width of the smoother [s].
     pub half_width_s: f64,
     /// Smoothed midship track, heading, heel, speed and drift at every sample (noise floors).
@@ -123,6 +128,10 @@ impl Estimate {
     /// The smoothed rudder at time `t` (held outside the run).
     pub fn delta_at(&self, t: f64) -> f64 {
         crate::data::interpolate(&self.delta_t_full, &self.delta_full, t)
+    }
+    /// The rudder smoothed like the heel at time `t` (held outside the run).
+    pub fn delta_roll_at(&self, t: f64) -> f64 {
+        crate::data::interpolate(&self.delta_t_full, &self.delta_roll_full, t)
     }
 }
 
@@ -171,8 +180,13 @@ pub fn estimate(ship: &Ship, m: &Measured, half_width_s: f64) -> Estimate {
     let (x, dx, ddx) = local_cubic(t, &tr.x, half_width_s);
     let (y, dy, ddy) = local_cubic(t, &tr.y, half_width_s);
     let (psi, r, dr) = local_cubic(t, &tr.psi, half_width_s);
-    let (phi, p, dp) = local_cubic(t, &tr.phi, roll_half_width(ship, half_width_s));
+    let h_roll = roll_half_width(ship, half_width_s);
+    let (phi, p, dp) = local_cubic(t, &tr.phi, h_roll);
     let (delta, _, _) = local_cubic(t, &tr.delta, half_width_s);
+    // The heel answers the rudder's heeling moment within a roll period: smoothed over the
+    // yaw's half-width, the rudder would reach the heel equation late and spread, and that
+    // mismatch (not noise) would swamp the damping and coupling terms in its residual.
+    let delta_roll = if h_roll < half_width_s { local_cubic(t, &tr.delta, h_roll).0 } else { delta.clone() };
     let (n, _, _) = local_cubic(t, &tr.n, half_width_s);
     let n_grid = n.clone();
     let x_o = match ship.form {
@@ -219,11 +233,13 @@ pub fn estimate(ship: &Ship, m: &Measured, half_width_s: f64) -> Estimate {
         e.dr.push(dr[i]);
         e.dp.push(dp[i]);
         e.delta.push(delta[i]);
+        e.delta_roll.push(delta_roll[i]);
         e.n.push(n_grid[i]);
     }
     sf.n = n.clone();
     e.delta_t_full = t.clone();
     e.delta_full = delta;
+    e.delta_roll_full = delta_roll;
     e.smooth_full = sf;
     e
 }

@@ -293,7 +293,21 @@ pub fn residual(ship: &Ship, prop: Propulsion, est: &Estimate) -> Vec<[f64; 4]> 
             let d = state_derivative(ship, &mm, &s, &f);
             let du_w = est.du[i] - r * cb_v;
             let dv_w = est.dv[i] + r * cb_u;
-            [du_w - d.u, dv_w - d.v, est.dr[i] - d.r, if roll_on { est.dp[i] - d.p } else { 0.0 }]
+            // The heel equation with the rudder smoothed like the heel (Estimate::delta_roll).
+            let dp_model = if !roll_on {
+                0.0
+            } else {
+                let delta_roll = hydrodynamic_rudder(&ship.effects, est.t[i], |t| {
+                    if t == est.t[i] { est.delta_roll[i] } else { est.delta_roll_at(t) }
+                });
+                if delta_roll == delta {
+                    d.p
+                } else {
+                    let f = forces(ship, &s, &Controls { delta_rad: delta_roll, ..c }).total();
+                    state_derivative(ship, &mm, &s, &f).p
+                }
+            };
+            [du_w - d.u, dv_w - d.v, est.dr[i] - d.r, if roll_on { est.dp[i] - dp_model } else { 0.0 }]
         })
         .collect()
 }

@@ -47,6 +47,9 @@ pub struct Options {
     /// noise carries the rudder noise into the heading, and on the protocol's nominal noise
     /// it helps as often as it hurts (see `output_error`).
     pub output_error_iterations: usize,
+    /// Levenberg–Marquardt iterations of the output-error screen of the heel effects
+    /// (`output_error::HEEL_EFFECTS`, see [`output_error::screen`]); 0 turns the screen off.
+    pub output_error_screen_iterations: usize,
     /// Monte-Carlo replicates of the noise propagation (the whitening).
     pub noise_replicates: usize,
     /// Smoother half-width [s]; default 0.25 L/U0.
@@ -65,6 +68,7 @@ impl Default for Options {
             ci_resamples: 200,
             lm_iterations: 20,
             output_error_iterations: 0,
+            output_error_screen_iterations: 4,
             noise_replicates: 2,
             half_width_s: None,
             resimulate: true,
@@ -511,7 +515,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             counts[i] += 1;
         }
     }
-    let inclusion: Vec<f64> = counts.iter().map(|&c| c as f64 / opt.selection_resamples.max(1) as f64).collect();
+    let mut inclusion: Vec<f64> = counts.iter().map(|&c| c as f64 / opt.selection_resamples.max(1) as f64).collect();
 
     // Keep the selected effects that are stable; refit if some were dropped.
     // An effect whose fit ends on a bound of its range (e.g. a steering delay of 0 s, a factor
@@ -637,6 +641,58 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         }
     }
 
+    // Output-error screen of the heel effects the inverse dynamics cannot resolve (see
+    // `output_error::HEEL_EFFECTS`): each one not named is refitted on the replays from the ship
+    // with what is named; the best one whose replay ΔBIC and inclusion pass the selection's
+    // thresholds is named too. Its interval is the refinement's Gauss–Newton one on the
+    // effective sample count (`Refinement::covariance_on_n_eff`).
+    let mut oe_named: Vec<(usize, f64)> = Vec::new();
+    let mut screen_report = Vec::new();
+    if opt.output_error_screen_iterations > 0 && base.roll.is_some() {
+        let mut best: Option<(usize, output_error::Screened)> = None;
+        for (i, c) in cands.iter().enumerate() {
+            if !output_error::HEEL_EFFECTS.contains(&c.key.as_str()) || kept.contains(&i) {
+                continue;
+            }
+            let Some(sc) = output_error::screen(
+                &ship_cur,
+                c,
+                &replay_runs,
+                opt.output_error_screen_iterations,
+                opt.selection_resamples,
+                opt.seed,
+            ) else {
+                continue;
+            };
+            screen_report.push(json!({
+                "effect": c.key,
+                "values": sc.refinement.values[0],
+                "delta_bic": sc.delta_bic,
+                "inclusion": sc.inclusion,
+                "cost_before": sc.refinement.cost_before,
+                "cost_after": sc.refinement.cost_after,
+                "n_eff": sc.refinement.n_eff,
+            }));
+            let passes = sc.delta_bic > analysis::DELTA_BIC_MIN && sc.inclusion >= INCLUSION_MIN;
+            if passes && best.as_ref().is_none_or(|(_, b)| sc.delta_bic > b.delta_bic) {
+                best = Some((i, sc));
+            }
+        }
+        if let Some((i, sc)) = best {
+            let widths_before: usize = kept.iter().map(|&k| cands[k].params.len()).sum();
+            oe_half_widths.resize(widths_before, None);
+            let np = cands[i].params.len();
+            oe_half_widths
+                .extend((0..np).map(|j| sc.refinement.covariance_on_n_eff().map(|c| 1.96 * c[(j, j)].max(0.0).sqrt())));
+            vals[i] = sc.refinement.values[0].clone();
+            cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
+            z_cur = pb.whitened(&ship_cur);
+            inclusion[i] = sc.inclusion;
+            kept.push(i);
+            oe_named.push((i, sc.delta_bic));
+        }
+    }
+
     // Confidence intervals: block bootstrap of the linearised fit at the solution.
     let kcols = jac_final.len();
     let mut boot: Vec<Vec<f64>> = vec![Vec::new(); kcols];
@@ -728,12 +784,16 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 .join(", ")
         );
         let pos = sel.iter().position(|&s| s == i).unwrap_or(rank);
+        let delta_bic = match oe_named.iter().find(|(k, _)| *k == i) {
+            Some((_, d)) => *d,
+            None => dbic.get(pos).copied().unwrap_or(f64::NAN),
+        };
         named.push(Named {
             effect: c.key.clone(),
             params,
             ci95: ci,
             inclusion: inclusion[i],
-            delta_bic: dbic.get(pos).copied().unwrap_or(f64::NAN),
+            delta_bic,
             separating_manoeuvre: separating_manoeuvre(&set),
             confusion_set: set,
             sentence,
@@ -855,6 +915,10 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         ),
     );
     report.insert("output_error".into(), oe_report);
+    report.insert(
+        "output_error_screen".into(),
+        json!({"effects": screen_report, "named": oe_named.iter().map(|(i, _)| keys[*i].clone()).collect::<Vec<_>>()}),
+    );
     if let Some((before, after)) = rescued_by_replay {
         report.insert(
             "refitted_by_replay".into(),
@@ -880,7 +944,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     report.insert("residual".into(), json!(residual_rms));
     report.insert(
         "budgets".into(),
-        json!({"seed": opt.seed, "max_effects": opt.max_effects, "selection_resamples": opt.selection_resamples, "ci_resamples": opt.ci_resamples, "lm_iterations": opt.lm_iterations, "output_error_iterations": opt.output_error_iterations, "noise_replicates": opt.noise_replicates, "block_samples": block}),
+        json!({"seed": opt.seed, "max_effects": opt.max_effects, "selection_resamples": opt.selection_resamples, "ci_resamples": opt.ci_resamples, "lm_iterations": opt.lm_iterations, "output_error_iterations": opt.output_error_iterations, "output_error_screen_iterations": opt.output_error_screen_iterations, "noise_replicates": opt.noise_replicates, "block_samples": block}),
     );
     if opt.resimulate {
         let fit_part = resimulate(base, &improved, &replay_runs);

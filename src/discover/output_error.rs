@@ -1,12 +1,18 @@
-//! Output-error refinement (DISCOVERY.md step 8, "a nonlinear and then an output-error fit").
+//! Output-error refinement and screen (DISCOVERY.md step 8, "a nonlinear and then an
+//! output-error fit").
 //!
 //! The inverse-dynamics fit sees the states through a smoother, and the smoother biases what it
 //! sees of fast effects: a steering delay of 2 s fitted on a rudder smoothed over ±11 s comes out
-//! at 2.3 s. The refinement starts from that fit and moves the named effects' parameters so that
-//! the open-loop replays of the fit runs match the measured heading and heel, each run's
-//! channel scaled alike. It names nothing: it only refines what the selection
-//! kept, and the refined values replace the inverse-dynamics ones only where the replays match
+//! at 2.3 s. The refinement ([`refine`]) starts from that fit and moves the named effects'
+//! parameters so that the open-loop replays of the fit runs match the measured heading and heel,
+//! each run's channel scaled alike. It names nothing: it only refines what the selection kept,
+//! and the refined values replace the inverse-dynamics ones only where the replays match
 //! significantly better ([`Refinement::significant`]).
+//!
+//! The screen ([`screen`]) is where output error does name: for the effects that act on the
+//! heel alone ([`HEEL_EFFECTS`]), which the inverse dynamics see only through a twice
+//! differentiated heel, it fits each on the replays' heel and reports the replay ΔBIC and a
+//! bootstrap inclusion, judged by the selection's own thresholds.
 //!
 //! Only the measured channels (heading and heel) are compared: the rates, drift and speed of a
 //! measured run are themselves smoothed estimates and would bring the smoother's bias back.
@@ -41,18 +47,47 @@ pub struct Refinement {
     /// of the selection on the effective sample count. An open-loop replay carries the rudder
     /// noise into the heading, so on noisy runs a small gain is noise being fitted.
     pub significant: bool,
+    /// The scaled replay error at the start (measured − simulated), all series stacked, the
+    /// length of each series, and the Jacobian columns (d simulated / d value) at the refined
+    /// values: what [`screen`] resamples.
+    start_residual: Vec<f64>,
+    series_lengths: Vec<usize>,
+    jacobian: Vec<Vec<f64>>,
+    thin: usize,
 }
 
-/// The replay errors (simulated − measured) of `ship` per run and channel of [`CHANNELS`];
+impl Refinement {
+    /// Covariance of the values on the effective sample count: (cost_after / n_eff) (JᵀJ)⁻¹,
+    /// the curvature of the replay cost with its residual variance counted over n_eff
+    /// independent samples, consistent with [`Refinement::delta_bic`] (a change that raises
+    /// the cost by n_eff·χ² is χ standard deviations). `None` if singular.
+    pub fn covariance_on_n_eff(&self) -> Option<DMatrix<f64>> {
+        let p = self.jacobian.len();
+        if p == 0 || self.n_eff <= 0.0 {
+            return None;
+        }
+        let j = &self.jacobian;
+        let jtj = DMatrix::from_fn(p, p, |a, b| j[a].iter().zip(&j[b]).map(|(x, y)| x * y).sum());
+        jtj.try_inverse().map(|inv| inv * (self.cost_after / self.n_eff))
+    }
+
+    /// n_eff ln(cost_before / cost_after) − p ln(n_eff): the selection's ΔBIC on the replays.
+    pub fn delta_bic(&self) -> f64 {
+        let p = self.values.iter().map(|v| v.len()).sum::<usize>() as f64;
+        self.n_eff * (self.cost_before / self.cost_after.max(1e-300)).ln() - p * self.n_eff.max(1.0).ln()
+    }
+}
+
+/// The replay errors (simulated − measured) of `ship` per run and channel of `channels`;
 /// `None` if a replay ends before its run does.
-fn replay_errors(ship: &Ship, runs: &[(Measured, [f64; 7])]) -> Option<Vec<Vec<f64>>> {
+fn replay_errors(ship: &Ship, runs: &[(Measured, [f64; 7])], channels: &[Quantity]) -> Option<Vec<Vec<f64>>> {
     let mut out = Vec::new();
     for (m, floors) in runs {
         let c = compare(ship, &trimmed(m, floors[6])).ok()?;
         if c.replay.end_reason != "duration" {
             return None;
         }
-        for q in CHANNELS {
+        for &q in channels {
             let k = Quantity::ALL.iter().position(|a| *a == q).expect("a compared channel");
             out.push(c.aligned.error[k].clone());
         }
@@ -64,12 +99,12 @@ fn replay_errors(ship: &Ship, runs: &[(Measured, [f64; 7])]) -> Option<Vec<Vec<f
 /// floor. Each run and channel then weighs alike: an open-loop replay's heading wanders with
 /// the rudder noise far beyond the heading's sensor noise, and scaled by the sensor noise alone
 /// one zig-zag's heading would outweigh everything else.
-fn scales(start: &[Vec<f64>], runs: &[(Measured, [f64; 7])]) -> Vec<f64> {
+fn scales(start: &[Vec<f64>], runs: &[(Measured, [f64; 7])], channels: &[Quantity]) -> Vec<f64> {
     start
         .iter()
         .enumerate()
         .map(|(i, e)| {
-            let (run, q) = (i / CHANNELS.len(), CHANNELS[i % CHANNELS.len()]);
+            let (run, q) = (i / channels.len(), channels[i % channels.len()]);
             let k = Quantity::ALL.iter().position(|a| *a == q).expect("a compared channel");
             let rms = (e.iter().map(|v| v * v).sum::<f64>() / e.len().max(1) as f64).sqrt();
             rms.max(runs[run].1[k]).max(1e-9)
@@ -93,11 +128,23 @@ pub fn refine(
     runs: &[(Measured, [f64; 7])],
     iterations: usize,
 ) -> Option<Refinement> {
+    refine_on(base, set, x0, runs, iterations, &CHANNELS)
+}
+
+/// [`refine`] comparing the replays' `channels` (a subset of [`CHANNELS`]).
+fn refine_on(
+    base: &Ship,
+    set: &[&Candidate],
+    x0: &[Vec<f64>],
+    runs: &[(Measured, [f64; 7])],
+    iterations: usize,
+    channels: &[Quantity],
+) -> Option<Refinement> {
     let specs: Vec<_> = set.iter().flat_map(|c| c.params.iter().cloned()).collect();
     let start = x0.concat();
-    let errors_at = |x: &[f64]| replay_errors(&ship_with(base, set, &unflatten(set, x)), runs);
+    let errors_at = |x: &[f64]| replay_errors(&ship_with(base, set, &unflatten(set, x)), runs, channels);
     let first = errors_at(&start)?;
-    let s = scales(&first, runs);
+    let s = scales(&first, runs, channels);
     let residual = |x: &[f64]| errors_at(x).map(|e| scaled(&e, &s));
     let cost = |z: &[f64]| z.iter().map(|v| v * v).sum::<f64>();
     let cost_before = cost(&scaled(&first, &s));
@@ -113,7 +160,76 @@ pub fn refine(
         covariance: covariance(&z, &first, &jacobian),
         n_eff: ne,
         significant,
+        start_residual: scaled(&first, &s),
+        series_lengths: first.iter().map(|e| e.len()).collect(),
+        jacobian,
+        thin: thin(runs),
     })
+}
+
+/// Effects that act on the heel alone. The inverse dynamics see them through the roll
+/// acceleration ṗ, the heel differentiated twice, whose noise at trial-like heel noise (0.1°)
+/// is ten times what doubling the Otello's roll damping changes (b_44 p/I_44 ≈ 4e-5 rad/s²
+/// against ≈ 4e-4); a replay compares the heel itself, where the same change is 1.5 times the
+/// noise. So these are screened by output error on the heel (see [`screen`]). The roll
+/// coupling is not: its n_φ is a yaw moment, seen in the replays' heading, and there the
+/// rudder noise's wander let it absorb the protocol's ±5 % added-mass perturbation (named in
+/// 3 of 10 null seeds when screened on heading and heel).
+pub const HEEL_EFFECTS: [&str; 2] = ["roll_damping", "roll_lever"];
+
+/// The replay channel the heel effects are screened on: the heel alone (the heading's replay
+/// error is the rudder noise's wander, and would only dilute the evidence).
+const SCREEN_CHANNELS: [Quantity; 1] = [Quantity::Roll];
+
+/// One candidate screened by output error: its refinement from the current ship, its ΔBIC on
+/// the replays, and the fraction of block-bootstrap resamples of the linearised problem in which
+/// that ΔBIC exceeds the selection's threshold (the counterpart of the selection's inclusion).
+#[derive(Debug, Clone)]
+pub struct Screened {
+    pub refinement: Refinement,
+    pub delta_bic: f64,
+    pub inclusion: f64,
+}
+
+/// Screens `cand` by output error on `runs` from `ship` (the baseline with what is already
+/// named): a refinement from the candidate's values in `ship` in at most `iterations`
+/// Levenberg–Marquardt iterations, its ΔBIC, and its inclusion over `resamples` block
+/// resamples (blocks of two smoother half-widths, as the effective sample count assumes),
+/// seeded. `None` if the replays cannot be evaluated.
+pub fn screen(
+    ship: &Ship,
+    cand: &Candidate,
+    runs: &[(Measured, [f64; 7])],
+    iterations: usize,
+    resamples: usize,
+    seed: u64,
+) -> Option<Screened> {
+    let r = refine_on(ship, &[cand], &[cand.base.clone()], runs, iterations, &SCREEN_CHANNELS)?;
+    let delta_bic = r.delta_bic();
+    let mut starts = Vec::new();
+    let mut at = 0;
+    for &n in &r.series_lengths {
+        starts.push((at, n));
+        at += n;
+    }
+    let p = r.jacobian.len();
+    let mut hits = 0usize;
+    for b in 0..resamples {
+        let mut rng = super::rng::Rng::stream(seed, 9000 + b as u64);
+        let rows = super::analysis::block_resample(&starts, r.thin.max(1), &mut rng);
+        let z = &r.start_residual;
+        let jtz = nalgebra::DVector::from_fn(p, |a, _| rows.iter().map(|&i| r.jacobian[a][i] * z[i]).sum::<f64>());
+        let jtj = DMatrix::from_fn(p, p, |a, c| rows.iter().map(|&i| r.jacobian[a][i] * r.jacobian[c][i]).sum::<f64>());
+        let rss0: f64 = rows.iter().map(|&i| z[i] * z[i]).sum();
+        let Some(inv) = jtj.try_inverse() else { continue };
+        let gain = (jtz.transpose() * inv * &jtz)[(0, 0)].clamp(0.0, rss0 * (1.0 - 1e-12));
+        let d = r.n_eff * (rss0 / (rss0 - gain)).ln() - p as f64 * r.n_eff.max(1.0).ln();
+        if d > super::analysis::DELTA_BIC_MIN {
+            hits += 1;
+        }
+    }
+    let inclusion = if resamples > 0 { hits as f64 / resamples as f64 } else { 0.0 };
+    Some(Screened { refinement: r, delta_bic, inclusion })
 }
 
 /// Samples between two nearly independent ones: two smoother half-widths (the width of the
