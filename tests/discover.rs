@@ -141,18 +141,20 @@ fn large_rudder_offset() {
     assert_named(&d, "rudder_offset", "deg", 1.5);
 }
 
+/// The inverse dynamics alone fit the delay ≈ 2.3 s (the smoother's bias, see below); the bias
+/// correction by simulation puts it back within 10 %.
 #[test]
-#[ignore = "known miss of the 10 % rule: named first, but fitted ≈ 2.3 s for 2 s (the heavily smoothed rudder biases the delay; the output-error refinement removes the bias on clean data, see below, but on nominal noise it fits the rudder noise and is off by default)"]
 fn large_steering_delay() {
     let d = run_case(&[("effects.steering_delay.s", "2")], &[], true);
     assert_named(&d, "steering_delay", "s", 2.0);
 }
 
-/// The output-error refinement on clean data: the inverse dynamics see the rudder through the
-/// ±11 s smoother and fit the 2 s delay ≈ 19 % long; the replays' heading and heel put it back
-/// within 5 %, and the refinement is judged significant.
+/// On clean data the inverse dynamics see the rudder through the ±11 s smoother and fit the 2 s
+/// delay ≈ 19 % long. Both corrections put it back within 5 %: the bias correction by
+/// simulation (on by default), and the output-error refinement (asked for), which is judged
+/// significant.
 #[test]
-fn output_error_refinement_removes_the_smoother_bias_on_clean_data() {
+fn the_smoother_bias_is_removed_on_clean_data() {
     let base = ship(&[]);
     let truth = ship(&[("effects.steering_delay.s", "2")]);
     let clean = |params: &[(&str, &str)], name: &str| {
@@ -164,16 +166,19 @@ fn output_error_refinement_removes_the_smoother_bias_on_clean_data() {
         clean(&[("rudder", "10"), ("first", "port")], "zz10p"),
         clean(&[("rudder", "20")], "zz20s"),
     ];
-    let delay = |iterations: usize| {
-        let opt = Options { resimulate: false, output_error_iterations: iterations, ..Options::default() };
+    let delay = |iterations: usize, bias_correction: bool| {
+        let opt =
+            Options { resimulate: false, output_error_iterations: iterations, bias_correction, ..Options::default() };
         let d = discover(&base, &fit, &[], &opt).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(d.named.first().map(|n| n.effect.as_str()), Some("steering_delay"));
         (d.named[0].params["s"].as_f64().unwrap(), d.report["output_error"].clone())
     };
-    let (id, none_report) = delay(0);
+    let (id, none_report) = delay(0, false);
     assert!(none_report.is_null(), "no refinement unless asked");
     assert!(id > 2.2, "the inverse dynamics alone are biased long: {id} s");
-    let (oe, report) = delay(6);
+    let (corrected, _) = delay(0, true);
+    assert!((corrected - 2.0).abs() <= 0.05 * 2.0, "bias-corrected delay {corrected} s");
+    let (oe, report) = delay(6, false);
     assert_eq!(report["accepted"], true, "{report}");
     assert!(report["cost_after"].as_f64().unwrap() < 0.1 * report["cost_before"].as_f64().unwrap(), "{report}");
     assert!((oe - 2.0).abs() <= 0.05 * 2.0, "refined delay {oe} s");

@@ -9,6 +9,7 @@
 //! - [`calibrate`]: fitting named corrections to a table of trial results.
 
 pub mod analysis;
+pub mod bias;
 pub mod calibrate;
 pub mod estimate;
 pub mod library;
@@ -50,6 +51,8 @@ pub struct Options {
     /// Levenberg–Marquardt iterations of the output-error screen of the heel effects
     /// (`output_error::HEEL_EFFECTS`, see [`output_error::screen`]); 0 turns the screen off.
     pub output_error_screen_iterations: usize,
+    /// Take the smoother's bias off the inverse-dynamics values (see [`bias`]).
+    pub bias_correction: bool,
     /// Monte-Carlo replicates of the noise propagation (the whitening).
     pub noise_replicates: usize,
     /// Smoother half-width [s]; default 0.25 L/U0.
@@ -69,6 +72,7 @@ impl Default for Options {
             lm_iterations: 20,
             output_error_iterations: 0,
             output_error_screen_iterations: 4,
+            bias_correction: true,
             noise_replicates: 2,
             half_width_s: None,
             resimulate: true,
@@ -609,6 +613,29 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         }
     }
 
+    // The smoother's bias of the inverse-dynamics values, measured by refitting the fitted
+    // ship's own noise-free replays of the fit runs and taken off (see `bias`).
+    let mut bias_report = Vec::new();
+    if opt.bias_correction && rescued_by_replay.is_none() && !kept.is_empty() {
+        let sim = bias::simulated_runs(&ship_cur, base, fit);
+        let ests_sim: Option<Vec<Estimate>> = sim.map(|runs| runs.iter().map(|m| estimate(base, m, h)).collect());
+        if let Some(ests_sim) = ests_sim.filter(|e| e.iter().all(|x| x.len() > 2)) {
+            let pb_sim = Problem { ests: &ests_sim, prop, sigma };
+            let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
+            let x0: Vec<Vec<f64>> = kept.iter().map(|&i| vals[i].clone()).collect();
+            let (x_sim, _, _) = analysis::lm_fit(&pb_sim, base, &set, &x0, opt.lm_iterations);
+            ship_cur = base.clone();
+            for (k, &i) in kept.iter().enumerate() {
+                let bounds: Vec<(f64, f64)> = cands[i].params.iter().map(|p| (p.lo, p.hi)).collect();
+                let fixed = bias::corrected(&vals[i], &x_sim[k], &bounds);
+                bias_report.push(json!({"effect": keys[i], "fitted": vals[i], "refitted_on_own_replays": x_sim[k], "corrected": fixed}));
+                vals[i] = fixed;
+                cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
+            }
+            z_cur = pb.whitened(&ship_cur);
+        }
+    }
+
     // Output-error refinement of what was kept (see `output_error`): kept only if the replays
     // of the fit runs match better.
     let id_vals = vals.clone();
@@ -915,6 +942,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         ),
     );
     report.insert("output_error".into(), oe_report);
+    report.insert("bias_correction".into(), json!(bias_report));
     report.insert(
         "output_error_screen".into(),
         json!({"effects": screen_report, "named": oe_named.iter().map(|(i, _)| keys[*i].clone()).collect::<Vec<_>>()}),
