@@ -565,6 +565,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let replay_runs = floors_of(base, fit, h);
     let mut rejected_by_replay: Vec<(String, f64)> = Vec::new();
     let mut rescued_by_replay: Option<(f64, f64)> = None;
+    // The replay steering cost of the set the guard let through (none if nothing was selected).
+    let mut kept_steering_cost: Option<f64> = None;
     let mut oe_half_widths: Vec<Option<f64>> = Vec::new();
     if let Some(base_rms) = steering_rms(base, &replay_runs) {
         let cost_of = |ship: &Ship| {
@@ -572,6 +574,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         };
         while let Some(&last) = kept.last() {
             let cost = cost_of(&ship_cur);
+            kept_steering_cost = Some(cost);
             if cost <= REPLAY_STEERING_COST_MAX {
                 break;
             }
@@ -590,6 +593,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                         .map(|j| r.covariance.as_ref().map(|c| 1.96 * c[(j, j)].max(0.0).sqrt()))
                         .collect();
                     rescued_by_replay = Some((cost, cost_refitted));
+                    kept_steering_cost = Some(cost_refitted);
                     break;
                 }
             }
@@ -932,6 +936,10 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         ),
     );
     report.insert("rejected_at_bound".into(), json!(rejected_at_bound));
+    report.insert(
+        "replay_guard".into(),
+        json!({"replay_steering_cost": kept_steering_cost, "limit": REPLAY_STEERING_COST_MAX}),
+    );
     report.insert(
         "rejected_by_replay".into(),
         json!(
