@@ -79,6 +79,21 @@ pub fn to_text(d: &Discovery) -> String {
         if let Some(m) = &n.separating_manoeuvre {
             let _ = writeln!(s, "       separate them with: {m}");
         }
+        let screened = r["output_error_screen"]["named"].as_array().is_some_and(|a| a.iter().any(|e| *e == n.effect));
+        if screened {
+            let _ =
+                writeln!(s, "       found by the output-error screen on the replays' heel (ΔBIC and inclusion there)");
+        }
+        let list = |v: &Value| v.as_array().into_iter().flatten().map(f).collect::<Vec<_>>().join(", ");
+        for b in r["bias_correction"].as_array().into_iter().flatten().filter(|b| b["effect"] == n.effect) {
+            let _ = writeln!(
+                s,
+                "       smoother bias taken off (fit units): inverse dynamics {}, their refit of its own replays {}, corrected {}",
+                list(&b["fitted"]),
+                list(&b["refitted_on_own_replays"]),
+                list(&b["corrected"])
+            );
+        }
     }
     for (k, p) in &d.rejected {
         let _ = writeln!(s, "not named (unstable): {k}, inclusion {p:.2}");
