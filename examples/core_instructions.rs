@@ -10,32 +10,19 @@
 //! (eval − setup)/100 000 is the instructions per force evaluation as the bench times it
 //! (the Otello with wind, δ-only terms included); (run − setup)/5 those per 1000 s zig-zag.
 
+#[path = "../benches/common/core_case.rs"]
+mod core_case;
+
+use core_case::{ZigZag, evaluation_case};
 use helmsman::model::Ship;
-use helmsman::model::approach::solve_approach;
-use helmsman::model::dynamics::{Controls, Inputs, MassMatrix, State, evaluate};
-use helmsman::sim::{Context, Events, HelmError, Helmsman, Observation, Orders, RunConfig, run};
+use helmsman::model::dynamics::{Inputs, evaluate};
+use helmsman::sim::{RunConfig, run};
 use std::hint::black_box;
 use std::path::Path;
-struct ZigZag(f64);
-impl Helmsman for ZigZag {
-    fn step(&mut self, _c: &Context, o: &Observation, _e: &mut Events) -> Result<Orders, HelmError> {
-        if self.0 * o.now.heading_change >= 10f64.to_radians() {
-            self.0 = -self.0;
-        }
-        Ok(Orders { rudder_rad: self.0 * 10f64.to_radians(), ..Default::default() })
-    }
-}
+
 fn main() {
     let which = std::env::args().nth(1).unwrap_or_default();
-    let ship = Ship::load(
-        Path::new("ships/otello_ballast.toml"),
-        &[("effects.wind.speed_mps".into(), "7".into()), ("effects.wind.from_deg".into(), "45".into())],
-    )
-    .unwrap();
-    let a = solve_approach(&ship, None).unwrap();
-    let mm = MassMatrix::new(&ship);
-    let state = State { u: a.speed_mps * 0.9, v: -0.8, r: 0.004, p: 0.001, phi: 0.02, psi: 0.3, ..State::default() };
-    let controls = Controls { delta_rad: 0.15, n_rps: a.n_rps, c_tp: a.c_tp, c_q: a.c_q };
+    let (ship, mm, state, controls) = evaluation_case();
     if which == "setup" {
         return;
     }

@@ -535,21 +535,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         sel.iter().filter(|i| !kept.contains(i)).map(|&i| (keys[i].clone(), inclusion[i])).collect();
     let rejected_at_bound: Vec<String> = sel.iter().filter(|&&i| at_bound(i)).map(|&i| keys[i].clone()).collect();
     if kept.len() != sel.len() {
-        vals = base_vals.clone();
-        ship_cur = base.clone();
-        z_cur = z_base.clone();
-        jac_final = Vec::new();
-        if !kept.is_empty() {
-            let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
-            let x0: Vec<Vec<f64>> = kept.iter().map(|&i| base_vals[i].clone()).collect();
-            let (x, z, j) = analysis::lm_fit(&pb, base, &set, &x0, opt.lm_iterations);
-            for (k, &i) in kept.iter().enumerate() {
-                vals[i] = x[k].clone();
-                cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
-            }
-            z_cur = z;
-            jac_final = j;
-        }
+        (vals, ship_cur, z_cur, jac_final) = refit_from_base(&pb, base, &cands, &kept, &base_vals, &z_base, opt);
     }
 
     // Replay guard (DISCOVERY.md step 8, validation by replay). The inverse-dynamics residual
@@ -599,21 +585,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             }
             rejected_by_replay.push((keys[last].clone(), cost));
             kept.pop();
-            vals = base_vals.clone();
-            ship_cur = base.clone();
-            z_cur = z_base.clone();
-            jac_final = Vec::new();
-            if !kept.is_empty() {
-                let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
-                let x0: Vec<Vec<f64>> = kept.iter().map(|&i| base_vals[i].clone()).collect();
-                let (x, z, j) = analysis::lm_fit(&pb, base, &set, &x0, opt.lm_iterations);
-                for (k, &i) in kept.iter().enumerate() {
-                    vals[i] = x[k].clone();
-                    cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
-                }
-                z_cur = z;
-                jac_final = j;
-            }
+            (vals, ship_cur, z_cur, jac_final) = refit_from_base(&pb, base, &cands, &kept, &base_vals, &z_base, opt);
         }
     }
 
@@ -1005,6 +977,33 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         .collect();
     let grid_t = ests.iter().map(|e| e.t.clone()).collect();
     Ok(Discovery { report: Value::Object(report), named, improved, ship_text, rejected, grid_t, z_base, explained })
+}
+
+/// The effects `kept` fitted anew from their baseline values by the inverse dynamics: the values
+/// of every candidate (the baseline's for the others), the fitted ship, its whitened residual
+/// and the Jacobian columns at the fit (none, and `z_base`, when nothing is kept).
+fn refit_from_base(
+    pb: &Problem,
+    base: &Ship,
+    cands: &[Candidate],
+    kept: &[usize],
+    base_vals: &[Vec<f64>],
+    z_base: &[f64],
+    opt: &Options,
+) -> (Vec<Vec<f64>>, Ship, Vec<f64>, Vec<Vec<f64>>) {
+    let mut vals = base_vals.to_vec();
+    let mut ship = base.clone();
+    if kept.is_empty() {
+        return (vals, ship, z_base.to_vec(), Vec::new());
+    }
+    let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
+    let x0: Vec<Vec<f64>> = kept.iter().map(|&i| base_vals[i].clone()).collect();
+    let (x, z, j) = analysis::lm_fit(pb, base, &set, &x0, opt.lm_iterations);
+    for (k, &i) in kept.iter().enumerate() {
+        vals[i] = x[k].clone();
+        cands[i].apply_in_place(&mut ship, base, &vals[i]);
+    }
+    (vals, ship, z, j)
 }
 
 /// The largest [`replay_steering_cost`] a named set may have: twice the baseline's mean square
