@@ -87,7 +87,10 @@ pub struct Named {
     /// The §10 parameter names with fitted values.
     pub params: Map<String, Value>,
     pub ci95: Map<String, Value>,
+    /// Fraction of the stability-selection resamples that select this effect.
     pub inclusion: f64,
+    /// Fraction that select any member of its confusion set (what the 80 % rule is applied to).
+    pub set_inclusion: f64,
     pub delta_bic: f64,
     pub confusion_set: Vec<String>,
     pub separating_manoeuvre: Option<String>,
@@ -511,15 +514,36 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     }
     let mut counts = vec![0usize; cands.len()];
     let allowed = vec![true; cands.len()];
+    let mut resampled_sets: Vec<Vec<usize>> = Vec::with_capacity(opt.selection_resamples);
     for b in 0..opt.selection_resamples {
         let mut rng = Rng::stream(opt.seed, 1000 + b as u64);
         let rows = analysis::block_resample(&starts, block, &mut rng);
         let (s, _, _) = analysis::greedy(&g_cur, &z_lin, &rows, &allowed, opt.max_effects);
-        for i in s {
+        for &i in &s {
             counts[i] += 1;
         }
+        resampled_sets.push(s);
     }
     let mut inclusion: Vec<f64> = counts.iter().map(|&c| c as f64 / opt.selection_resamples.max(1) as f64).collect();
+    // The inclusion of an effect's confusion set: the fraction of resamples that select any of
+    // its members. Between confusable effects the resamples choose one or the other, so each
+    // alone can stay below the threshold while the set is selected every time; the data then
+    // say that an effect of the set is there, not which (the set is what is reported).
+    let set_members: Vec<Vec<usize>> = (0..cands.len())
+        .map(|i| {
+            analysis::confusion_set(i, &aud.cos, &keys)
+                .iter()
+                .filter_map(|k| keys.iter().position(|x| x == k))
+                .collect()
+        })
+        .collect();
+    let mut set_inclusion: Vec<f64> = set_members
+        .iter()
+        .map(|m| {
+            let hits = resampled_sets.iter().filter(|s| s.iter().any(|i| m.contains(i))).count();
+            hits as f64 / opt.selection_resamples.max(1) as f64
+        })
+        .collect();
 
     // Keep the selected effects that are stable; refit if some were dropped.
     // An effect whose fit ends on a bound of its range (e.g. a steering delay of 0 s, a factor
@@ -530,7 +554,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             (v - p.lo).abs() < tol || (p.hi - v).abs() < tol
         })
     };
-    let mut kept: Vec<usize> = sel.iter().copied().filter(|&i| inclusion[i] >= INCLUSION_MIN && !at_bound(i)).collect();
+    let mut kept: Vec<usize> =
+        sel.iter().copied().filter(|&i| set_inclusion[i] >= INCLUSION_MIN && !at_bound(i)).collect();
     let rejected: Vec<(String, f64)> =
         sel.iter().filter(|i| !kept.contains(i)).map(|&i| (keys[i].clone(), inclusion[i])).collect();
     let rejected_at_bound: Vec<String> = sel.iter().filter(|&&i| at_bound(i)).map(|&i| keys[i].clone()).collect();
@@ -691,6 +716,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
             z_cur = pb.whitened(&ship_cur);
             inclusion[i] = sc.inclusion;
+            set_inclusion[i] = sc.inclusion;
             kept.push(i);
             oe_named.push((i, sc.delta_bic));
         }
@@ -796,6 +822,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             params,
             ci95: ci,
             inclusion: inclusion[i],
+            set_inclusion: set_inclusion[i],
             delta_bic,
             separating_manoeuvre: separating_manoeuvre(&set),
             confusion_set: set,
@@ -903,7 +930,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         json!(
             sel.iter()
                 .zip(&dbic)
-                .map(|(&i, d)| json!({"effect": keys[i], "delta_bic": d, "inclusion": inclusion[i]}))
+                .map(|(&i, d)| json!({"effect": keys[i], "delta_bic": d, "inclusion": inclusion[i], "set_inclusion": set_inclusion[i]}))
                 .collect::<Vec<_>>()
         ),
     );

@@ -71,9 +71,10 @@ pub fn to_text(d: &Discovery) -> String {
         let _ = writeln!(s, "named: {}", n.sentence);
         let _ = writeln!(
             s,
-            "       ΔBIC {:.1}, inclusion {:.2}, confusion set [{}]",
+            "       ΔBIC {:.1}, inclusion {:.2} (of its confusion set {:.2}), confusion set [{}]",
             n.delta_bic,
             n.inclusion,
+            n.set_inclusion,
             n.confusion_set.join(", ")
         );
         if let Some(m) = &n.separating_manoeuvre {
