@@ -118,6 +118,15 @@ impl Tty {
         self.parser.set_size(nz(rows), nz(cols));
     }
 
+    /// Quits with `q` and checks the exit: status 0, the alternate screen left, the cursor shown.
+    fn quit_cleanly(&mut self) {
+        self.send("q");
+        let status = self.wait_exit();
+        assert!(status.success(), "exit status {status:?}");
+        assert!(!self.parser.screen().alternate_screen(), "left the alternate screen");
+        assert!(!self.parser.screen().hide_cursor(), "the cursor is visible again");
+    }
+
     /// Waits for the program to exit and for the last of its output.
     fn wait_exit(&mut self) -> portable_pty::ExitStatus {
         let start = Instant::now();
@@ -189,11 +198,7 @@ fn default_zigzag_shows_helmsman_runs_first_overshoot_and_q_restores_the_termina
     tty.resize(80, 24);
     tty.wait_text("overshoot 1");
 
-    tty.send("q");
-    let status = tty.wait_exit();
-    assert!(status.success(), "exit status {status:?}");
-    assert!(!tty.parser.screen().alternate_screen(), "left the alternate screen");
-    assert!(!tty.parser.screen().hide_cursor(), "the cursor is visible again");
+    tty.quit_cleanly();
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -210,9 +215,7 @@ fn e_edits_a_copy_of_the_built_in_script_and_reruns_it() {
     let copy = std::fs::read_to_string(dir.join("zigzag.rhai")).expect("the copy");
     assert!(copy.contains("param(\"rudder\", 20.0)"), "{copy}");
     assert!(tty.screen().contains("zigzag.rhai"));
-    tty.send("q");
-    assert!(tty.wait_exit().success());
-    assert!(!tty.parser.screen().alternate_screen());
+    tty.quit_cleanly();
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -238,9 +241,7 @@ fn a_measured_file_is_replayed_and_compared_in_the_terminal() {
     let rms = json["channels"][0]["rms"].as_f64().expect("the heading RMS");
     assert_eq!(json["channels"][0]["channel"], "heading");
     assert_eq!(shown, format!("{rms:.2}"), "on screen vs `helmsman compare --json`");
-    tty.send("q");
-    assert!(tty.wait_exit().success());
-    assert!(!tty.parser.screen().alternate_screen());
+    tty.quit_cleanly();
     let _ = std::fs::remove_dir_all(&dir);
 }
 

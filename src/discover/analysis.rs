@@ -130,6 +130,23 @@ pub fn effect_cos(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
 pub const CONFUSION_COS: f64 = 0.9;
 /// An effect is added only if its ΔBIC exceeds this (DISCOVERY.md step 6).
 pub const DELTA_BIC_MIN: f64 = 10.0;
+
+/// ΔBIC of a fit that lowers the residual sum of squares from `rss_before` to `rss_after` with
+/// `params` more parameters, on `n_eff` effective samples (DISCOVERY.md step 6):
+/// n_eff ln(RSS_before / RSS_after) − p ln n_eff. The selection, the output-error refinement and
+/// screen all judge by it.
+pub fn delta_bic(n_eff: f64, rss_before: f64, rss_after: f64, params: usize) -> f64 {
+    n_eff * (rss_before / rss_after.max(1e-300)).ln() - params as f64 * n_eff.ln()
+}
+
+/// JᵀJ of the columns `jac` over the samples `rows` (all samples when `None`).
+pub fn gram(jac: &[Vec<f64>], rows: Option<&[usize]>) -> DMatrix<f64> {
+    let p = jac.len();
+    DMatrix::from_fn(p, p, |a, b| match rows {
+        Some(rows) => rows.iter().map(|&i| jac[a][i] * jac[b][i]).sum(),
+        None => jac[a].iter().zip(&jac[b]).map(|(x, y)| x * y).sum(),
+    })
+}
 /// Effects kept must be selected in at least this share of the bootstrap resamples.
 pub const INCLUSION_MIN: f64 = 0.8;
 /// A confusion set has at most this many members.
@@ -335,8 +352,7 @@ pub fn greedy(
             let (_, rss, res) = lstsq(&cols, z, rows);
             let rho = ar1_rows(&res, rows);
             let ne = n_eff(n, rho);
-            let k = g[e].len() as f64;
-            let dbic = ne * (rss_cur / rss.max(1e-300)).ln() - k * ne.ln();
+            let dbic = delta_bic(ne, rss_cur, rss, g[e].len());
             if round == 0 {
                 first_bic[e] = dbic;
             }

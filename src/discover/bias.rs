@@ -8,7 +8,10 @@
 //! (their measured rudder and rpm), the replays are written and read as measured data without
 //! noise, and the same estimator is fitted to them from the fitted values. The shift it finds
 //! there, θ_sim − θ̂, is the estimator's bias near θ̂; the corrected value is θ̂ − (θ_sim − θ̂).
-//! To first order in the bias this removes it; the noise of θ̂ is unchanged.
+//! To first order in the bias this removes it; the noise of θ̂ is unchanged. (Indirect
+//! inference: Gouriéroux, Monfort and Renault, J. Applied Econometrics 8, 1993; here with one
+//! noise-free simulation, the first-order bias correction of an estimator by its own
+//! simulated bias.)
 
 use super::synth::{self, NoiseLevel};
 use crate::data::compare::replay;

@@ -472,7 +472,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             let (_, rss, res) = analysis::lstsq(&cols, &z_cur, &all_rows);
             let rho = analysis::ar1(&res, &starts);
             let ne = analysis::n_eff(n, rho);
-            let d = ne * (rss_sel / rss.max(1e-300)).ln() - g_cur[e].len() as f64 * ne.ln();
+            let d = analysis::delta_bic(ne, rss_sel, rss, g_cur[e].len());
             bics[e] = d;
             if d.is_finite() && best.is_none_or(|b| d > b.1) {
                 best = Some((e, d));
@@ -695,14 +695,14 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             screen_report.push(json!({
                 "effect": c.key,
                 "values": sc.refinement.values[0],
-                "delta_bic": sc.delta_bic,
+                "delta_bic": sc.refinement.delta_bic(),
                 "inclusion": sc.inclusion,
                 "cost_before": sc.refinement.cost_before,
                 "cost_after": sc.refinement.cost_after,
                 "n_eff": sc.refinement.n_eff,
             }));
-            let passes = sc.delta_bic > analysis::DELTA_BIC_MIN && sc.inclusion >= INCLUSION_MIN;
-            if passes && best.as_ref().is_none_or(|(_, b)| sc.delta_bic > b.delta_bic) {
+            let passes = sc.refinement.delta_bic() > analysis::DELTA_BIC_MIN && sc.inclusion >= INCLUSION_MIN;
+            if passes && best.as_ref().is_none_or(|(_, b)| sc.refinement.delta_bic() > b.refinement.delta_bic()) {
                 best = Some((i, sc));
             }
         }
@@ -718,7 +718,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             inclusion[i] = sc.inclusion;
             set_inclusion[i] = sc.inclusion;
             kept.push(i);
-            oe_named.push((i, sc.delta_bic));
+            oe_named.push((i, sc.refinement.delta_bic()));
         }
     }
 
@@ -1034,7 +1034,7 @@ fn refit_from_base(
 }
 
 /// The largest [`replay_steering_cost`] a named set may have: twice the baseline's mean square
-/// (about 40 % more RMS). Not less: an open-loop replay of a noisy run wanders with the rudder
+/// (about 40 % more RMS) — a choice, not from DISCOVERY.md. Not less: an open-loop replay of a noisy run wanders with the rudder
 /// noise, so even the right effect at the right size moves the cost by ±50 % when the effect is
 /// small (the protocol's 5 m/s wind on the Otello: 1.2 to 1.5) — the guard can only catch a set
 /// that clearly steers worse (on the MARIN runs, Y'_r × 0.36 from the inverse dynamics: 5.1).

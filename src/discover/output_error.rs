@@ -17,7 +17,7 @@
 //! Only the measured channels (heading and heel) are compared: the rates, drift and speed of a
 //! measured run are themselves smoothed estimates and would bring the smoother's bias back.
 
-use super::analysis::{Fit, levenberg_marquardt, n_eff, ship_with, unflatten};
+use super::analysis::{DELTA_BIC_MIN, Fit, delta_bic, gram, levenberg_marquardt, n_eff, ship_with, unflatten};
 use super::estimate::trimmed;
 use super::library::Candidate;
 use crate::data::Measured;
@@ -62,19 +62,15 @@ impl Refinement {
     /// independent samples, consistent with [`Refinement::delta_bic`] (a change that raises
     /// the cost by n_eff·χ² is χ standard deviations). `None` if singular.
     pub fn covariance_on_n_eff(&self) -> Option<DMatrix<f64>> {
-        let p = self.jacobian.len();
-        if p == 0 || self.n_eff <= 0.0 {
+        if self.jacobian.is_empty() || self.n_eff <= 0.0 {
             return None;
         }
-        let j = &self.jacobian;
-        let jtj = DMatrix::from_fn(p, p, |a, b| j[a].iter().zip(&j[b]).map(|(x, y)| x * y).sum());
-        jtj.try_inverse().map(|inv| inv * (self.cost_after / self.n_eff))
+        gram(&self.jacobian, None).try_inverse().map(|inv| inv * (self.cost_after / self.n_eff))
     }
 
     /// n_eff ln(cost_before / cost_after) − p ln(n_eff): the selection's ΔBIC on the replays.
     pub fn delta_bic(&self) -> f64 {
-        let p = self.values.iter().map(|v| v.len()).sum::<usize>() as f64;
-        self.n_eff * (self.cost_before / self.cost_after.max(1e-300)).ln() - p * self.n_eff.max(1.0).ln()
+        delta_bic(self.n_eff, self.cost_before, self.cost_after, self.jacobian.len())
     }
 }
 
@@ -151,8 +147,7 @@ fn refine_on(
     let Fit { x, residual: z, jacobian } = levenberg_marquardt(&residual, &start, &specs, iterations)?;
     let cost_after = cost(&z);
     let ne = effective_samples(&scaled(&first, &s), &first, thin(runs));
-    let p = start.len() as f64;
-    let significant = cost_after < cost_before && ne * (cost_before / cost_after.max(1e-300)).ln() > p * ne.ln();
+    let significant = cost_after < cost_before && delta_bic(ne, cost_before, cost_after, start.len()) > 0.0;
     Some(Refinement {
         values: unflatten(set, &x),
         cost_before,
@@ -181,13 +176,13 @@ pub const HEEL_EFFECTS: [&str; 2] = ["roll_damping", "roll_lever"];
 /// error is the rudder noise's wander, and would only dilute the evidence).
 const SCREEN_CHANNELS: [Quantity; 1] = [Quantity::Roll];
 
-/// One candidate screened by output error: its refinement from the current ship, its ΔBIC on
-/// the replays, and the fraction of block-bootstrap resamples of the linearised problem in which
-/// that ΔBIC exceeds the selection's threshold (the counterpart of the selection's inclusion).
+/// One candidate screened by output error: its refinement from the current ship (whose
+/// [`Refinement::delta_bic`] is the replay ΔBIC), and the fraction of block-bootstrap resamples
+/// of the linearised problem in which that ΔBIC exceeds the selection's threshold (the
+/// counterpart of the selection's inclusion).
 #[derive(Debug, Clone)]
 pub struct Screened {
     pub refinement: Refinement,
-    pub delta_bic: f64,
     pub inclusion: f64,
 }
 
@@ -205,7 +200,6 @@ pub fn screen(
     seed: u64,
 ) -> Option<Screened> {
     let r = refine_on(ship, &[cand], &[cand.base.clone()], runs, iterations, &SCREEN_CHANNELS)?;
-    let delta_bic = r.delta_bic();
     let mut starts = Vec::new();
     let mut at = 0;
     for &n in &r.series_lengths {
@@ -219,17 +213,15 @@ pub fn screen(
         let rows = super::analysis::block_resample(&starts, r.thin.max(1), &mut rng);
         let z = &r.start_residual;
         let jtz = nalgebra::DVector::from_fn(p, |a, _| rows.iter().map(|&i| r.jacobian[a][i] * z[i]).sum::<f64>());
-        let jtj = DMatrix::from_fn(p, p, |a, c| rows.iter().map(|&i| r.jacobian[a][i] * r.jacobian[c][i]).sum::<f64>());
         let rss0: f64 = rows.iter().map(|&i| z[i] * z[i]).sum();
-        let Some(inv) = jtj.try_inverse() else { continue };
+        let Some(inv) = gram(&r.jacobian, Some(&rows)).try_inverse() else { continue };
         let gain = (jtz.transpose() * inv * &jtz)[(0, 0)].clamp(0.0, rss0 * (1.0 - 1e-12));
-        let d = r.n_eff * (rss0 / (rss0 - gain)).ln() - p as f64 * r.n_eff.max(1.0).ln();
-        if d > super::analysis::DELTA_BIC_MIN {
+        if delta_bic(r.n_eff, rss0, rss0 - gain, p) > DELTA_BIC_MIN {
             hits += 1;
         }
     }
     let inclusion = if resamples > 0 { hits as f64 / resamples as f64 } else { 0.0 };
-    Some(Screened { refinement: r, delta_bic, inclusion })
+    Some(Screened { refinement: r, inclusion })
 }
 
 /// Samples between two nearly independent ones: two smoother half-widths (the width of the
@@ -274,7 +266,7 @@ fn covariance(z: &[f64], parts: &[Vec<f64>], jac: &[Vec<f64>]) -> Option<DMatrix
     if p == 0 || n <= p + 2 {
         return None;
     }
-    let jtj = DMatrix::from_fn(p, p, |a, b| jac[a].iter().zip(&jac[b]).map(|(x, y)| x * y).sum());
+    let jtj = gram(jac, None);
     let rss: f64 = z.iter().map(|v| v * v).sum();
     let (rho, _) = lag1(z, parts, 1);
     let s2 = rss / (n - p) as f64 * (1.0 + rho) / (1.0 - rho);
