@@ -155,8 +155,9 @@ pub fn forces(ship: &Ship, s: &State, c: &Controls) -> ForceBreakdown {
 }
 
 /// Forces and state derivative of one evaluation (what the integrator needs), sharing sin ψ and
-/// cos ψ between the kinematics and the wind.
-#[inline]
+/// cos ψ between the kinematics and the wind. Inlined, so that a caller that keeps only the
+/// derivative (an RK4 stage) does not build the breakdown.
+#[inline(always)]
 pub fn evaluate(ship: &Ship, mm: &MassMatrix, s: &State, inputs: &Inputs) -> (ForceBreakdown, State) {
     let heading = math::sin_cos(s.psi);
     // Built in place: the breakdown is written once, straight into the result.
@@ -166,6 +167,8 @@ pub fn evaluate(ship: &Ship, mm: &MassMatrix, s: &State, inputs: &Inputs) -> (Fo
 }
 
 /// [`forces`] with (sin ψ, cos ψ) given, or computed here when a component needs them.
+/// Inlined so that the breakdown is built where it is used: an RK4 stage keeps only the total.
+#[inline(always)]
 fn forces_with_heading(ship: &Ship, s: &State, inputs: &Inputs, heading: Option<(f64, f64)>) -> ForceBreakdown {
     let c = &inputs.controls;
     let u_total = s.speed();

@@ -51,10 +51,11 @@ impl Engine {
     }
 
     /// The governor's target n_target: n_c if the power demand there is inside the limit, else the
-    /// largest n ≤ n_c with P_D(n) ≤ P_lim(n), by bisection on `power_w(n)` (§5.3).
-    pub fn governor_target(&self, n_c_rps: f64, scale: f64, power_w: impl Fn(f64) -> f64) -> f64 {
+    /// largest n ≤ n_c with P_D(n) ≤ P_lim(n), by bisection on `power_w(n)` (§5.3). `limit_w` is
+    /// P_lim(n) with the `power_limit` scale, [`Engine::load_limit_w`] or a memo of it.
+    pub fn governor_target(&self, n_c_rps: f64, power_w: impl Fn(f64) -> f64, limit_w: impl Fn(f64) -> f64) -> f64 {
         let n_c = n_c_rps.min(self.max_rps());
-        let excess = |n: f64| power_w(n) - self.load_limit_w(n, scale);
+        let excess = |n: f64| power_w(n) - limit_w(n);
         if !(excess(n_c) > 0.0) {
             return n_c;
         }
@@ -110,10 +111,10 @@ mod tests {
             Engine { mcr_w: 10e6, mcr_rps: 1.75, load_limit: None, governor_time_s: 10.0, max_rate_rps2: 1.0 / 60.0 };
         // A propeller curve demanding 12 MW at MCR speed: the limit cuts n.
         let demand = |n: f64| 12e6 * (n / 1.75).powi(3);
-        let n = e.governor_target(1.75, 1.0, demand);
+        let n = e.governor_target(1.75, demand, |n| e.load_limit_w(n, 1.0));
         assert!(n < 1.75);
         assert!((demand(n) - e.load_limit_w(n, 1.0)).abs() < 1.0);
         // A light propeller: the order stands.
-        assert_eq!(e.governor_target(1.7, 1.0, |n| 5e6 * (n / 1.75).powi(3)), 1.7);
+        assert_eq!(e.governor_target(1.7, |n| 5e6 * (n / 1.75).powi(3), |n| e.load_limit_w(n, 1.0)), 1.7);
     }
 }

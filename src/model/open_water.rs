@@ -7,8 +7,8 @@
 /// An open-water curve of a fixed propeller.
 #[derive(Debug, Clone, PartialEq)]
 pub enum OpenWater {
-    /// K_T and K_Q as polynomials in J, lowest power first (B-series collapsed, or MMG quadratic).
-    Polynomial { kt: Vec<f64>, kq: Option<Vec<f64>> },
+    /// K_T and K_Q as cubics in J, lowest power first (B-series collapsed, or MMG quadratic).
+    Polynomial { kt: Cubic, kq: Option<Cubic> },
     /// A table of (J, K_T, K_Q), J increasing, interpolated monotonically (Fritsch–Carlson).
     Table { j: Vec<f64>, kt: Vec<f64>, kq: Option<Vec<f64>>, kt_slopes: Vec<f64>, kq_slopes: Option<Vec<f64>> },
 }
@@ -17,6 +17,12 @@ impl OpenWater {
     /// The B-series curve collapsed for blade number `z`, pitch ratio `pd`, area ratio `ae`.
     pub fn b_series(z: f64, pd: f64, ae: f64) -> Self {
         OpenWater::Polynomial { kt: collapse(&KT_TERMS, z, pd, ae), kq: Some(collapse(&KQ_TERMS, z, pd, ae)) }
+    }
+
+    /// The quadratic curves of the MMG method, K = k0 + k1 J + k2 J².
+    pub fn quadratic(kt: [f64; 3], kq: Option<[f64; 3]>) -> Self {
+        let cubic = |[a, b, c]: [f64; 3]| [a, b, c, 0.0];
+        OpenWater::Polynomial { kt: cubic(kt), kq: kq.map(cubic) }
     }
 
     /// A tabulated curve; slopes for monotone cubic Hermite interpolation computed once.
@@ -55,9 +61,12 @@ impl OpenWater {
     }
 }
 
-/// Σ C J^s (P/D)^t (A_E/A_0)^u Z^v as a polynomial in J (coefficients of J⁰..J³).
-fn collapse(terms: &[(f64, i32, i32, i32, i32)], z: f64, pd: f64, ae: f64) -> Vec<f64> {
-    let mut c = vec![0.0; 4];
+/// Coefficients of J⁰..J³: a fixed-size array, so Horner's scheme unrolls.
+pub type Cubic = [f64; 4];
+
+/// Σ C J^s (P/D)^t (A_E/A_0)^u Z^v as a polynomial in J.
+fn collapse(terms: &[(f64, i32, i32, i32, i32)], z: f64, pd: f64, ae: f64) -> Cubic {
+    let mut c = [0.0; 4];
     for &(coef, s, t, u, v) in terms {
         c[s as usize] += coef * pd.powi(t) * ae.powi(u) * z.powi(v);
     }
@@ -65,8 +74,8 @@ fn collapse(terms: &[(f64, i32, i32, i32, i32)], z: f64, pd: f64, ae: f64) -> Ve
 }
 
 #[inline]
-fn horner(c: &[f64], x: f64) -> f64 {
-    c.iter().rev().fold(0.0, |acc, &a| acc * x + a)
+fn horner(c: &Cubic, x: f64) -> f64 {
+    ((c[3] * x + c[2]) * x + c[1]) * x + c[0]
 }
 
 /// Fritsch–Carlson slopes: the interpolant keeps the data's monotonicity (no overshoot of K_T).

@@ -10,9 +10,80 @@ pub enum RudderModel {
     /// Fujii: C_N = 6.13 Λ/(Λ + 2.25) sin α_R; `slope` = 6.13 Λ/(Λ + 2.25).
     Fujii { slope: f64 },
     /// C_N = C_L cos α_R + C_D sin α_R from a table in α ≥ 0 (antisymmetric C_L, even C_D).
-    Flap { alpha_rad: Vec<f64>, c_l: Vec<f64>, c_d: Vec<f64>, cl_scale: f64 },
+    Flap(FlapTable),
     /// MMG: F_N = ½ρ A_R U_R² f_α sin α_R.
     Mmg(MmgRudder),
+}
+
+/// A flap rudder's lift and drag table in α ≥ 0, prepared for lookup: each node carries its
+/// values and the slopes to the next node, and equally spaced nodes (the usual 5° table) are
+/// found by one multiplication instead of a search.
+#[derive(Debug, Clone)]
+pub struct FlapTable {
+    nodes: Vec<FlapNode>,
+    /// 1/Δα [1/rad] when the nodes are equally spaced.
+    inv_step: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct FlapNode {
+    alpha_rad: f64,
+    /// C_L (times the lift scale) and C_D at the node.
+    c_l: f64,
+    c_d: f64,
+    /// dC_L/dα and dC_D/dα [1/rad] up to the next node; 0 at the last (held beyond it).
+    c_l_slope: f64,
+    c_d_slope: f64,
+}
+
+impl FlapTable {
+    /// `alpha_rad` from 0 and increasing, `c_l` and `c_d` of equal length (the ship file's
+    /// validation guarantees both); `cl_scale` multiplies the lift.
+    pub fn new(alpha_rad: &[f64], c_l: &[f64], c_d: &[f64], cl_scale: f64) -> Self {
+        let n = alpha_rad.len();
+        let nodes: Vec<FlapNode> = (0..n)
+            .map(|i| {
+                let (c_l_slope, c_d_slope) = if i + 1 < n {
+                    let h = alpha_rad[i + 1] - alpha_rad[i];
+                    (cl_scale * (c_l[i + 1] - c_l[i]) / h, (c_d[i + 1] - c_d[i]) / h)
+                } else {
+                    (0.0, 0.0)
+                };
+                FlapNode { alpha_rad: alpha_rad[i], c_l: cl_scale * c_l[i], c_d: c_d[i], c_l_slope, c_d_slope }
+            })
+            .collect();
+        let step = if n >= 2 { alpha_rad[1] - alpha_rad[0] } else { 0.0 };
+        let uniform = step > 0.0 && alpha_rad.windows(2).all(|w| ((w[1] - w[0]) - step).abs() <= 1e-9 * step);
+        FlapTable { nodes, inv_step: uniform.then(|| 1.0 / step) }
+    }
+
+    /// (C_L, C_D) at |α| = `a` ≥ 0 [rad], interpolated linearly, held beyond the last node.
+    #[inline]
+    pub fn coefficients(&self, a: f64) -> (f64, f64) {
+        let node = &self.nodes[self.node_below(a)];
+        let t = a - node.alpha_rad;
+        (node.c_l + t * node.c_l_slope, node.c_d + t * node.c_d_slope)
+    }
+
+    /// Index of the last node at or below `a` (0 below the first node or for NaN, which then
+    /// propagates through `t`).
+    #[inline]
+    fn node_below(&self, a: f64) -> usize {
+        let last = self.nodes.len() - 1;
+        match self.inv_step {
+            Some(inv) => {
+                // The product can round across a node; one comparison each way puts it right.
+                let mut i = ((a * inv) as usize).min(last);
+                if i < last && a >= self.nodes[i + 1].alpha_rad {
+                    i += 1;
+                } else if i > 0 && a < self.nodes[i].alpha_rad {
+                    i -= 1;
+                }
+                i
+            }
+            None => self.nodes.partition_point(|nd| nd.alpha_rad <= a).saturating_sub(1),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -138,13 +209,10 @@ pub fn slipstream_g(eta: f64, kappa: f64, s: f64) -> f64 {
 pub fn normal_force_coefficient(model: &RudderModel, alpha: f64) -> f64 {
     match model {
         RudderModel::Fujii { slope } => slope * math::sin(alpha),
-        RudderModel::Flap { alpha_rad, c_l, c_d, cl_scale } => {
-            let a = alpha.abs();
-            let (i, f) = bracket(alpha_rad, a);
-            let cl = cl_scale * lerp_at(c_l, i, f) * alpha.signum();
-            let cd = lerp_at(c_d, i, f);
+        RudderModel::Flap(table) => {
+            let (cl, cd) = table.coefficients(alpha.abs());
             let (sa, ca) = math::sin_cos(alpha);
-            cl * ca + cd * sa
+            cl * alpha.signum() * ca + cd * sa
         }
         RudderModel::Mmg(m) => m.f_alpha * math::sin(alpha),
     }
@@ -228,29 +296,6 @@ fn mmg_normal_force(
     (f_n, RudderOutput { alpha_r, f_n, u_r2_ratio, slip_clamped: false })
 }
 
-/// Index i and fraction f of `xq` in the increasing table `x`, so that the value is
-/// y[i] + f (y[i+1] − y[i]); held at the ends (f = 0 at the last node). NaN gives f = NaN.
-#[inline]
-fn bracket(x: &[f64], xq: f64) -> (usize, f64) {
-    let n = x.len();
-    if xq.is_nan() {
-        return (0, f64::NAN);
-    }
-    if n < 2 || xq <= x[0] {
-        return (0, 0.0);
-    }
-    if xq >= x[n - 1] {
-        return (n - 1, 0.0);
-    }
-    let i = x.partition_point(|&v| v <= xq) - 1;
-    (i, (xq - x[i]) / (x[i + 1] - x[i]))
-}
-
-#[inline]
-fn lerp_at(y: &[f64], i: usize, f: f64) -> f64 {
-    if i + 1 >= y.len() { y[i] + 0.0 * f } else { y[i] + f * (y[i + 1] - y[i]) }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -262,15 +307,37 @@ mod tests {
         assert_eq!(propeller_rotation_factor(0.065, 0.0), 1.0);
     }
 
+    const C_L: [f64; 10] = [0.0, 0.33, 0.66, 0.97, 1.26, 1.52, 1.74, 1.90, 1.95, 1.75];
+    const C_D: [f64; 10] = [0.012, 0.03, 0.08, 0.16, 0.27, 0.41, 0.57, 0.75, 0.95, 1.15];
+
+    /// The equally spaced lookup and the search give the same interpolation, at the nodes, between
+    /// them, at the ends and beyond (held), for the 5° table in radians.
+    #[test]
+    fn flap_lookup_interpolates_the_table() {
+        let rad: Vec<f64> = (0..10).map(|i| (5.0 * i as f64).to_radians()).collect();
+        let uniform = FlapTable::new(&rad, &C_L, &C_D, 1.3);
+        let searched = FlapTable { inv_step: None, ..uniform.clone() };
+        assert!(uniform.inv_step.is_some());
+        for k in 0..=1000 {
+            let a = k as f64 * 0.001;
+            let (u, s) = (uniform.coefficients(a), searched.coefficients(a));
+            assert!((u.0 - s.0).abs() < 1e-15 && (u.1 - s.1).abs() < 1e-15, "α = {a}: {u:?} vs {s:?}");
+        }
+        for (i, &a) in rad.iter().enumerate() {
+            let (cl, cd) = uniform.coefficients(a);
+            assert!((cl - 1.3 * C_L[i]).abs() < 1e-14 && (cd - C_D[i]).abs() < 1e-14, "node {i}");
+        }
+        let mid = uniform.coefficients(0.5 * (rad[2] + rad[3]));
+        assert!((mid.0 - 1.3 * 0.815).abs() < 1e-12 && (mid.1 - 0.12).abs() < 1e-12);
+        assert_eq!(uniform.coefficients(1.2), (1.3 * 1.75, 1.15));
+        assert!(uniform.coefficients(f64::NAN).0.is_nan());
+    }
+
     #[test]
     fn flap_coefficient_is_odd_in_alpha() {
         let deg: Vec<f64> = (0..10).map(|i| (5 * i) as f64).collect();
-        let m = RudderModel::Flap {
-            alpha_rad: deg.iter().map(|d| d.to_radians()).collect(),
-            c_l: vec![0.0, 0.33, 0.66, 0.97, 1.26, 1.52, 1.74, 1.90, 1.95, 1.75],
-            c_d: vec![0.012, 0.03, 0.08, 0.16, 0.27, 0.41, 0.57, 0.75, 0.95, 1.15],
-            cl_scale: 1.0,
-        };
+        let rad: Vec<f64> = deg.iter().map(|d| d.to_radians()).collect();
+        let m = RudderModel::Flap(FlapTable::new(&rad, &C_L, &C_D, 1.0));
         for a in [3.0f64, 12.0, 27.0, 44.0] {
             let (p, n) = (normal_force_coefficient(&m, a.to_radians()), normal_force_coefficient(&m, -a.to_radians()));
             assert!((p + n).abs() < 1e-12, "C_N not odd at {a}°");

@@ -13,7 +13,7 @@ use super::mass;
 use super::open_water::OpenWater;
 use super::propeller::{Propeller, WakeModel};
 use super::roll::Roll;
-use super::rudder::{MmgRudder, Rudder, RudderModel};
+use super::rudder::{FlapTable, MmgRudder, Rudder, RudderModel};
 use crate::units::{G_MPS2, kn_to_mps, rad, rpm_to_rps};
 use std::fmt;
 use std::path::Path;
@@ -734,7 +734,7 @@ fn propeller(f: &ShipFile, c_b: f64, at: &Locator) -> Result<Propeller, ShipErro
             if !(kt[0] > 0.0) {
                 return Err(at.at("propeller.kt_coeffs", format!("K_T(0) = k0 must be positive, got {}", kt[0])));
             }
-            OpenWater::Polynomial { kt: kt.to_vec(), kq: p.kq_coeffs.map(|c| c.to_vec()) }
+            OpenWater::quadratic(kt, p.kq_coeffs)
         }
         OpenWaterKind::Table => {
             let t = p
@@ -870,7 +870,8 @@ fn rudder(f: &ShipFile, c_b: f64, b_over_l: f64, prop: &Propeller, at: &Locator)
                     format!("alpha_deg must reach at least the maximum rudder angle {}°", r.max_deg),
                 ));
             }
-            RudderModel::Flap { alpha_rad: alpha.iter().map(|a| rad(*a)).collect(), c_l, c_d, cl_scale: r.cl_scale }
+            let alpha_rad: Vec<f64> = alpha.iter().map(|a| rad(*a)).collect();
+            RudderModel::Flap(FlapTable::new(&alpha_rad, &c_l, &c_d, r.cl_scale))
         }
         RudderKind::Mmg => {
             let m = r.mmg.as_ref().ok_or_else(|| at.at("rudder.mmg", "kind = \"mmg\" needs a [rudder.mmg] table (epsilon, kappa, l_r_prime, gamma_r_plus, gamma_r_minus, f_alpha)"))?;

@@ -10,6 +10,7 @@ use crate::model::dynamics::{Controls, ForceBreakdown, Inputs, MassMatrix, State
 use crate::model::effects::hydrodynamic_rudder;
 use crate::model::file::Formulation;
 use crate::model::math;
+use crate::model::rudder::RudderAngle;
 use crate::model::ship::Ship;
 use actuator::{Actuator, Series};
 pub use record::{End, EndReason, Event, OrderChange, Record, Sample};
@@ -99,6 +100,27 @@ impl Helmsman for FixedRudder {
     }
 }
 
+/// The actuators at one instant: the actual rudder and the hydrodynamic inputs.
+#[derive(Debug, Clone, Copy)]
+struct Instant {
+    t: f64,
+    /// Actual rudder angle [rad] (the steering gear's or the prescribed one).
+    rudder_rad: f64,
+    inputs: Inputs,
+}
+
+impl Instant {
+    /// No instant: matches no time and no rudder angle.
+    const NONE: Instant = Instant {
+        t: f64::NAN,
+        rudder_rad: f64::NAN,
+        inputs: Inputs {
+            controls: Controls { delta_rad: f64::NAN, n_rps: f64::NAN, c_tp: f64::NAN, c_q: f64::NAN },
+            rudder: RudderAngle { rad: f64::NAN, sin: f64::NAN, cos: f64::NAN, c_r: f64::NAN },
+        },
+    };
+}
+
 /// Run settings; `None` takes the ship file's or MODEL.md §12's default.
 #[derive(Debug, Clone, Default)]
 pub struct RunConfig {
@@ -169,9 +191,14 @@ pub struct Simulation<'a> {
     prescribed_rudder: Option<Series>,
     prescribed_rps: Option<Series>,
     n_c: f64,
+    /// (n, P_lim(n)) at the last order the governor saw: the limit there is asked every control
+    /// step and changes only with the order.
+    limit_at_order: (f64, f64),
     psi0: f64,
     /// Forces at (t, state): the first RK4 stage of the next step and the sample's forces.
     current: (ForceBreakdown, State),
+    /// The actuators at the end of the last RK4 step (see [`Simulation::now`]).
+    last_instant: Instant,
     /// (t, state, forces, record length) at the start of the last control step, for `at`.
     last_start: Option<(f64, State, (ForceBreakdown, State), usize)>,
     prev_obs: Option<Snapshot>,
@@ -240,8 +267,10 @@ impl<'a> Simulation<'a> {
             prescribed_rudder: cfg.prescribed_rudder.clone(),
             prescribed_rps: cfg.prescribed_rps.clone(),
             n_c,
+            limit_at_order: (f64::NAN, f64::NAN),
             psi0: init.psi,
             current: (ForceBreakdown::default(), State::default()),
+            last_instant: Instant::NONE,
             last_start: None,
             prev_obs: None,
             snap: Snapshot::default(),
@@ -249,7 +278,7 @@ impl<'a> Simulation<'a> {
             record,
             ended: false,
         };
-        sim.current = sim.evaluate(0.0, &state);
+        sim.current = evaluate(ship, &sim.mass, &state, &sim.now().inputs);
         sim.snap = sim.snapshot();
         sim.push_sample();
         sim
@@ -357,6 +386,7 @@ impl<'a> Simulation<'a> {
                 self.record.samples.truncate(len);
                 self.rudder.truncate_after(t0);
                 self.rpm.truncate_after(t0);
+                self.last_instant = Instant::NONE;
                 self.record.orders.retain(|o| o.t_s <= t0);
                 if !self.integrate_to(a) {
                     return false;
@@ -445,10 +475,11 @@ impl<'a> Simulation<'a> {
             return;
         }
         let Some(engine) = &self.ship.engine else { return };
-        let delta = hydrodynamic_rudder(&self.ship.effects, self.t, |t| self.rudder_at(t));
+        let now = self.now().inputs.controls;
+        let (delta, n_now) = (now.delta_rad, now.n_rps);
         let (ship, state, c_tp, c_q) = (self.ship, self.state, self.approach.c_tp, self.approach.c_q);
         // At the current propeller speed the power is already known from the last evaluation.
-        let (n_now, p_now) = (self.rps_at(self.t), self.current.0.power_w);
+        let p_now = self.current.0.power_w;
         let power = |n: f64| {
             if n == n_now {
                 p_now
@@ -456,7 +487,14 @@ impl<'a> Simulation<'a> {
                 forces(ship, &state, &Controls { delta_rad: delta, n_rps: n, c_tp, c_q }).power_w
             }
         };
-        let target = engine.governor_target(self.n_c, ship.effects.power_limit_scale, power);
+        let scale = ship.effects.power_limit_scale;
+        let order = self.n_c.min(engine.max_rps());
+        if self.limit_at_order.0 != order {
+            self.limit_at_order = (order, engine.load_limit_w(order, scale));
+        }
+        let (n_memo, limit_memo) = self.limit_at_order;
+        let limit = |n: f64| if n == n_memo { limit_memo } else { engine.load_limit_w(n, scale) };
+        let target = engine.governor_target(self.n_c, power, limit);
         self.rpm.order(self.t, target);
     }
 
@@ -482,32 +520,51 @@ impl<'a> Simulation<'a> {
         let t = self.t;
         // The actuators depend on time only: the two stages at t + h/2 share their controls, and
         // so do the last stage and the new current state at t + h.
-        let (c_mid, c_end) = (self.inputs_at(t + 0.5 * h), self.inputs_at(t + h));
+        let mid = self.instant_at(t + 0.5 * h, &self.now());
+        let end = self.instant_at(t + h, &mid);
+        let (c_mid, c_end) = (&mid.inputs, &end.inputs);
         let y = self.state.to_array();
         let k1 = self.current.1.to_array();
-        let k2 = self.derivative(&State::from_array(axpy(&y, 0.5 * h, &k1)), &c_mid).to_array();
-        let k3 = self.derivative(&State::from_array(axpy(&y, 0.5 * h, &k2)), &c_mid).to_array();
-        let k4 = self.derivative(&State::from_array(axpy(&y, h, &k3)), &c_end).to_array();
+        let k2 = self.derivative(&State::from_array(axpy(&y, 0.5 * h, &k1)), c_mid).to_array();
+        let k3 = self.derivative(&State::from_array(axpy(&y, 0.5 * h, &k2)), c_mid).to_array();
+        let k4 = self.derivative(&State::from_array(axpy(&y, h, &k3)), c_end).to_array();
         let mut next = [0.0; State::LEN];
         for i in 0..State::LEN {
             next[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
         self.state = State::from_array(next);
         self.t = t + h;
-        self.current = evaluate(self.ship, &self.mass, &self.state, &c_end);
+        self.current = evaluate(self.ship, &self.mass, &self.state, c_end);
+        self.last_instant = end;
     }
 
-    /// The hydrodynamic inputs at time `t`: the actuators are exact functions of time.
+    /// The actuators at time `t` (exact functions of time) and the hydrodynamic inputs they give.
+    /// The δ-only rudder terms are taken from `near` when the angle is the same (a rudder at
+    /// rest), which saves a sincos and an exp per instant.
     #[inline]
-    fn inputs_at(&self, t: f64) -> Inputs {
-        let delta = hydrodynamic_rudder(&self.ship.effects, t, |t| self.rudder_at(t));
-        let c = Controls { delta_rad: delta, n_rps: self.rps_at(t), c_tp: self.approach.c_tp, c_q: self.approach.c_q };
-        Inputs::new(self.ship, c)
+    fn instant_at(&self, t: f64, near: &Instant) -> Instant {
+        let effects = &self.ship.effects;
+        let rudder_rad = self.rudder_at(t);
+        let delta = if effects.steering_delay_s == 0.0 {
+            rudder_rad + effects.rudder_offset_rad
+        } else {
+            hydrodynamic_rudder(effects, t, |t| self.rudder_at(t))
+        };
+        let controls =
+            Controls { delta_rad: delta, n_rps: self.rps_at(t), c_tp: self.approach.c_tp, c_q: self.approach.c_q };
+        let inputs = if near.inputs.controls.delta_rad == delta {
+            Inputs { controls, rudder: near.inputs.rudder }
+        } else {
+            Inputs::new(self.ship, controls)
+        };
+        Instant { t, rudder_rad, inputs }
     }
 
-    /// Forces and state derivative at time `t`.
-    fn evaluate(&self, t: f64, s: &State) -> (ForceBreakdown, State) {
-        evaluate(self.ship, &self.mass, s, &self.inputs_at(t))
+    /// The actuators at the current time: those of the last RK4 step's end when it is now (the
+    /// usual case; orders given since then change the actuators only after now), else computed.
+    #[inline]
+    fn now(&self) -> Instant {
+        if self.last_instant.t == self.t { self.last_instant } else { self.instant_at(self.t, &self.last_instant) }
     }
 
     /// State derivative of an RK4 stage: the force breakdown is not kept.
@@ -565,6 +622,7 @@ impl<'a> Simulation<'a> {
         let s = &self.state;
         let (x, y) = self.midship(s);
         let f = &self.current.0;
+        let now = self.now();
         Snapshot {
             t: self.t,
             x,
@@ -578,9 +636,9 @@ impl<'a> Simulation<'a> {
             phi: s.phi,
             speed: s.speed(),
             beta: s.drift(),
-            delta: self.rudder_at(self.t),
-            delta_c: if self.prescribed_rudder.is_some() { self.rudder_at(self.t) } else { self.rudder.target() },
-            n: self.rps_at(self.t),
+            delta: now.rudder_rad,
+            delta_c: if self.prescribed_rudder.is_some() { now.rudder_rad } else { self.rudder.target() },
+            n: now.inputs.controls.n_rps,
             n_c: self.n_c,
             power: f.power_w,
         }
