@@ -77,6 +77,10 @@ pub struct ForceBreakdown {
     pub power_w: f64,
     /// Effective rudder inflow angle α_R [rad].
     pub alpha_r: f64,
+    /// Speed U [m/s] and drift angle β [rad] of the state, which the components were given
+    /// (kept so that a record sample need not compute them again).
+    pub speed_mps: f64,
+    pub drift_rad: f64,
     /// The thesis slip-ratio clamp was active.
     pub slip_clamped: bool,
 }
@@ -190,7 +194,6 @@ fn forces_with_heading(ship: &Ship, s: &State, inputs: &Inputs, heading: Option<
         beta,
         r_prime,
         n_rps: c.n_rps,
-        prop_diameter_m: prop.diameter_m,
         pitch_m: prop.pitch_m,
         w_p,
         w_p0: prop.w_p0,
@@ -248,6 +251,8 @@ fn forces_with_heading(ship: &Ship, s: &State, inputs: &Inputs, heading: Option<
         thrust_n: p_out.thrust_n,
         power_w: p_out.power_w,
         alpha_r: r_out.alpha_r,
+        speed_mps: u_total,
+        drift_rad: beta,
         slip_clamped: r_out.slip_clamped,
     }
 }

@@ -104,6 +104,8 @@ pub struct Rudder {
     pub area_m2: f64,
     /// Height (span) h_R [m].
     pub height_m: f64,
+    /// η = D/h_R, the share of the rudder height in the propeller slipstream.
+    pub eta: f64,
     /// |δ| ≤ δ_max [rad].
     pub max_rad: f64,
     /// Steering gear rate δ̇_max [rad/s].
@@ -136,9 +138,8 @@ pub struct RudderInflow {
     pub beta: f64,
     /// r' = rL/U.
     pub r_prime: f64,
-    /// Propeller speed [rev/s], diameter [m], pitch [m].
+    /// Propeller speed [rev/s] and pitch [m].
     pub n_rps: f64,
-    pub prop_diameter_m: f64,
     pub pitch_m: f64,
     /// Propeller's effective wake w_P and straight-ahead w_P0.
     pub w_p: f64,
@@ -262,7 +263,7 @@ fn thesis_normal_force(
     } else {
         (0.0, false)
     };
-    let eta = f.prop_diameter_m / rd.height_m;
+    let eta = rd.eta;
     let kappa = rd.k_x * (1.0 - f.w_p) / (1.0 - w_r);
     let u_r2_ratio = (1.0 - w_r).powi(2) * (1.0 + c_r * slipstream_g(eta, kappa, s));
     let f_n = 0.5 * rho * rd.area_m2 * f.u_total * f.u_total * normal_force_coefficient(model, alpha_r) * u_r2_ratio;
@@ -278,7 +279,7 @@ fn mmg_normal_force(
     rho: f64,
     _l: f64,
 ) -> (f64, RudderOutput) {
-    let eta = f.prop_diameter_m / rd.height_m;
+    let eta = rd.eta;
     let slip = if f.j_p > 1e-9 {
         let root = (1.0 + 8.0 * f.k_t / (std::f64::consts::PI * f.j_p * f.j_p)).sqrt();
         eta * (1.0 + m.kappa * (root - 1.0)).powi(2) + (1.0 - eta)

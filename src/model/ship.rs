@@ -897,6 +897,7 @@ fn rudder(f: &ShipFile, c_b: f64, b_over_l: f64, prop: &Propeller, at: &Locator)
         model,
         area_m2: area,
         height_m: r.height_m,
+        eta: prop.diameter_m / r.height_m,
         max_rad: rad(r.max_deg),
         rate_radps: rad(r.rate_degps),
         time_constant_s: r.time_constant_s,

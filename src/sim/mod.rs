@@ -199,8 +199,9 @@ pub struct Simulation<'a> {
     current: (ForceBreakdown, State),
     /// The actuators at the end of the last RK4 step (see [`Simulation::now`]).
     last_instant: Instant,
-    /// (t, state, forces, record length) at the start of the last control step, for `at`.
-    last_start: Option<(f64, State, (ForceBreakdown, State), usize)>,
+    /// (t, state, record length) at the start of the last control step, for `at`. The forces
+    /// there are evaluated again when needed (rarely), rather than copied every step.
+    last_start: Option<(f64, State, usize)>,
     prev_obs: Option<Snapshot>,
     /// The snapshot at the current (t, state), computed once per control step.
     snap: Snapshot,
@@ -379,14 +380,15 @@ impl<'a> Simulation<'a> {
         match at {
             Some(a) if a < t_now => {
                 // Re-integrate the last control step from its start with the order applied at `a`.
-                let (t0, s0, f0, len) = self.last_start.take().expect("clamped to the last start");
+                let (t0, s0, len) = self.last_start.take().expect("clamped to the last start");
                 self.t = t0;
                 self.state = s0;
-                self.current = f0;
                 self.record.samples.truncate(len);
                 self.rudder.truncate_after(t0);
                 self.rpm.truncate_after(t0);
                 self.last_instant = Instant::NONE;
+                // The actuators up to t0 are as they were, so these are the forces it had there.
+                self.current = evaluate(self.ship, &self.mass, &s0, &self.now().inputs);
                 self.record.orders.retain(|o| o.t_s <= t0);
                 if !self.integrate_to(a) {
                     return false;
@@ -398,14 +400,14 @@ impl<'a> Simulation<'a> {
                 self.sample_if_due();
             }
             Some(a) if a > t_now => {
-                self.last_start = Some((self.t, self.state, self.current, self.record.samples.len()));
+                self.last_start = Some((self.t, self.state, self.record.samples.len()));
                 if !self.integrate_to(a) {
                     return false;
                 }
                 self.apply_orders(&orders, a);
             }
             _ => {
-                self.last_start = Some((self.t, self.state, self.current, self.record.samples.len()));
+                self.last_start = Some((self.t, self.state, self.record.samples.len()));
                 self.apply_orders(&orders, t_now);
             }
         }
@@ -634,8 +636,8 @@ impl<'a> Simulation<'a> {
             r: s.r,
             p: s.p,
             phi: s.phi,
-            speed: s.speed(),
-            beta: s.drift(),
+            speed: f.speed_mps,
+            beta: f.drift_rad,
             delta: now.rudder_rad,
             delta_c: if self.prescribed_rudder.is_some() { now.rudder_rad } else { self.rudder.target() },
             n: now.inputs.controls.n_rps,
