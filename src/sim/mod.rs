@@ -202,9 +202,9 @@ pub struct Simulation<'a> {
     /// (t, state, record length) at the start of the last control step, for `at`. The forces
     /// there are evaluated again when needed (rarely), rather than copied every step.
     last_start: Option<(f64, State, usize)>,
-    prev_obs: Option<Snapshot>,
-    /// The snapshot at the current (t, state), computed once per control step.
-    snap: Snapshot,
+    /// What the helmsman sees: the snapshot at the current (t, state), computed once per control
+    /// step, and the one a control step earlier.
+    obs: Observation,
     steps: usize,
     record: Record,
     ended: bool,
@@ -273,14 +273,13 @@ impl<'a> Simulation<'a> {
             current: (ForceBreakdown::default(), State::default()),
             last_instant: Instant::NONE,
             last_start: None,
-            prev_obs: None,
-            snap: Snapshot::default(),
+            obs: Observation { now: Snapshot::default(), prev: None },
             steps: 0,
             record,
             ended: false,
         };
         sim.current = evaluate(ship, &sim.mass, &state, &sim.now().inputs);
-        sim.snap = sim.snapshot();
+        sim.obs.now = sim.snapshot();
         sim.push_sample();
         sim
     }
@@ -339,10 +338,9 @@ impl<'a> Simulation<'a> {
             self.end(EndReason::Duration, String::new());
             return false;
         }
-        let obs = self.observation();
         let mut events = Events::default();
         let ctx = Context { ship: self.ship, approach: &self.approach, dt_s: self.dt, control_dt_s: self.control_dt };
-        let result = helm.step(&ctx, &obs, &mut events);
+        let result = helm.step(&ctx, &self.obs, &mut events);
         self.take_events(events);
         let orders = match result {
             Ok(o) => o,
@@ -371,7 +369,7 @@ impl<'a> Simulation<'a> {
             self.end(EndReason::ScriptStop, reason);
             return false;
         }
-        self.prev_obs = Some(obs.now);
+        self.obs.prev = Some(self.obs.now);
         let t_now = self.t;
         let at = orders.at_s.filter(|a| a.is_finite()).map(|a| {
             let earliest = self.last_start.as_ref().map_or(t_now, |s| s.0);
@@ -507,14 +505,14 @@ impl<'a> Simulation<'a> {
             let h = if t_end - (self.t + h) < 1e-9 * self.dt { t_end - self.t } else { h };
             self.rk4_step(h);
             if let Some((reason, msg)) = self.range_check() {
-                self.snap = self.snapshot();
+                self.obs.now = self.snapshot();
                 self.push_sample();
                 self.end(reason, msg);
                 return false;
             }
         }
         self.t = t_end;
-        self.snap = self.snapshot();
+        self.obs.now = self.snapshot();
         true
     }
 
@@ -647,11 +645,11 @@ impl<'a> Simulation<'a> {
     }
 
     pub fn observation(&self) -> Observation {
-        Observation { now: self.snap, prev: self.prev_obs }
+        self.obs
     }
 
     fn push_sample(&mut self) {
-        let sn = &self.snap;
+        let sn = &self.obs.now;
         let f = &self.current.0;
         self.record.slip_clamped |= f.slip_clamped;
         self.record.samples.push(Sample {
