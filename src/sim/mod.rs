@@ -543,13 +543,11 @@ impl<'a> Simulation<'a> {
     /// rest), which saves a sincos and an exp per instant.
     #[inline]
     fn instant_at(&self, t: f64, near: &Instant) -> Instant {
-        let effects = &self.ship.effects;
         let rudder_rad = self.rudder_at(t);
-        let delta = if effects.steering_delay_s == 0.0 {
-            rudder_rad + effects.rudder_offset_rad
-        } else {
-            hydrodynamic_rudder(effects, t, |t| self.rudder_at(t))
-        };
+        // Without a steering delay the hydrodynamics ask for the rudder at t itself (t − 0 = t),
+        // which is already known.
+        let delta =
+            hydrodynamic_rudder(&self.ship.effects, t, |tau| if tau == t { rudder_rad } else { self.rudder_at(tau) });
         let controls =
             Controls { delta_rad: delta, n_rps: self.rps_at(t), c_tp: self.approach.c_tp, c_q: self.approach.c_q };
         let inputs = if near.inputs.controls.delta_rad == delta {
