@@ -262,7 +262,6 @@ fn confusable_pair_is_reported_as_a_set() {
 }
 
 #[test]
-#[ignore = "known miss: the roll-rate yaw moment is partly absorbed by rudder_lift (named with inclusion 1.0); the unexplained N residual is reported (follows roll rate p)"]
 fn outside_the_library() {
     let d = run_case(&[("effects.test_roll_rate_yaw.n_p", "0.1")], &[], true);
     assert!(
@@ -270,6 +269,9 @@ fn outside_the_library() {
         "named {:?}",
         d.named.iter().map(|n| &n.effect).collect::<Vec<_>>()
     );
+    // The yaw equation alone wanted a smaller rudder lift; the sway and heel equations refused it.
+    let rejected = d.report["rejected_by_consistency"].as_array().unwrap();
+    assert!(rejected.iter().any(|r| r["effect"] == "rudder_lift"), "rejected by consistency: {rejected:?}");
     let un = d.report["unexplained"].as_array().unwrap();
     assert!(un.iter().any(|u| u["channel"] == "N"), "no unexplained N residual: {un:?}");
 }

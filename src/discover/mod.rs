@@ -11,6 +11,7 @@
 pub mod analysis;
 pub mod bias;
 pub mod calibrate;
+pub mod consistency;
 pub mod estimate;
 pub mod library;
 pub mod output_error;
@@ -614,14 +615,56 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         }
     }
 
+    // Cross-equation consistency (see `consistency`): each kept one-parameter effect without a
+    // confusable partner is fitted on each equation alone, against the same on the fitted ship's
+    // noise-free replays. An effect the equations contradict stands in for something outside the
+    // library: it is dropped and the rest refitted. The replays are the ones the bias correction
+    // then uses.
+    let estimates_of_replays = |ship: &Ship| -> Option<Vec<Estimate>> {
+        let runs = bias::simulated_runs(ship, base, fit)?;
+        let ests: Vec<Estimate> = runs.iter().map(|m| estimate(base, m, h)).collect();
+        ests.iter().all(|x| x.len() > 2).then_some(ests)
+    };
+    let mut replay_ests = None;
+    let mut consistency_checks = Vec::new();
+    if rescued_by_replay.is_none() && !kept.is_empty() {
+        replay_ests = estimates_of_replays(&ship_cur);
+        if let Some(ests_sim) = &replay_ests {
+            let pb_sim = Problem { ests: ests_sim, prop, sigma };
+            let z_sim = pb_sim.whitened(&ship_cur);
+            // The bootstrap's resamples, one set for every effect.
+            let resamples: Vec<Vec<usize>> = (0..opt.selection_resamples)
+                .map(|b| analysis::block_resample(&starts, block, &mut Rng::stream(opt.seed, 5000 + b as u64)))
+                .collect();
+            let all_rows_sim: Vec<usize> = (0..pb_sim.samples()).collect();
+            let alone = |i: usize| set_members[i].iter().all(|&m| m == i);
+            for &i in kept.iter().filter(|&&i| cands[i].params.len() == 1 && alone(i)) {
+                let fingerprint = |p: &Problem, z: &[f64]| {
+                    let (c, v) = (std::slice::from_ref(&cands[i]), std::slice::from_ref(&vals[i]));
+                    analysis::fingerprints(p, &ship_cur, c, v, z).remove(0).remove(0)
+                };
+                let d = vals[i][0] - base_vals[i][0];
+                let (g, g_sim) = (fingerprint(&pb, &z_cur), fingerprint(&pb_sim, &z_sim));
+                let data = consistency::channel_estimates(&g, &z_cur, d, &all_rows);
+                let replays = consistency::channel_estimates(&g_sim, &z_sim, d, &all_rows_sim);
+                let sd = consistency::bootstrap_sd(&g, &z_cur, d, &resamples);
+                consistency_checks.push(consistency::check(&keys[i], &data, &replays, &sd));
+            }
+        }
+    }
+    let rejected_by_consistency: Vec<&consistency::Check> = consistency_checks.iter().filter(|c| !c.passes()).collect();
+    if !rejected_by_consistency.is_empty() {
+        kept.retain(|&i| !rejected_by_consistency.iter().any(|c| c.effect == keys[i]));
+        (vals, ship_cur, z_cur, jac_final) = refit_from_base(&pb, base, &cands, &kept, &base_vals, &z_base, opt);
+        replay_ests = if kept.is_empty() { None } else { estimates_of_replays(&ship_cur) };
+    }
+
     // The smoother's bias of the inverse-dynamics values, measured by refitting the fitted
     // ship's own noise-free replays of the fit runs and taken off (see `bias`).
     let mut bias_report = Vec::new();
     if opt.bias_correction && rescued_by_replay.is_none() && !kept.is_empty() {
-        let sim = bias::simulated_runs(&ship_cur, base, fit);
-        let ests_sim: Option<Vec<Estimate>> = sim.map(|runs| runs.iter().map(|m| estimate(base, m, h)).collect());
-        if let Some(ests_sim) = ests_sim.filter(|e| e.iter().all(|x| x.len() > 2)) {
-            let pb_sim = Problem { ests: &ests_sim, prop, sigma };
+        if let Some(ests_sim) = &replay_ests {
+            let pb_sim = Problem { ests: ests_sim, prop, sigma };
             let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
             let x0: Vec<Vec<f64>> = kept.iter().map(|&i| vals[i].clone()).collect();
             let (x_sim, _, _) = analysis::lm_fit(&pb_sim, base, &set, &x0, opt.lm_iterations);
@@ -975,6 +1018,16 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         ),
     );
     report.insert("named".into(), serde_json::to_value(&named).unwrap_or(Value::Null));
+    report.insert("channel_consistency".into(), serde_json::to_value(&consistency_checks).unwrap_or(Value::Null));
+    report.insert(
+        "rejected_by_consistency".into(),
+        json!(
+            rejected_by_consistency
+                .iter()
+                .map(|c| json!({"effect": c.effect, "chi2": c.chi2, "dof": c.dof, "limit_per_dof": consistency::CHI2_PER_DOF_MAX}))
+                .collect::<Vec<_>>()
+        ),
+    );
     report.insert("unexplained".into(), json!(unexplained));
     report.insert("residual".into(), json!(residual_rms));
     report.insert(

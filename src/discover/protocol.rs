@@ -356,6 +356,8 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
             "rejected_by_replay": d.report["rejected_by_replay"],
             "refitted_by_replay": d.report.get("refitted_by_replay"),
             "replay_guard": d.report["replay_guard"],
+            "rejected_by_consistency": d.report["rejected_by_consistency"],
+            "channel_consistency": d.report["channel_consistency"],
         }),
         Err(e) => {
             json!({"ship": case.ship_file, "case": case.label, "size": case.size, "kind": case.kind, "seed": seed, "error": e})
