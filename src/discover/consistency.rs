@@ -16,6 +16,14 @@
 //! residual (the stability selection's blocks): the residuals' correlation in time differs
 //! between the equations and is not AR(1) in the heel (lag 1 about 0 there, yet slow errors).
 //!
+//! A rejected effect is dropped and the rest refitted; the selection is not run again without
+//! it. Tried (fifth session, full protocol): running it again from the baseline cleaned the
+//! KVLCC2 N'_v × 1.3 fits of their extra N'_rrr but still found N'_v with a compensating N'_r
+//! (a pair the consistency check cannot test), and on the Otello outside-the-library case it let
+//! N'_r and N'_v absorb the pure roll-rate yaw moment in 5 of 5 seeds (nothing named: 0.8 → 0).
+//! A contradiction between the equations is evidence of something outside the library, and a
+//! second selection hands that residual to the next most flexible effects.
+//!
 //! Not tested: effects with more than one parameter, and effects with confusable partners — those
 //! are named as their confusion set ("one or more of these"), and a set member that alone
 //! contradicts the equations is what two members present together look like (the KVLCC2's rudder

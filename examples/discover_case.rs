@@ -1,0 +1,39 @@
+//! One case of the discovery protocol at one seed, printing the whole discovery report (the
+//! candidates' ΔBIC, inclusions, checks) as JSON — to look inside a case the protocol fails:
+//!
+//!     cargo run --release --example discover_case -- SHIP LABEL SIZE SEED
+//!     cargo run --release --example discover_case -- ships/otello_ballast.toml roll_coupling large 1
+
+use helmsman::discover::protocol::{cases, standard_set, thesis_case};
+use helmsman::discover::{Options, discover};
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let [ship, label, size, seed] = args.as_slice() else {
+        eprintln!("usage: discover_case SHIP LABEL SIZE SEED");
+        std::process::exit(2);
+    };
+    let seed: u64 = seed.parse().expect("SEED is a number");
+    let case = if label == "thesis" {
+        thesis_case(ship)
+    } else {
+        cases(ship)
+            .expect("the ship loads")
+            .into_iter()
+            .find(|c| &c.label == label && (c.size == size || c.size == "-"))
+            .unwrap_or_else(|| panic!("no case {label} {size} for {ship}"))
+    };
+    let load = |ov: &[(String, String)]| {
+        helmsman::cli::load_ship(
+            std::path::Path::new(ship),
+            &helmsman::cli::ShipArgs { set: ov.iter().map(|(k, v)| format!("{k}={v}")).collect() },
+        )
+        .expect("the ship loads")
+    };
+    let base = load(&case.base);
+    let truth = load(&[case.base.clone(), case.truth.clone()].concat());
+    let (fit, hold) = standard_set(&truth, &base, seed * 1000, case.turns).expect("the trials run");
+    let d =
+        discover(&base, &fit, &hold, &Options { seed, resimulate: false, ..Options::default() }).expect("discovery");
+    println!("{}", serde_json::to_string_pretty(&d.report).expect("json"));
+}
