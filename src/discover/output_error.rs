@@ -23,11 +23,11 @@
 //!   none of them present, reach 20; at seed 2 it is 3.3. The replays' heading cannot tell a
 //!   heel-proportional yaw moment from the rest of the yaw balance at trial-like noise.
 //! - A steering screen on the heading, for every effect, gated on the replay heading missing
-//!   by more than ten times its noise floor (only real data get there): on the MARIN zig-zags a
-//!   rudder offset of 0.67° cuts the scaled heading cost to 18 %, but the replay error is one
-//!   slow wander (effective samples 2.5–3.3 before and after), its replay ΔBIC is 3.3, and the
-//!   held-out tc_35 heading RMS grows from 8.1° to 8.8° with it (the yaw rate's falls from
-//!   0.034 to 0.026 °/s). Nothing to name.
+//!   by more than ten times its noise floor (the synthetic cases looked at stay below 9×, the
+//!   MARIN zig-zags reach 358× and 173×): there a rudder offset of 0.67° cuts the scaled
+//!   heading cost to 18 %, but the replay error is one slow wander (effective samples 2.5–3.3
+//!   before and after), its replay ΔBIC is 3.3, and the held-out tc_35 heading RMS grows from
+//!   8.1° to 8.8° with it (the yaw rate's falls from 0.034 to 0.026 °/s). Nothing to name.
 //! - Cross-run consistency of a heel-screened effect (the same value in every run): the
 //!   Otello outside-the-library seed whose heel screen names roll damping × 2.66 has per-run
 //!   values 3.3, 4.0, 3.0, 1.5 (± 1.7, 2.0, 1.2, 0.5), χ²/dof 1.0 — no contradiction to catch.
