@@ -17,11 +17,18 @@ fn main() {
     let case = if label == "thesis" {
         thesis_case(ship)
     } else {
-        cases(ship)
-            .expect("the ship loads")
-            .into_iter()
-            .find(|c| &c.label == label && (c.size == size || c.size == "-"))
-            .unwrap_or_else(|| panic!("no case {label} {size} for {ship}"))
+        let all = cases(ship).unwrap_or_else(|e| {
+            eprintln!("{e}");
+            std::process::exit(2);
+        });
+        let labels: Vec<String> = all.iter().map(|c| format!("{} {}", c.label, c.size)).collect();
+        all.into_iter().find(|c| &c.label == label && (c.size == size || c.size == "-")).unwrap_or_else(|| {
+            eprintln!(
+                "no case `{label} {size}` for {ship}; the cases are (LABEL SIZE): {}, thesis -",
+                labels.join(", ")
+            );
+            std::process::exit(2);
+        })
     };
     let load = |ov: &[(String, String)]| {
         helmsman::cli::load_ship(
