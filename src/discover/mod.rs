@@ -632,7 +632,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         if let Some(ests_sim) = &replay_ests {
             let pb_sim = Problem { ests: ests_sim, prop, sigma };
             let z_sim = pb_sim.whitened(&ship_cur);
-            // The bootstrap's resamples, one set for every effect.
+            // The confidence intervals' block resamples (the same streams, 5000 + b), one set for
+            // every effect checked.
             let resamples: Vec<Vec<usize>> = (0..opt.selection_resamples)
                 .map(|b| analysis::block_resample(&starts, block, &mut Rng::stream(opt.seed, 5000 + b as u64)))
                 .collect();
