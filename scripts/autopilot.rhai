@@ -16,13 +16,13 @@
 //   rudder_limit   largest rudder order [deg], default 20
 //   hold           run time after the course change [s]; 0 (default) = 40 L/U0
 
-let course_change = param("course_change", 20.0);
-let change_at = param("change_at", 0.0);
-let kp = param("kp", 2.0);
-let ki = param("ki", 0.05);
-let kd = param("kd", 3.0);
-let rudder_limit = param("rudder_limit", 20.0);
-let hold = param("hold", 0.0);
+const course_change = param("course_change", 20.0);
+const change_at = param("change_at", 0.0);
+const kp = param("kp", 2.0);
+const ki = param("ki", 0.05);
+const kd = param("kd", 3.0);
+const rudder_limit = param("rudder_limit", 20.0);
+const hold = param("hold", 0.0);
 
 if rudder_limit <= 0.0 { throw `rudder_limit must be positive, not ${rudder_limit}`; }
 if change_at < 0.0 || hold < 0.0 { throw "change_at and hold must not be negative"; }
@@ -30,21 +30,23 @@ const KNOT = 1852.0 / 3600.0;
 
 // The autopilot's state: top-level variables that init sets and step updates (the ones step
 // reads every time come last: a name is looked up from the most recent variable back).
+// Rhai looks a top-level variable up by name, from the last declared: the ones `step` reads
+// every call come last.
 let end_t = 0.0;     // end of the run [s]
-let next_t = 0.0;    // next event: the course change, then the end [s]
 let changed = false;
-let dt = 0.0;        // control step in t'
+let ki_dt = 0.0;     // ki times the control step in t'
 let kd_lu = 0.0;     // kd L/U0 [s]
+let next_t = 0.0;    // next event: the course change, then the end [s]
 let limit = 0.0;     // rudder limit [deg]
+let integral = 0.0;  // ki ∫ e dt' [deg of rudder]
 let set = 0.0;       // course to keep [deg]
-let integral = 0.0;
 
 fn init(s) {
     let lu = s.L / (s.approach_speed * KNOT);            // L/U0 [s]
     end_t = change_at + if hold > 0.0 { hold } else { 40.0 * lu };
     next_t = change_at;
     changed = false;
-    dt = s.control_dt / lu;
+    ki_dt = ki * s.control_dt / lu;
     kd_lu = kd * lu;
     limit = min(rudder_limit, s.max_rudder);
     set = s.heading;
@@ -63,13 +65,13 @@ fn step(s) {
         }
     }
     let e = set - s.heading;
-    let order = kp * e + ki * integral - kd_lu * s.yaw_rate;
+    let order = kp * e + integral - kd_lu * s.yaw_rate;
     if order > limit {
         limit
     } else if order < -limit {
         -limit
     } else {
-        integral += e * dt;
+        integral += ki_dt * e;
         order
     }
 }

@@ -15,10 +15,10 @@
 //   turn    heading change before the return to midship [deg], default 360
 //   hold    hold at midship [s]; 0 (default) = 20 L/U0
 
-let rudder = param("rudder", 20.0);
-let sides_text = param("sides", "both");
-let turn = param("turn", 360.0);
-let hold = param("hold", 0.0);
+const rudder = param("rudder", 20.0);
+const sides_text = param("sides", "both");
+const turn = param("turn", 360.0);
+const hold = param("hold", 0.0);
 
 if rudder <= 0.0 { throw `rudder must be a positive angle in degrees, not ${rudder}`; }
 if turn <= 0.0 { throw `turn must be a positive heading change in degrees, not ${turn}`; }

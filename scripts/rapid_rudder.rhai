@@ -17,12 +17,12 @@
 //   cycles   number of actions, default 1
 //   settle   time at midship after the last action [s]; 0 (default) = 10 L/U0
 
-let rudder = param("rudder", 10.0);
-let first = param("first", "starboard");
-let reverse = param("reverse", true);
-let hold = param("hold", 0.0);
-let cycles = param("cycles", 1);
-let settle = param("settle", 0.0);
+const rudder = param("rudder", 10.0);
+const first = param("first", "starboard");
+const reverse = param("reverse", true);
+const hold = param("hold", 0.0);
+const cycles = param("cycles", 1);
+const settle = param("settle", 0.0);
 
 if rudder <= 0.0 { throw `rudder must be a positive angle in degrees, not ${rudder}`; }
 if hold < 0.0 || settle < 0.0 { throw "hold and settle must not be negative"; }

@@ -18,10 +18,10 @@
 //   kp     proportional gain [deg of rudder per deg of r' error], default 4
 //   ki     integral gain [deg of rudder per deg of r' error and unit of t'], default 2
 
-let rates_text = param("rates", "");
-let hold = param("hold", 0.0);
-let kp = param("kp", 4.0);
-let ki = param("ki", 2.0);
+const rates_text = param("rates", "");
+const hold = param("hold", 0.0);
+const kp = param("kp", 4.0);
+const ki = param("ki", 2.0);
 
 if hold < 0.0 { throw `hold must not be negative, not ${hold}`; }
 if kp <= 0.0 || ki < 0.0 { throw "kp must be positive and ki not negative"; }
@@ -42,22 +42,26 @@ fn round3(x) { (x * 1000.0).round() / 1000.0 }
 
 // The manoeuvre's state: top-level variables that init sets and step updates (the ones step
 // reads every time come last: a name is looked up from the most recent variable back).
+// Rhai looks a top-level variable up by name, from the last declared: the ones `step` reads
+// every call come last.
 let rates = [];      // commanded rates [deg/s]
 let hold_s = 0.0;    // hold of each rate [s]
 let k = 0;           // current rate
 let start = 0.0;     // start of its hold
 let sum = 0.0;       // rudder sum over the last 20 %
 let count = 0;
-let average_from = 0.0;  // start of the last 20 % of the hold
-let dt = 0.0;        // control step in t'
 let lu = 1.0;        // L/U0 [s]
+let kp_lu = 0.0;     // kp L/U0 [deg of rudder per deg/s of rate error]
+let ki_step = 0.0;   // ki L/U0 times the control step in t' (= ki × the control step [s])
+let integral = 0.0;  // ki ∫ e' dt' [deg of rudder]
 let limit = 0.0;     // the steering gear's maximum [deg]
 let rate = 0.0;      // rates[k]
-let integral = 0.0;
+let average_from = 0.0;  // start of the last 20 % of the hold
 
 fn init(s) {
     lu = s.L / (s.approach_speed * KNOT);
-    dt = s.control_dt / lu;
+    kp_lu = kp * lu;
+    ki_step = ki * s.control_dt;
     limit = s.max_rudder;
     rates = given_rates;
     if given_rates.is_empty() {
@@ -95,15 +99,15 @@ fn step(s) {
             count += 1;
         }
     }
-    // The PI rate autopilot, non-dimensional.
-    let e = (rate - s.yaw_rate) * lu;                      // [deg of r']
-    let order = kp * e + ki * integral;
+    // The PI rate autopilot, non-dimensional: e' = e L/U0 with e the rate error [deg/s].
+    let e = rate - s.yaw_rate;
+    let order = kp_lu * e + integral;
     if order > limit {
         limit
     } else if order < -limit {
         -limit
     } else {
-        integral += e * dt;
+        integral += ki_step * e;
         order
     }
 }

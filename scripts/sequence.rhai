@@ -10,8 +10,8 @@
 //   rpm   play the rpm channel when there is one, default true
 //   lead  time by which the recording is played early [s], default 0
 
-let play_rpm = param("rpm", true) && has_input("rpm");
-let lead = param("lead", 0.0);
+const play_rpm = param("rpm", true) && has_input("rpm");
+const lead = param("lead", 0.0);
 if !has_input("rudder") { throw "the recording has no rudder channel (a CSV column `rudder` or `rudder_deg`)"; }
 let end_t = input_end();
 

@@ -16,11 +16,11 @@
 //   max_hold   maximum hold of each step [s]; 0 (default) = 60 L/U0
 //   tolerance  steadiness as a change of r' over 2 L/U0 [rad], default 0.002
 
-let steps_text = param("steps", "15,10,5,2,1,0,-1,-2,-5,-10,-15");
-let back = param("back", true);
-let min_hold = param("min_hold", 0.0);
-let max_hold = param("max_hold", 0.0);
-let tolerance = param("tolerance", 0.002);
+const steps_text = param("steps", "15,10,5,2,1,0,-1,-2,-5,-10,-15");
+const back = param("back", true);
+const min_hold = param("min_hold", 0.0);
+const max_hold = param("max_hold", 0.0);
+const tolerance = param("tolerance", 0.002);
 
 const KNOT = 1852.0 / 3600.0;
 const DEG = 0.017453292519943295;   // rad per degree

@@ -15,12 +15,12 @@
 //   pullout        return the rudder to midship at the end of the turn, default false
 //   pullout_time   hold after the return [s]; 0 (default) = 20 L/U0
 
-let rudder = param("rudder", 35.0);
-let side = param("side", "starboard");
-let until_heading = param("until_heading", 540.0);
-let until_time = param("until_time", 0.0);
-let pullout = param("pullout", false);
-let pullout_time = param("pullout_time", 0.0);
+const rudder = param("rudder", 35.0);
+const side = param("side", "starboard");
+const until_heading = param("until_heading", 540.0);
+const until_time = param("until_time", 0.0);
+const pullout = param("pullout", false);
+const pullout_time = param("pullout_time", 0.0);
 
 if rudder <= 0.0 { throw `rudder must be a positive angle in degrees, not ${rudder}`; }
 if until_heading <= 0.0 { throw `until_heading must be a positive heading change in degrees, not ${until_heading}`; }

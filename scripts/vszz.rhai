@@ -17,12 +17,12 @@
 //   pullout       end with the rudder at midship, default false
 //   pullout_time  hold after a pull-out [s]; 0 (default) = 20 L/U0
 
-let rudder = param("rudder", 5.0);
-let check = param("check", 1.0);
-let first = param("first", "starboard");
-let executes = param("executes", 10);
-let pullout = param("pullout", false);
-let pullout_time = param("pullout_time", 0.0);
+const rudder = param("rudder", 5.0);
+const check = param("check", 1.0);
+const first = param("first", "starboard");
+const executes = param("executes", 10);
+const pullout = param("pullout", false);
+const pullout_time = param("pullout_time", 0.0);
 
 if rudder <= 0.0 { throw `rudder must be a positive angle in degrees, not ${rudder}`; }
 if check <= 0.0 { throw `check must be a positive heading change in degrees, not ${check}`; }

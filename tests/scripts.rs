@@ -344,6 +344,30 @@ fn top_level_variables_can_be_assigned_in_init_and_step() {
     assert_eq!((rec.end.reason, rec.end.message.as_str()), (EndReason::ScriptStop, "count 13"));
 }
 
+/// The rudder order of the first step, in degrees.
+fn first_order_deg(src: &str, params: &[(&str, &str)]) -> f64 {
+    run_src(src, params, 1.0).samples[1].delta_c.to_degrees()
+}
+
+#[test]
+fn top_level_constants_are_written_into_the_functions_with_their_values() {
+    // A constant from a parameter takes the override's value (it is inlined after the top level ran).
+    let src = "const k = param(\"k\", 2.0);\nfn step(s) { k * 3.0 }";
+    assert!((first_order_deg(src, &[]) - 6.0).abs() < 1e-9);
+    assert!((first_order_deg(src, &[("k", "4")]) - 12.0).abs() < 1e-9);
+    // A function parameter, a local and a later top-level variable of the same name win.
+    let shadowed_by_parameter = "const x = 5.0;\nfn f(x) { x }\nfn step(s) { f(1.0) }";
+    assert!((first_order_deg(shadowed_by_parameter, &[]) - 1.0).abs() < 1e-9);
+    let shadowed_by_local = "const x = 5.0;\nfn step(s) { let x = 2.0; x }";
+    assert!((first_order_deg(shadowed_by_local, &[]) - 2.0).abs() < 1e-9);
+    let shadowed_at_top_level = "const x = 5.0;\nlet x = 3.0;\nfn init(s) { x = 7.0; }\nfn step(s) { x }";
+    assert!((first_order_deg(shadowed_at_top_level, &[]) - 7.0).abs() < 1e-9);
+    // An error after an inlined constant is still placed in the source.
+    let rec = run_src("const k = 2.0;\nfn step(s) {\n  k + nothing_here\n}", &[], 1.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:3:7: "), "{m}");
+}
+
 #[test]
 fn marks_and_stop() {
     let src = "fn init(s) { mark(\"start\"); }\nfn step(s) { if s.t >= 0.5 { mark(\"half\"); mark(\"back\", 0.25); stop(\"enough\"); } 3.0 }";
@@ -604,9 +628,7 @@ fn autopilot_changes_course() {
 }
 
 #[test]
-fn runs_are_deterministic_and_helmsmen_are_send() {
-    fn is_send<T: Send>() {}
-    is_send::<ScriptHelmsman>();
+fn runs_are_deterministic() {
     let a = run_std("zigzag.rhai", &[], long(200.0));
     let b = run_std("zigzag.rhai", &[], long(200.0));
     assert_eq!(a.samples.len(), b.samples.len());

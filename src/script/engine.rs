@@ -23,7 +23,8 @@ use rhai::packages::{
     BasicStringPackage, BitFieldPackage, LogicPackage, MoreStringPackage, Package,
 };
 use rhai::{ASTNode, Dynamic, Engine, EvalAltResult, FLOAT, INT, ImmutableString, OptimizationLevel, Position, Shared};
-use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
+use std::cell::{RefCell, RefMut};
+use std::rc::Rc;
 
 type Fallible<T> = Result<T, Box<EvalAltResult>>;
 
@@ -65,17 +66,19 @@ impl Host {
     }
 }
 
-pub(crate) type SharedHost = Arc<Mutex<Host>>;
+/// The host state the engine's functions and the [`super::ScriptHelmsman`] share. A script runs
+/// on the thread that compiled it (rhai is built without its `sync` feature), so this is an `Rc`,
+/// and no borrow is held while the script runs.
+pub(crate) type SharedHost = Rc<RefCell<Host>>;
 
-pub(crate) fn lock(host: &SharedHost) -> MutexGuard<'_, Host> {
-    host.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+pub(crate) fn lock(host: &SharedHost) -> RefMut<'_, Host> {
+    host.borrow_mut()
 }
 
-/// The packages, built once per process and shared by every engine.
-fn packages() -> &'static [Shared<rhai::Module>] {
-    static PACKAGES: OnceLock<Vec<Shared<rhai::Module>>> = OnceLock::new();
-    PACKAGES.get_or_init(|| {
-        vec![
+/// The packages, built once per thread and shared by every engine of the thread.
+fn packages() -> Vec<Shared<rhai::Module>> {
+    thread_local! {
+        static PACKAGES: Vec<Shared<rhai::Module>> = vec![
             ArithmeticPackage::new().as_shared_module(),
             LogicPackage::new().as_shared_module(),
             BasicMathPackage::new().as_shared_module(),
@@ -86,15 +89,16 @@ fn packages() -> &'static [Shared<rhai::Module>] {
             BasicMapPackage::new().as_shared_module(),
             BasicIteratorPackage::new().as_shared_module(),
             BasicFnPackage::new().as_shared_module(),
-        ]
-    })
+        ];
+    }
+    PACKAGES.with(|p| p.clone())
 }
 
 /// A sandboxed engine whose host functions act on `host`.
 pub(crate) fn build(host: &SharedHost) -> Engine {
     let mut engine = Engine::new_raw();
     for p in packages() {
-        engine.register_global_module(p.clone());
+        engine.register_global_module(p);
     }
     engine
         .set_module_resolver(DummyModuleResolver::new())
@@ -139,7 +143,7 @@ pub(crate) struct Trace {
 /// statement that was running. It slows every statement down, so this engine is built only to
 /// re-run a call that failed so.
 #[allow(deprecated)] // `register_debugger` is marked "volatile", not deprecated
-pub(crate) fn build_tracing(host: &SharedHost, trace: &Arc<Mutex<Trace>>) -> Engine {
+pub(crate) fn build_tracing(host: &SharedHost, trace: &Rc<RefCell<Trace>>) -> Engine {
     let mut engine = build(host);
     let trace = trace.clone();
     engine.register_debugger(
@@ -147,7 +151,7 @@ pub(crate) fn build_tracing(host: &SharedHost, trace: &Arc<Mutex<Trace>>) -> Eng
         move |context, event, node, _, pos| {
             // (Function exits come as events too, at the closing brace.)
             if matches!(event, DebuggerEvent::Step) && matches!(node, ASTNode::Stmt(_)) {
-                let mut t = trace.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+                let mut t = trace.borrow_mut();
                 t.pos = pos;
                 t.functions.clear();
                 if let Some(debugger) = context.debugger() {

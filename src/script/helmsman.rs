@@ -6,13 +6,20 @@ use super::error::ScriptError;
 use super::state::StateMap;
 use crate::sim::{Context, Events, HelmError, Helmsman, Observation, Orders, Snapshot};
 use crate::units::{rad, rpm_to_rps};
-use rhai::{AST, ASTNode, CallFnOptions, Dynamic, Engine, EvalAltResult, FLOAT, Map, Position, Scope, Stmt};
-use std::sync::{Arc, Mutex};
+use rhai::{
+    AST, ASTNode, CallFnOptions, Dynamic, Engine, EvalAltResult, FLOAT, Map, OptimizationLevel, Position, Scope, Stmt,
+};
+use std::cell::RefCell;
+use std::rc::Rc;
 
 /// A compiled manoeuvre script (see the [module docs](super) for the contract).
 ///
 /// Compile it once per run: `compile` runs the top level (parameters, constants), `init` resets
 /// the memory map `this` and calls the script's `init`, and `step` is called every control step.
+///
+/// It is not `Send`: rhai is built without its `sync` feature, which costs a fifth of a step in
+/// atomic reference counts and locks, so a script is compiled on the thread that runs it (the
+/// TUI's simulation thread, each sweep job).
 pub struct ScriptHelmsman {
     name: String,
     source: String,
@@ -51,7 +58,7 @@ impl ScriptHelmsman {
         if let Some(i) = &inputs {
             i.validate().map_err(|m| ScriptError::unplaced(name, format!("recorded inputs: {m}")))?;
         }
-        let host: SharedHost = Arc::new(Mutex::new(Host { overrides: params.to_vec(), inputs, ..Host::default() }));
+        let host: SharedHost = Rc::new(RefCell::new(Host { overrides: params.to_vec(), inputs, ..Host::default() }));
         let engine = build(&host);
         let ast = engine.compile(source).map_err(|e| ScriptError::from_parse(name, source, &e))?;
 
@@ -98,6 +105,7 @@ impl ScriptHelmsman {
             }
             ScriptError::from_eval(name, source, e, "the top level", None)
         })?;
+        let ast = inline_constants(&engine, &scope, ast);
 
         let used = {
             let h = lock(&host);
@@ -204,8 +212,8 @@ impl ScriptHelmsman {
         ) {
             return None;
         }
-        let host: SharedHost = Arc::new(Mutex::new(lock(&self.host).scratch()));
-        let trace = Arc::new(Mutex::new(Trace::default()));
+        let host: SharedHost = Rc::new(RefCell::new(lock(&self.host).scratch()));
+        let trace = Rc::new(RefCell::new(Trace::default()));
         let engine = build_tracing(&host, &trace);
         let (mut scope, mut this) = (self.scope.clone(), self.this.clone());
         let options = CallFnOptions::new().eval_ast(false).rewind_scope(true).bind_this_ptr(&mut this);
@@ -214,7 +222,7 @@ impl ScriptHelmsman {
         if std::mem::discriminant(&*again) != std::mem::discriminant(err) {
             return None;
         }
-        let trace = trace.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let trace = trace.borrow();
         let pos = match err {
             ErrorTooManyOperations(_) => enclosing_loop(&self.ast, trace.pos),
             _ => trace.pos,
@@ -352,6 +360,29 @@ fn enclosing_loop(ast: &AST, pos: Position) -> Position {
         false
     });
     found
+}
+
+/// The functions of `ast` with the top level's constants (`const kp = param("kp", 2.0);`)
+/// written into them as literals, now that their values are known: a constant read in `step` then
+/// costs nothing, where a variable is looked up by name in the scope every call.
+///
+/// Only numbers, bools and strings are inlined, and never a name that some function takes as a
+/// parameter (rhai's optimizer would put the constant in the parameter's place). Positions are
+/// kept, so errors still point into the source.
+fn inline_constants(engine: &Engine, scope: &Scope, ast: AST) -> AST {
+    let parameters: Vec<String> =
+        ast.iter_functions().flat_map(|f| f.params.iter().map(|p| p.to_string()).collect::<Vec<_>>()).collect();
+    let mut constants = Scope::new();
+    for (name, is_constant, value) in scope.iter_raw() {
+        let scalar = value.is_float() || value.is_int() || value.is_bool() || value.is_string() || value.is_char();
+        if is_constant && scalar && !parameters.iter().any(|p| p == name) {
+            constants.push_constant_dynamic(name, value.clone());
+        } else {
+            // Keeps the shadowing right: a later variable of the same name is not a constant.
+            constants.push_dynamic(name, Dynamic::UNIT);
+        }
+    }
+    engine.optimize_ast(&constants, ast, OptimizationLevel::Simple)
 }
 
 /// 1-based (line, column) of `fn NAME(` in the source, for errors about that function.

@@ -30,6 +30,10 @@
 //!   as a method: `this.helper(x)`. `init` and `step` may also assign top-level variables, which
 //!   then keep their values between calls; that is several times cheaper than a field of `this`
 //!   (the standard scripts keep their state so, and set all of it in `init`).
+//! - A top-level `const` (`const kp = param("kp", 2.0);`) costs nothing in `step`: once the top
+//!   level has run, its number, bool and string constants are written into the functions as
+//!   literals (not where a function takes a parameter of that name), where a `let` variable is
+//!   looked up by name on every read. The standard scripts declare their parameters so.
 //!
 //! # Host functions
 //!
