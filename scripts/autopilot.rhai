@@ -30,8 +30,6 @@ const KNOT = 1852.0 / 3600.0;
 
 // The autopilot's state: top-level variables that init sets and step updates (the ones step
 // reads every time come last: a name is looked up from the most recent variable back).
-// Rhai looks a top-level variable up by name, from the last declared: the ones `step` reads
-// every call come last.
 let end_t = 0.0;     // end of the run [s]
 let changed = false;
 let ki_dt = 0.0;     // ki times the control step in t'

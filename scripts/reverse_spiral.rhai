@@ -42,15 +42,12 @@ fn round3(x) { (x * 1000.0).round() / 1000.0 }
 
 // The manoeuvre's state: top-level variables that init sets and step updates (the ones step
 // reads every time come last: a name is looked up from the most recent variable back).
-// Rhai looks a top-level variable up by name, from the last declared: the ones `step` reads
-// every call come last.
 let rates = [];      // commanded rates [deg/s]
 let hold_s = 0.0;    // hold of each rate [s]
 let k = 0;           // current rate
 let start = 0.0;     // start of its hold
 let sum = 0.0;       // rudder sum over the last 20 %
 let count = 0;
-let lu = 1.0;        // L/U0 [s]
 let kp_lu = 0.0;     // kp L/U0 [deg of rudder per deg/s of rate error]
 let ki_step = 0.0;   // ki L/U0 times the control step in t' (= ki × the control step [s])
 let integral = 0.0;  // ki ∫ e' dt' [deg of rudder]
@@ -59,7 +56,7 @@ let rate = 0.0;      // rates[k]
 let average_from = 0.0;  // start of the last 20 % of the hold
 
 fn init(s) {
-    lu = s.L / (s.approach_speed * KNOT);
+    let lu = s.L / (s.approach_speed * KNOT);            // L/U0 [s]
     kp_lu = kp * lu;
     ki_step = ki * s.control_dt;
     limit = s.max_rudder;

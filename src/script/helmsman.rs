@@ -376,7 +376,7 @@ fn inline_constants(engine: &Engine, scope: &Scope, ast: AST) -> AST {
     for (name, is_constant, value) in scope.iter_raw() {
         let scalar = value.is_float() || value.is_int() || value.is_bool() || value.is_string() || value.is_char();
         if is_constant && scalar && !parameters.iter().any(|p| p == name) {
-            constants.push_constant_dynamic(name, value.clone());
+            constants.push_constant_dynamic(name, value.flatten_clone());
         } else {
             // Keeps the shadowing right: a later variable of the same name is not a constant.
             constants.push_dynamic(name, Dynamic::UNIT);
