@@ -325,6 +325,27 @@ fn state_map_is_in_user_units() {
 }
 
 #[test]
+fn log_of_one_or_two_numbers_is_logged_not_a_logarithm() {
+    let rec = run_src("fn step(s) { if s.t == 0.0 { log(100.0); log(2.0, 8.0); log(1, 2); } 0.0 }", &[], 0.1);
+    let lines: Vec<&str> = rec.logs.iter().map(|e| e.label.as_str()).collect();
+    assert_eq!(lines, ["100.0", "2.0 8.0", "1 2"]);
+    assert!((first_order_deg("fn step(s) { ln(100.0) }", &[]) - 100f64.ln()).abs() < 1e-9);
+}
+
+#[test]
+fn a_script_that_reads_only_fields_sees_the_same_values_and_one_that_looks_sees_the_whole_map() {
+    // The host writes only the fields a script names (s.NAME) — values must not depend on that.
+    let few = run_src("fn step(s) { if s.t > 5.0 { log(s.heading, s.speed); stop(); } 0.0 }", &[], 10.0);
+    let all =
+        run_src("fn step(s) { if s.t > 5.0 { log(s.heading, s.speed, s.keys().len()); stop(); } 0.0 }", &[], 10.0);
+    let (few, all) = (&few.logs[0].label, &all.logs[0].label);
+    assert!(all.starts_with(few.as_str()) && all.ends_with(" 24"), "{few} / {all}");
+    // A map handed on whole, and a field no script names (only the helper reads it).
+    let src = "fn speed_of(m) { m.speed }\nfn step(s) { if speed_of(s) <= 0.0 { throw \"no speed\"; } 0.0 }";
+    assert_eq!(run_src(src, &[], 1.0).end.reason, EndReason::Duration);
+}
+
+#[test]
 fn this_is_memory_and_top_level_variables_are_visible() {
     let src = "let k = 2.0;\nfn init(s) { this.count = 0; }\nfn step(s) { this.count += 1; if this.count == 3 { stop(`count ${this.count}`); } k }";
     let mut h = ScriptHelmsman::compile("t.rhai", src, &[], None).unwrap();

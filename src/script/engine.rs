@@ -275,6 +275,16 @@ fn register_events(engine: &mut Engine, host: &SharedHost) {
     reg_log!(a, b, c, d, e, f);
     reg_log!(a, b, c, d, e, f, g);
     reg_log!(a, b, c, d, e, f, g, k);
+    // The maths package's logarithms, `log(x)` and `log(x, base)`, take exactly these types and
+    // would be found before the overloads above, silently computing a number instead of logging
+    // it: the record's log takes them over here (in the engine's namespace, searched first). The
+    // natural logarithm stays `ln(x)`.
+    let h = host.clone();
+    engine.register_fn("log", move |a: FLOAT| lock(&h).log(Dynamic::from_float(a).to_string()));
+    let h = host.clone();
+    engine.register_fn("log", move |a: FLOAT, b: FLOAT| {
+        lock(&h).log(format!("{} {}", Dynamic::from_float(a), Dynamic::from_float(b)));
+    });
 }
 
 /// `input`, `input_at`, `input_end`, `has_input` and `crossing`.

@@ -7,7 +7,8 @@ use super::state::StateMap;
 use crate::sim::{Context, Events, HelmError, Helmsman, Observation, Orders, Snapshot};
 use crate::units::{rad, rpm_to_rps};
 use rhai::{
-    AST, ASTNode, CallFnOptions, Dynamic, Engine, EvalAltResult, FLOAT, Map, OptimizationLevel, Position, Scope, Stmt,
+    AST, ASTNode, CallFnOptions, Dynamic, Engine, EvalAltResult, Expr, FLOAT, Map, OptimizationLevel, Position, Scope,
+    Stmt,
 };
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -106,6 +107,7 @@ impl ScriptHelmsman {
             ScriptError::from_eval(name, source, e, "the top level", None)
         })?;
         let ast = inline_constants(&engine, &scope, ast);
+        let state = StateMap::with_fields(state_fields_read(&ast).as_deref());
 
         let used = {
             let h = lock(&host);
@@ -133,7 +135,7 @@ impl ScriptHelmsman {
             ast,
             scope,
             this: Dynamic::from_map(Map::new()),
-            state: StateMap::new(),
+            state,
             host,
             init_arity,
             step_arity,
@@ -362,6 +364,54 @@ fn enclosing_loop(ast: &AST, pos: Position) -> Position {
     found
 }
 
+/// The fields of the state map the script can read: the `NAME`s of every `s.NAME` where `s` is
+/// the state parameter of `init` or `step`, or `None` (the whole map) when such a name is used in
+/// any other way anywhere in the script — passed to a function, copied, indexed, iterated,
+/// captured by a closure, or a variable of that name elsewhere — since the map could then be
+/// read whole.
+fn state_fields_read(ast: &AST) -> Option<Vec<String>> {
+    let names: Vec<String> = ast
+        .iter_functions()
+        .filter(|f| (f.name == "step" || f.name == "init") && f.params.len() == 1)
+        .map(|f| f.params[0].to_string())
+        .collect();
+    let mut fields: Vec<String> = Vec::new();
+    let mut only_fields = true;
+    ast.walk(&mut |path: &[ASTNode]| {
+        let Some(ASTNode::Expr(var @ Expr::Variable(v, ..))) = path.last() else { return true };
+        if !names.iter().any(|n| n.as_str() == v.1.as_str()) {
+            return true;
+        }
+        // `s.NAME`, or the start of a chain `s.NAME.more`, with `s` the left-hand side.
+        let field = match path.iter().rev().nth(1) {
+            Some(ASTNode::Expr(Expr::Dot(x, ..))) if std::ptr::eq(&x.lhs, *var) => match &x.rhs {
+                Expr::Property(p, _) => Some(&p.2),
+                Expr::Dot(chain, ..) | Expr::Index(chain, ..) => match &chain.lhs {
+                    Expr::Property(p, _) => Some(&p.2),
+                    _ => None,
+                },
+                _ => None,
+            },
+            _ => None,
+        };
+        match field {
+            Some(f) => {
+                if !fields.iter().any(|known| known.as_str() == f.as_str()) {
+                    fields.push(f.to_string());
+                }
+                true
+            }
+            None => {
+                only_fields = false;
+                false
+            }
+        }
+    });
+    // (The walk visits the functions in no fixed order.)
+    fields.sort();
+    only_fields.then_some(fields)
+}
+
 /// The functions of `ast` with the top level's constants (`const kp = param("kp", 2.0);`)
 /// written into them as literals, now that their values are known: a constant read in `step` then
 /// costs nothing, where a variable is looked up by name in the scope every call.
@@ -406,6 +456,34 @@ fn find_fn(source: &str, name: &str) -> Option<(usize, usize)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn fields(src: &str) -> Option<Vec<String>> {
+        state_fields_read(&Engine::new().compile(src).expect("it compiles"))
+    }
+
+    #[test]
+    fn the_state_fields_a_script_reads() {
+        let names = |v: &[&str]| Some(v.iter().map(|s| s.to_string()).collect::<Vec<_>>());
+        assert_eq!(fields("fn step(s) { s.t + s.heading + s.t }"), names(&["heading", "t"]));
+        assert_eq!(fields("fn init(q) { q.L }\nfn step(s) { s.t.abs() }"), names(&["L", "t"]));
+        assert_eq!(fields("fn step(s) { 0.0 }"), names(&[]));
+        assert_eq!(fields("fn helper(x) { x.v }\nfn step(s) { s.u }"), names(&["u"]), "another name is not the state");
+        // Any other use of the state's name may read the whole map.
+        for body in [
+            "s.keys().len()",
+            "helper(s)",
+            "let c = s; 0.0",
+            "s[\"t\"]",
+            "\"t\" in s",
+            "this.s = s; 0.0",
+            "let f = |x| s.t + x; f.call(1.0)",
+        ] {
+            let src = format!("fn helper(x) {{ 0.0 }}\nfn step(s) {{ {body} }}");
+            assert_eq!(fields(&src), None, "{body}");
+        }
+        // The same name used elsewhere (here a helper's parameter) counts too.
+        assert_eq!(fields("fn helper(s) { s }\nfn step(s) { s.t }"), None);
+    }
 
     #[test]
     fn finds_function_definitions() {

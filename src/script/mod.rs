@@ -44,7 +44,8 @@
 //!   return `()`. Called at the top level or in `init`, the run ends at the first step.
 //! - `mark(label)`, `mark(label, t)`: an event in the record at the current time (or at `t`).
 //! - `log(a, ...)` (one to eight values, joined by spaces), `print(x)`, `debug(x)`: a line in the
-//!   record's log (and the UI's log pane), never on stdout.
+//!   record's log (and the UI's log pane), never on stdout. `log` is always this, also for one or
+//!   two numbers (Rhai's `log(x)` and `log(x, base)` logarithms are not available; `ln(x)` is).
 //! - `input(channel)`: the value of a recorded channel ([`RecordedInputs`]) at the current time,
 //!   interpolated linearly (held constant before the first and after the last sample); an error
 //!   if the run has no such channel. `input_at(channel, t)` is the value at another time,

@@ -98,25 +98,35 @@ fn name(i: usize) -> &'static str {
 /// The map is a shared value marked read-only (a constant for the script): `s.heading = 0`,
 /// `s.remove("t")` or `s = 5` are errors, and a copy (`let t = s;`, `this.s = s`) is the
 /// script's own. So the host can overwrite the values in place, in the map's key order.
+///
+/// It may hold only the fields a script can read ([`StateMap::with_fields`]): writing the map
+/// is a third of the cost of a call that does little, and a smaller map is searched faster.
 pub struct StateMap {
     /// A shared, read-only `Map`: the script reads it through a clone of the handle.
     shared: Dynamic,
-    /// For the k-th entry of the map in its key order, the index into the array of `values`.
-    order: [usize; N],
+    /// The fields in the map, as indices into the array of `values`, in the map's key order.
+    order: Vec<usize>,
 }
 
 impl StateMap {
+    /// The map with every channel and constant.
     pub fn new() -> Self {
-        let map = Self::fresh_map();
-        let mut order = [0; N];
-        for (k, key) in map.keys().enumerate() {
-            order[k] = (0..N).find(|&i| name(i) == key.as_str()).expect("a key of the table");
-        }
+        Self::with_fields(None)
+    }
+
+    /// The map with the named fields only (names that are no field are left out, so reading
+    /// them is the same error as in the whole map), or with all of them for `None`.
+    pub fn with_fields(fields: Option<&[String]>) -> Self {
+        let included: Vec<usize> =
+            (0..N).filter(|&i| fields.is_none_or(|f| f.iter().any(|name_read| name_read == name(i)))).collect();
+        let map = Self::fresh_map(&included);
+        let order =
+            map.keys().map(|key| (0..N).find(|&i| name(i) == key.as_str()).expect("a key of the table")).collect();
         StateMap { shared: Self::share(map), order }
     }
 
-    fn fresh_map() -> Map {
-        (0..N).map(|i| (name(i).into(), Dynamic::from_float(0.0))).collect()
+    fn fresh_map(included: &[usize]) -> Map {
+        included.iter().map(|&i| (name(i).into(), Dynamic::from_float(0.0))).collect()
     }
 
     fn share(map: Map) -> Dynamic {
@@ -129,7 +139,7 @@ impl StateMap {
         if !self.write(&vals) {
             // Not reachable through the script (the map is read-only to it); kept as a guard so
             // a wrong key order can never put a value under another channel's name.
-            self.shared = Self::share(Self::fresh_map());
+            self.shared = Self::share(Self::fresh_map(&self.order));
             self.write(&vals);
         }
         self.shared.clone()
@@ -143,7 +153,7 @@ impl StateMap {
     /// Writes the values in the map's key order; false if the map is not the one built here.
     fn write(&mut self, vals: &[f64; N]) -> bool {
         let Some(mut map) = self.shared.write_lock::<Map>() else { return false };
-        if map.len() != N {
+        if map.len() != self.order.len() {
             return false;
         }
         for (v, &i) in map.values_mut().zip(self.order.iter()) {
