@@ -344,6 +344,7 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
             let truth_rms = super::replay_rms(&base, &truth, &fit, &opt)?;
             let (pass, detail) = gap_rule(&d.report, &truth_rms);
             checks.insert("gap".into(), json!(pass));
+            checks.insert("visible_in_replay".into(), json!(visible_in_replay(&detail)));
             checks.insert("gap_detail".into(), detail);
         }
         Ok((d, Value::Object(checks)))
@@ -363,6 +364,17 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
             json!({"ship": case.ship_file, "case": case.label, "size": case.size, "kind": case.kind, "seed": seed, "error": e})
         }
     }
+}
+
+/// Whether the effect shows in the open-loop replay at all: some channel of some run where the
+/// baseline misses the data by more than [`AFFECTED_FACTOR`] × the floor (the gap rule's
+/// "affected"), from [`gap_rule`]'s detail. Not a pass rule but a diagnosis, reported as a rate
+/// beside them: an effect that does not show there (the KVLCC2 model's roll damping × 2: its
+/// baseline replays the roll as well as the truth does, 0.100° against 0.0995°, over a 0.07°
+/// noise floor) is named only if the inverse-dynamics residuals see it (a steady heel offset
+/// does, a change of roll transients this small does not).
+pub fn visible_in_replay(gap_detail: &Value) -> bool {
+    gap_detail.as_object().is_some_and(|runs| runs.values().any(|v| !v[4].is_null()))
 }
 
 /// A channel is affected by the effect when the baseline's replay error exceeds the floor by
@@ -432,4 +444,30 @@ pub fn rates(results: &[Value]) -> Value {
         out.insert(k, json!({"seeds": n, "rates": c.iter().map(|(k, v)| (k.clone(), json!(*v as f64 / n as f64))).collect::<serde_json::Map<_, _>>()}));
     }
     Value::Object(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_effect_is_visible_in_the_replay_where_the_gap_rule_finds_an_affected_channel() {
+        // [before, after, noise, truth, ratio]: the ratio is null where before ≤ 1.25 × floor.
+        let report = json!({
+            "rms_before": {"zz": {"heading_deg": 0.30, "roll_deg": 0.11}},
+            "rms_after": {"zz": {"heading_deg": 0.21, "roll_deg": 0.10}},
+            "noise_rms": {"zz": {"heading_deg": 0.20, "roll_deg": 0.07}},
+        });
+        let truth = json!({"zz": {"heading_deg": 0.21, "roll_deg": 0.10}});
+        let (pass, detail) = gap_rule(&report, &truth);
+        assert!(pass && visible_in_replay(&detail), "{detail}");
+        let hidden = json!({
+            "rms_before": {"zz": {"heading_deg": 0.24, "roll_deg": 0.11}},
+            "rms_after": {"zz": {"heading_deg": 0.24, "roll_deg": 0.11}},
+            "noise_rms": {"zz": {"heading_deg": 0.20, "roll_deg": 0.07}},
+        });
+        let (pass, detail) = gap_rule(&hidden, &truth);
+        assert!(!pass && !visible_in_replay(&detail), "{detail}");
+        assert!(!visible_in_replay(&json!({})));
+    }
 }
