@@ -244,10 +244,12 @@ fn unknown_and_unreadable_params_are_errors() {
 
 #[test]
 fn import_fails() {
+    // Rhai is built without modules: `import` is not part of the language, at the top level or
+    // inside a function, and the script does not compile.
     let e = compile("import \"scripts/zigzag\" as z;\nfn step(s) { 0.0 }").unwrap_err();
-    assert!(e.to_string().starts_with("t.rhai:1:") && e.message.contains("import"), "{e}");
-    let rec = run_src("fn step(s) { import \"/etc/passwd\" as p; 0.0 }", &[], 1.0);
-    assert!(script_error(&rec).contains("import"), "{:?}", rec.end);
+    assert!(e.to_string().starts_with("t.rhai:1:1: syntax error") && e.message.contains("import"), "{e}");
+    let e = compile("fn step(s) { import \"/etc/passwd\" as p; 0.0 }").unwrap_err();
+    assert!(e.to_string().starts_with("t.rhai:1:14: syntax error") && e.message.contains("import"), "{e}");
 }
 
 #[test]

@@ -4,8 +4,8 @@
 //! packages — arithmetic, logic, maths, strings, arrays, maps, ranges, function pointers. Left
 //! out: the time package (`timestamp`, clocks), the language-core package (`sleep`, `exit`,
 //! `parse_json`, function metadata), blobs and the debugger. There is no file, process or
-//! network function; `eval` is disabled as a symbol; the module resolver is a dummy and at most
-//! zero modules may be loaded, so `import` fails; `print` and `debug` go to the run's log. Every
+//! network function; `eval` is disabled as a symbol; rhai is built without modules (`no_module`),
+//! so `import` is a syntax error; `print` and `debug` go to the run's log. Every
 //! limit of [`super::limits`] is set explicitly, so debug and release builds behave the same.
 //!
 //! Rhai is built with its `debugging` feature for one purpose: [`build_tracing`], the engine that
@@ -17,7 +17,6 @@ use super::limits::*;
 use super::state::{channel, channel_names};
 use crate::sim::{Event, Events, Snapshot};
 use rhai::debugger::{DebuggerCommand, DebuggerEvent};
-use rhai::module_resolvers::DummyModuleResolver;
 use rhai::packages::{
     ArithmeticPackage, BasicArrayPackage, BasicFnPackage, BasicIteratorPackage, BasicMapPackage, BasicMathPackage,
     BasicStringPackage, BitFieldPackage, LogicPackage, MoreStringPackage, Package,
@@ -101,8 +100,6 @@ pub(crate) fn build(host: &SharedHost) -> Engine {
         engine.register_global_module(p);
     }
     engine
-        .set_module_resolver(DummyModuleResolver::new())
-        .set_max_modules(0)
         .set_max_operations(MAX_OPERATIONS)
         .set_max_call_levels(MAX_CALL_LEVELS)
         .set_max_expr_depths(MAX_EXPR_DEPTH, MAX_FUNCTION_EXPR_DEPTH)

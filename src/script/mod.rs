@@ -58,8 +58,8 @@
 //!
 //! # Sandbox
 //!
-//! No file, process, network or clock access; `eval` is disabled; `import` fails (no module
-//! resolver, zero modules allowed); `print`/`debug` go to the log. Every limit in [`limits`] is
+//! No file, process, network or clock access; `eval` is disabled; `import` is a syntax error
+//! (rhai is built without modules, `no_module`); `print`/`debug` go to the log. Every limit in [`limits`] is
 //! set explicitly, so debug and release builds behave the same. The operation limit applies per
 //! call (the top level, `init`, each `step`): a runaway loop stops the run with the script's name
 //! and the position of the loop, also inside a helper function (which is named). Rhai reports a
