@@ -173,9 +173,8 @@ impl ScriptHelmsman {
     /// Hands over the events and a pending stop.
     fn end(&mut self, events: &mut Events) -> Option<String> {
         let mut h = lock(&self.host);
-        let ev = std::mem::take(&mut h.events);
-        events.marks.extend(ev.marks);
-        events.logs.extend(ev.logs);
+        events.marks.append(&mut h.events.marks);
+        events.logs.append(&mut h.events.logs);
         h.stop.take()
     }
 
