@@ -23,7 +23,8 @@
 //!   `yaw_rate`, `roll`, `roll_rate`, `speed`, `u`, `v`, `drift`, `rudder`, `rudder_order`, `rpm`,
 //!   `rpm_order`, `power`, `x`, `y`; `L`, `B`, `approach_speed`, `approach_rpm`, `max_rudder`,
 //!   `dt`, `control_dt`). Reading a key that does not exist is an error (a misspelt channel does
-//!   not silently give `()`).
+//!   not silently give `()`). (When a script only ever reads fields, `s.NAME`, the host fills in
+//!   just those; any other use of `s` gets the whole map. A script cannot tell the difference.)
 //! - `this` is the memory between calls: a host-owned map, empty when the run starts (`init`
 //!   resets it). Write `this.phase = 1;`. Reading a field never written is an error: set the
 //!   fields in `init`, or test with `"phase" in this`. A helper function sees `this` when called
