@@ -4,7 +4,7 @@
 //!     cargo run --release --example discover_case -- SHIP LABEL SIZE SEED
 //!     cargo run --release --example discover_case -- ships/otello_ballast.toml roll_coupling large 1
 
-use helmsman::discover::protocol::{cases, standard_set, thesis_case};
+use helmsman::discover::protocol::{case_ships, cases, standard_set, thesis_case};
 use helmsman::discover::{Options, discover};
 
 fn main() {
@@ -30,15 +30,10 @@ fn main() {
             std::process::exit(2);
         })
     };
-    let load = |ov: &[(String, String)]| {
-        helmsman::cli::load_ship(
-            std::path::Path::new(ship),
-            &helmsman::cli::ShipArgs { set: ov.iter().map(|(k, v)| format!("{k}={v}")).collect() },
-        )
-        .expect("the ship loads")
-    };
-    let base = load(&case.base);
-    let truth = load(&[case.base.clone(), case.truth.clone()].concat());
+    let (base, truth) = case_ships(&case).unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(2);
+    });
     let (fit, hold) = standard_set(&truth, &base, seed * 1000, case.turns).expect("the trials run");
     let d =
         discover(&base, &fit, &hold, &Options { seed, resimulate: false, ..Options::default() }).expect("discovery");

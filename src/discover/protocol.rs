@@ -89,6 +89,14 @@ fn load(file: &str, ov: &[(String, String)]) -> Result<Ship, String> {
     .map_err(|e| e.to_string())
 }
 
+/// The ships of a case: the baseline (its `base` settings) and the truth (the baseline with the
+/// `truth` settings on top).
+pub fn case_ships(case: &Case) -> Result<(Ship, Ship), String> {
+    let base = load(&case.ship_file, &case.base)?;
+    let truth = load(&case.ship_file, &[case.base.clone(), case.truth.clone()].concat())?;
+    Ok((base, truth))
+}
+
 /// The cases of the protocol for `ship_file` (with `windage`: wind cases too).
 pub fn cases(ship_file: &str) -> Result<Vec<Case>, String> {
     let ship = load(ship_file, &[])?;
@@ -257,10 +265,7 @@ pub fn thesis_case(otello_file: &str) -> Case {
 /// Runs one case at one seed and judges it by the pass rules.
 pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
     let result = (|| -> Result<(Discovery, Value), String> {
-        let base = load(&case.ship_file, &case.base)?;
-        let mut all = case.base.clone();
-        all.extend(case.truth.iter().cloned());
-        let truth = load(&case.ship_file, &all)?;
+        let (base, truth) = case_ships(case)?;
         let (fit, hold) = standard_set(&truth, &base, seed * 1000, case.turns)?;
         let opt = Options { seed, resimulate, ..Options::default() };
         let d = discover(&base, &fit, &hold, &opt)?;
@@ -342,10 +347,10 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
         checks.insert("honest_sets".into(), json!(honest));
         if resimulate && matches!(case.kind, "effect" | "thesis") {
             let truth_rms = super::replay_rms(&base, &truth, &fit, &opt)?;
-            let (pass, detail) = gap_rule(&d.report, &truth_rms);
-            checks.insert("gap".into(), json!(pass));
-            checks.insert("visible_in_replay".into(), json!(visible_in_replay(&detail)));
-            checks.insert("gap_detail".into(), detail);
+            let gap = gap_rule(&d.report, &truth_rms);
+            checks.insert("gap".into(), json!(gap.pass));
+            checks.insert("visible_in_replay".into(), json!(gap.visible));
+            checks.insert("gap_detail".into(), gap.detail);
         }
         Ok((d, Value::Object(checks)))
     })();
@@ -366,17 +371,6 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
     }
 }
 
-/// Whether the effect shows in the open-loop replay at all: some channel of some run where the
-/// baseline misses the data by more than [`AFFECTED_FACTOR`] × the floor (the gap rule's
-/// "affected"), from [`gap_rule`]'s detail. Not a pass rule but a diagnosis, reported as a rate
-/// beside them: an effect that does not show there (the KVLCC2 model's roll damping × 2: its
-/// baseline replays the roll as well as the truth does, 0.100° against 0.0995°, over a 0.07°
-/// noise floor) is named only if the inverse-dynamics residuals see it (a steady heel offset
-/// does, a change of roll transients this small does not).
-pub fn visible_in_replay(gap_detail: &Value) -> bool {
-    gap_detail.as_object().is_some_and(|runs| runs.values().any(|v| !v[4].is_null()))
-}
-
 /// A channel is affected by the effect when the baseline's replay error exceeds the floor by
 /// this factor; elsewhere the effect does not show and there is no gap to close.
 pub const AFFECTED_FACTOR: f64 = 1.25;
@@ -391,8 +385,7 @@ const GAP_CHANNELS: [&str; 6] = ["heading_deg", "yaw_rate_degps", "drift_deg", "
 /// rudder and rpm noise and the initial-state error through the dynamics, so on a zig-zag the
 /// truth itself stays ~1° of heading from the data against a 0.23° output noise (Aida, 12 m/s
 /// wind, 10°/10° to port: before 2.05°, truth 1.19°) and would fail the rule as written.
-/// Returns the verdict and, per run and channel, [before, after, noise, truth, ratio or null].
-pub fn gap_rule(report: &Value, truth_rms: &Value) -> (bool, Value) {
+pub fn gap_rule(report: &Value, truth_rms: &Value) -> GapRule {
     let mut detail = serde_json::Map::new();
     let (mut affected, mut ok) = (0, 0);
     if let Some(b) = report["rms_before"].as_object() {
@@ -415,7 +408,23 @@ pub fn gap_rule(report: &Value, truth_rms: &Value) -> (bool, Value) {
             }
         }
     }
-    (affected > 0 && ok == affected, Value::Object(detail))
+    GapRule { pass: affected > 0 && ok == affected, visible: affected > 0, detail: Value::Object(detail) }
+}
+
+/// The gap rule's verdict on one discovery.
+#[derive(Debug, Clone)]
+pub struct GapRule {
+    pub pass: bool,
+    /// Whether the effect shows in the open-loop replay at all: some channel of some run where
+    /// the baseline misses the data by more than [`AFFECTED_FACTOR`] × the floor. Not a pass
+    /// rule but a diagnosis, reported as a rate beside them: an effect that does not show there
+    /// (the KVLCC2 model's roll damping × 2: its baseline replays the roll as well as the truth
+    /// does, 0.100° against 0.0995°, over a 0.07° noise floor) is named only if the
+    /// inverse-dynamics residuals see it (a steady heel offset does, a change of roll transients
+    /// this small does not).
+    pub visible: bool,
+    /// Per run and channel, [before, after, noise, truth, ratio or null].
+    pub detail: Value,
 }
 
 /// Pass rates per (ship, kind, size, case) and check.
@@ -459,15 +468,15 @@ mod tests {
             "noise_rms": {"zz": {"heading_deg": 0.20, "roll_deg": 0.07}},
         });
         let truth = json!({"zz": {"heading_deg": 0.21, "roll_deg": 0.10}});
-        let (pass, detail) = gap_rule(&report, &truth);
-        assert!(pass && visible_in_replay(&detail), "{detail}");
+        let gap = gap_rule(&report, &truth);
+        assert!(gap.pass && gap.visible, "{}", gap.detail);
         let hidden = json!({
             "rms_before": {"zz": {"heading_deg": 0.24, "roll_deg": 0.11}},
             "rms_after": {"zz": {"heading_deg": 0.24, "roll_deg": 0.11}},
             "noise_rms": {"zz": {"heading_deg": 0.20, "roll_deg": 0.07}},
         });
-        let (pass, detail) = gap_rule(&hidden, &truth);
-        assert!(!pass && !visible_in_replay(&detail), "{detail}");
-        assert!(!visible_in_replay(&json!({})));
+        let gap = gap_rule(&hidden, &truth);
+        assert!(!gap.pass && !gap.visible, "{}", gap.detail);
+        assert!(!gap_rule(&json!({}), &truth).visible);
     }
 }
