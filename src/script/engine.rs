@@ -22,7 +22,7 @@ use rhai::packages::{
     BasicStringPackage, BitFieldPackage, LogicPackage, MoreStringPackage, Package,
 };
 use rhai::{ASTNode, Dynamic, Engine, EvalAltResult, FLOAT, INT, ImmutableString, OptimizationLevel, Position, Shared};
-use std::cell::{RefCell, RefMut};
+use std::cell::RefCell;
 use std::rc::Rc;
 
 type Fallible<T> = Result<T, Box<EvalAltResult>>;
@@ -70,10 +70,6 @@ impl Host {
 /// and no borrow is held while the script runs.
 pub(crate) type SharedHost = Rc<RefCell<Host>>;
 
-pub(crate) fn lock(host: &SharedHost) -> RefMut<'_, Host> {
-    host.borrow_mut()
-}
-
 /// The packages, built once per thread and shared by every engine of the thread.
 fn packages() -> Vec<Shared<rhai::Module>> {
     thread_local! {
@@ -114,9 +110,9 @@ pub(crate) fn build(host: &SharedHost) -> Engine {
     engine.disable_symbol("eval");
 
     let h = host.clone();
-    engine.on_print(move |s| lock(&h).log(s.to_string()));
+    engine.on_print(move |s| h.borrow_mut().log(s.to_string()));
     let h = host.clone();
-    engine.on_debug(move |s, _, _| lock(&h).log(s.to_string()));
+    engine.on_debug(move |s, _, _| h.borrow_mut().log(s.to_string()));
 
     register_param(&mut engine, host);
     register_events(&mut engine, host);
@@ -165,7 +161,7 @@ pub(crate) fn build_tracing(host: &SharedHost, trace: &Rc<RefCell<Trace>>) -> En
 fn register_param(engine: &mut Engine, host: &SharedHost) {
     let h = host.clone();
     engine.register_fn("param", move |name: ImmutableString, default: Dynamic| -> Fallible<Dynamic> {
-        let mut host = lock(&h);
+        let mut host = h.borrow_mut();
         let text = host.overrides.iter().rev().find(|(k, _)| k.as_str() == name.as_str()).map(|(_, v)| v.clone());
         let value = match text {
             None => {
@@ -233,15 +229,15 @@ fn number(v: &Dynamic) -> Option<FLOAT> {
 fn register_events(engine: &mut Engine, host: &SharedHost) {
     let h = host.clone();
     engine.register_fn("stop", move |reason: Dynamic| {
-        lock(&h).stop = Some(reason.to_string());
+        h.borrow_mut().stop = Some(reason.to_string());
     });
     let h = host.clone();
     engine.register_fn("stop", move || {
-        lock(&h).stop = Some("stopped by the script".to_string());
+        h.borrow_mut().stop = Some("stopped by the script".to_string());
     });
     let h = host.clone();
     engine.register_fn("mark", move |label: Dynamic| {
-        let mut host = lock(&h);
+        let mut host = h.borrow_mut();
         let t = host.t();
         host.events.marks.push(Event { t_s: t, label: label.to_string() });
     });
@@ -250,7 +246,7 @@ fn register_events(engine: &mut Engine, host: &SharedHost) {
         let Some(t) = number(&t).filter(|t| t.is_finite()) else {
             return Err(format!("mark(label, t): t must be a finite number of seconds, not {t}").into());
         };
-        lock(&h).events.marks.push(Event { t_s: t, label: label.to_string() });
+        h.borrow_mut().events.marks.push(Event { t_s: t, label: label.to_string() });
         Ok(())
     });
 
@@ -260,7 +256,7 @@ fn register_events(engine: &mut Engine, host: &SharedHost) {
             let h = host.clone();
             engine.register_fn("log", move |$($a: Dynamic),+| {
                 let parts: Vec<String> = vec![$($a.to_string()),+];
-                lock(&h).log(parts.join(" "));
+                h.borrow_mut().log(parts.join(" "));
             });
         }};
     }
@@ -277,10 +273,10 @@ fn register_events(engine: &mut Engine, host: &SharedHost) {
     // it: the record's log takes them over here (in the engine's namespace, searched first). The
     // natural logarithm stays `ln(x)`.
     let h = host.clone();
-    engine.register_fn("log", move |a: FLOAT| lock(&h).log(Dynamic::from_float(a).to_string()));
+    engine.register_fn("log", move |a: FLOAT| h.borrow_mut().log(Dynamic::from_float(a).to_string()));
     let h = host.clone();
     engine.register_fn("log", move |a: FLOAT, b: FLOAT| {
-        lock(&h).log(format!("{} {}", Dynamic::from_float(a), Dynamic::from_float(b)));
+        h.borrow_mut().log(format!("{} {}", Dynamic::from_float(a), Dynamic::from_float(b)));
     });
 }
 
@@ -288,7 +284,7 @@ fn register_events(engine: &mut Engine, host: &SharedHost) {
 fn register_inputs(engine: &mut Engine, host: &SharedHost) {
     let h = host.clone();
     engine.register_fn("input", move |name: &str| -> Fallible<FLOAT> {
-        let host = lock(&h);
+        let host = h.borrow_mut();
         let t = host.t();
         let Some(inputs) = &host.inputs else {
             return Err(format!(
@@ -302,7 +298,7 @@ fn register_inputs(engine: &mut Engine, host: &SharedHost) {
     });
     let h = host.clone();
     engine.register_fn("input_at", move |name: &str, t: FLOAT| -> Fallible<FLOAT> {
-        let host = lock(&h);
+        let host = h.borrow_mut();
         let Some(inputs) = &host.inputs else {
             return Err(format!(
                 "input_at(\"{name}\", ...): this run has no recorded inputs (give them with --input FILE.csv)"
@@ -316,19 +312,19 @@ fn register_inputs(engine: &mut Engine, host: &SharedHost) {
     });
     let h = host.clone();
     engine.register_fn("input_end", move || -> Fallible<FLOAT> {
-        match &lock(&h).inputs {
+        match &h.borrow_mut().inputs {
             Some(i) => Ok(i.t.last().copied().unwrap_or(0.0)),
             None => Err("input_end(): this run has no recorded inputs (give them with --input FILE.csv)".into()),
         }
     });
     let h = host.clone();
     engine.register_fn("has_input", move |name: &str| -> bool {
-        lock(&h).inputs.as_ref().is_some_and(|i| i.channel(name).is_some())
+        h.borrow_mut().inputs.as_ref().is_some_and(|i| i.channel(name).is_some())
     });
 
     let h = host.clone();
     let crossing = move |name: &str, level: FLOAT| -> Fallible<Dynamic> {
-        let host = lock(&h);
+        let host = h.borrow_mut();
         let Some(now) = host.now else {
             return Err("crossing(...) needs a state: call it from init or step, not at the top level".into());
         };

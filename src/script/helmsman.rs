@@ -1,7 +1,7 @@
 //! [`ScriptHelmsman`]: a Rhai script as a [`Helmsman`].
 
 use super::RecordedInputs;
-use super::engine::{Host, SharedHost, Trace, build, build_tracing, lock};
+use super::engine::{Host, SharedHost, Trace, build, build_tracing};
 use super::error::ScriptError;
 use super::state::StateMap;
 use crate::sim::{Context, Events, HelmError, Helmsman, Observation, Orders, Snapshot};
@@ -110,7 +110,7 @@ impl ScriptHelmsman {
         let state = StateMap::with_fields(state_fields_read(&ast).as_deref());
 
         let used = {
-            let h = lock(&host);
+            let h = host.borrow_mut();
             let unknown: Vec<&str> =
                 params.iter().map(|(k, _)| k.as_str()).filter(|k| !h.used.iter().any(|(u, _)| u == k)).collect();
             if !unknown.is_empty() {
@@ -163,7 +163,7 @@ impl ScriptHelmsman {
     /// Points the host functions at this call's observation and fills the state map.
     fn begin(&mut self, ctx: &Context, obs: &Observation) -> Dynamic {
         {
-            let mut h = lock(&self.host);
+            let mut h = self.host.borrow_mut();
             h.now = Some(obs.now);
             h.prev = obs.prev;
         }
@@ -172,7 +172,7 @@ impl ScriptHelmsman {
 
     /// Hands over the events and a pending stop.
     fn end(&mut self, events: &mut Events) -> Option<String> {
-        let mut h = lock(&self.host);
+        let mut h = self.host.borrow_mut();
         events.marks.append(&mut h.events.marks);
         events.logs.append(&mut h.events.logs);
         h.stop.take()
@@ -213,7 +213,7 @@ impl ScriptHelmsman {
         ) {
             return None;
         }
-        let host: SharedHost = Rc::new(RefCell::new(lock(&self.host).scratch()));
+        let host: SharedHost = Rc::new(RefCell::new(self.host.borrow_mut().scratch()));
         let trace = Rc::new(RefCell::new(Trace::default()));
         let engine = build_tracing(&host, &trace);
         let (mut scope, mut this) = (self.scope.clone(), self.this.clone());
@@ -313,7 +313,7 @@ impl Helmsman for ScriptHelmsman {
         };
         // A stop from the top level or from init ends the run at the first step.
         let stop = self.end(events);
-        lock(&self.host).stop = stop;
+        self.host.borrow_mut().stop = stop;
         result
     }
 
