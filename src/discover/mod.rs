@@ -139,6 +139,10 @@ pub fn separating_manoeuvre(set: &[String]) -> Option<String> {
         "a roll decay or a rapid-rudder (pulse) run: the roll response separates damping and lever from heel-induced forces"
     } else if has("rudder_lift") && has("hull") {
         "zig-zags at two rudder angles (10°/10° and 20°/20°) and a turning circle: the rudder force scales with δ, the hull's with the drift and rate of turn it causes"
+    } else if (has("hull.corrections.n_v") && has("hull.corrections.n_r"))
+        || (has("hull.corrections.y_v") && has("hull.corrections.y_r"))
+    {
+        "turning circles at two rudder angles (10° and 35°): in a steady turn N'_v v' + N'_r r' (and Y'_v v' + Y'_r r') is one number, so a change of the v-derivative is taken up by the r-derivative in the ratio v'/r', and that ratio falls as the rudder angle grows"
     } else if has("steering_delay") {
         "a rapid-rudder (pulse) manoeuvre, recorded with the rudder order: a delay shifts the response against the measured rudder"
     } else if has("yaw_moment") || has("rudder_offset") {
@@ -1266,5 +1270,25 @@ mod tests {
         assert!((replay_steering_cost(&base, &[[4.0, 0.05], [4.0, 0.2]]) - 1.0).abs() < 1e-12);
         // Better everywhere: below 1.
         assert!(replay_steering_cost(&base, &[[1.0, 0.025], [4.0, 0.1]]) < 1.0);
+    }
+
+    /// The manoeuvre named for a linear-derivative pair rests on the drift-to-rate ratio v'/r'
+    /// of a steady turn changing with the rudder angle; on the KVLCC2 model it does, by more
+    /// than a fifth between 10° and 35° (0.53 against 0.38 as measured).
+    #[test]
+    fn steady_turn_drift_to_rate_ratio_falls_with_the_rudder_angle() {
+        let ship = Ship::load(std::path::Path::new("ships/kvlcc2_model.toml"), &[]).expect("the KVLCC2 model");
+        let ratio = |deg: f64| {
+            // Three circles at model scale (one takes about 130 s at 10°).
+            let cfg = crate::sim::RunConfig { duration_s: 400.0, ..Default::default() };
+            let rec = crate::sim::run(&ship, &mut crate::sim::FixedRudder(deg.to_radians()), &cfg).expect("a turn");
+            let s = rec.samples.last().expect("samples");
+            (s.v / s.speed) / (s.r * ship.l / s.speed)
+        };
+        let (small, large) = (ratio(10.0), ratio(35.0));
+        assert!(small < 0.0 && large < 0.0, "v' and r' of opposite signs: {small}, {large}");
+        assert!(small.abs() > 1.2 * large.abs(), "v'/r' at 10°: {small}, at 35°: {large}");
+        let pair = ["hull.corrections.n_v".to_string(), "hull.corrections.n_r".to_string()];
+        assert!(separating_manoeuvre(&pair).expect("a pair has one").contains("two rudder angles"));
     }
 }
