@@ -3,15 +3,24 @@
 //!
 //!     cargo run --release --example discover_case -- SHIP LABEL SIZE SEED
 //!     cargo run --release --example discover_case -- ships/otello_ballast.toml roll_coupling large 1
+//!
+//! An optional fifth argument sets the smoother half-width [s] instead of the default 0.5 L/U0
+//! (how the seventh session compared half-widths).
 
 use helmsman::discover::protocol::{case_ships, cases, standard_set, thesis_case};
 use helmsman::discover::{Options, discover};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let [ship, label, size, seed] = args.as_slice() else {
-        eprintln!("usage: discover_case SHIP LABEL SIZE SEED");
-        std::process::exit(2);
+    let (ship, label, size, seed, half_width) = match args.as_slice() {
+        [ship, label, size, seed] => (ship, label, size, seed, None),
+        [ship, label, size, seed, h] => {
+            (ship, label, size, seed, Some(h.parse::<f64>().expect("HALF_WIDTH_S is a number")))
+        }
+        _ => {
+            eprintln!("usage: discover_case SHIP LABEL SIZE SEED [HALF_WIDTH_S]");
+            std::process::exit(2);
+        }
     };
     let seed: u64 = seed.parse().expect("SEED is a number");
     let case = if label == "thesis" {
@@ -35,7 +44,12 @@ fn main() {
         std::process::exit(2);
     });
     let (fit, hold) = standard_set(&truth, &base, seed * 1000, case.turns).expect("the trials run");
-    let d =
-        discover(&base, &fit, &hold, &Options { seed, resimulate: false, ..Options::default() }).expect("discovery");
+    let d = discover(
+        &base,
+        &fit,
+        &hold,
+        &Options { seed, resimulate: false, half_width_s: half_width, ..Options::default() },
+    )
+    .expect("discovery");
     println!("{}", serde_json::to_string_pretty(&d.report).expect("json"));
 }

@@ -250,6 +250,40 @@ fn null_added_mass_and_inertia_perturbed() {
     assert!(d.named.len() <= 1, "named {:?}", d.named.iter().map(|n| &n.effect).collect::<Vec<_>>());
 }
 
+/// The protocol's small rudder offset on the KVLCC2 model (0.5°, seed 1): below the selection's
+/// ΔBIC threshold through its smoother, found by the steady-bias look through the wider one and
+/// fitted within 25 % (the small-size rule); without the look, nothing is named.
+#[test]
+fn small_rudder_offset_is_found_by_the_steady_bias_look() {
+    use helmsman::discover::protocol::{case_ships, cases, standard_set};
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    let case = cases(file)
+        .expect("the KVLCC2 cases")
+        .into_iter()
+        .find(|c| c.label == "rudder_offset" && c.size == "small")
+        .expect("the small rudder offset case");
+    let (base, truth) = case_ships(&case).expect("its ships");
+    let (fit, hold) = standard_set(&truth, &base, 1000, case.turns).expect("the trials run");
+    let with = |look: bool| {
+        let opt = Options { seed: 1, resimulate: false, steady_bias_look: look, ..Options::default() };
+        discover(&base, &fit, &hold, &opt).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let d = with(true);
+    let first = d.named.first().expect("the offset named");
+    assert_eq!(first.effect, "rudder_offset", "named {:?}", d.named.iter().map(|n| &n.effect).collect::<Vec<_>>());
+    assert_eq!(d.named.len(), 1);
+    let deg = first.params["deg"].as_f64().expect("a value");
+    assert!((deg - 0.5).abs() <= 0.25 * 0.5, "offset {deg}°");
+    assert!(d.report["steady_bias_look"]["named"] == "rudder_offset");
+    honest_sets(&d);
+    let without = with(false);
+    assert!(
+        without.named.is_empty(),
+        "named without the look: {:?}",
+        without.named.iter().map(|n| &n.effect).collect::<Vec<_>>()
+    );
+}
+
 #[test]
 fn confusable_pair_is_reported_as_a_set() {
     // N'_r is confusable with N'_v (|cos| > 0.9 along these runs): the named set must say so.

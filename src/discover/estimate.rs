@@ -139,7 +139,9 @@ impl Estimate {
 /// length's travel time L/U0 (11 s for the Otello at 17 kn; 3 s for the 7 m KVLCC2 model) —
 /// short against the manoeuvre's time scale (a zig-zag half period is several L/U0), long against
 /// the sensor noise's correlation time. The heel is smoothed with at most 0.2 T_φ (see
-/// [`roll_half_width`]).
+/// [`roll_half_width`]). Wider is not better overall: at 0.7 the protocol named a steering
+/// delay that was not there in 145 of 255 runs (the values' kernel and the accelerations' differ
+/// more); only the steady biases get a wider look ([`super::steady`]).
 pub const HALF_WIDTH_PER_L_OVER_U: f64 = 0.5;
 /// At most this fraction of the natural roll period T_φ, so the roll motion survives the smoother.
 pub const HALF_WIDTH_PER_ROLL_PERIOD: f64 = 0.2;

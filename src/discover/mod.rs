@@ -6,6 +6,8 @@
 //! - [`estimate`]: states and derivatives from the measured motion (a smoother of known bandwidth).
 //! - [`library`]: the candidate effects and the inverse-dynamics residual.
 //! - [`analysis`]: noise whitening, gaps, fingerprints, the audit, selection, fit, bootstrap.
+//! - [`steady`]: a second look for a steady bias (rudder offset, yaw moment) through a wider
+//!   smoother.
 //! - [`calibrate`]: fitting named corrections to a table of trial results.
 
 pub mod analysis;
@@ -18,6 +20,7 @@ pub mod output_error;
 pub mod protocol;
 pub mod report;
 pub mod rng;
+pub mod steady;
 pub mod synth;
 
 use crate::data::Measured;
@@ -54,9 +57,11 @@ pub struct Options {
     pub output_error_screen_iterations: usize,
     /// Take the smoother's bias off the inverse-dynamics values (see [`bias`]).
     pub bias_correction: bool,
+    /// Look again for a steady bias through a wider smoother (see [`steady`]).
+    pub steady_bias_look: bool,
     /// Monte-Carlo replicates of the noise propagation (the whitening).
     pub noise_replicates: usize,
-    /// Smoother half-width [s]; default 0.25 L/U0.
+    /// Smoother half-width [s]; default 0.5 L/U0 ([`estimate::default_half_width`]).
     pub half_width_s: Option<f64>,
     /// Compute the re-simulations and measures (off in the protocol's inner loops).
     pub resimulate: bool,
@@ -74,6 +79,7 @@ impl Default for Options {
             output_error_iterations: 0,
             output_error_screen_iterations: 4,
             bias_correction: true,
+            steady_bias_look: true,
             noise_replicates: 2,
             half_width_s: None,
             resimulate: true,
@@ -568,6 +574,29 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         (vals, ship_cur, z_cur, jac_final) = refit_from_base(&pb, base, &cands, &kept, &base_vals, &z_base, opt);
     }
 
+    // A second look for a steady bias through a wider smoother (see `steady`), before the
+    // replay guard, which then judges it as the last effect named.
+    let mut steady_named: Option<(usize, f64)> = None;
+    let (found, steady_report) = if opt.steady_bias_look {
+        steady::look(base, prop, &ship_cur, fit, h, opt, &cands, &kept, &vals, &set_members)
+    } else {
+        (None, Value::Null)
+    };
+    if let Some(f) = found {
+        vals[f.effect] = f.values;
+        cands[f.effect].apply_in_place(&mut ship_cur, base, &vals[f.effect]);
+        inclusion[f.effect] = f.inclusion;
+        set_inclusion[f.effect] = f.inclusion;
+        kept.push(f.effect);
+        steady_named = Some((f.effect, f.delta_bic));
+        // The residual and the Jacobian at the values now held (no iteration: the look's value
+        // is kept), for the intervals.
+        let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
+        let x0: Vec<Vec<f64>> = kept.iter().map(|&i| vals[i].clone()).collect();
+        let (_, z, j) = analysis::lm_fit(&pb, base, &set, &x0, 0);
+        (z_cur, jac_final) = (z, j);
+    }
+
     // Replay guard (DISCOVERY.md step 8, validation by replay). The inverse-dynamics residual
     // weighs the four equations by their noise; a replay shows what the ship then does. A set
     // whose replays of the fit runs steer worse than the baseline's (heading and yaw rate, see
@@ -861,7 +890,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 .join(", ")
         );
         let pos = sel.iter().position(|&s| s == i).unwrap_or(rank);
-        let delta_bic = match oe_named.iter().find(|(k, _)| *k == i) {
+        let delta_bic = match oe_named.iter().chain(&steady_named).find(|(k, _)| *k == i) {
             Some((_, d)) => *d,
             None => dbic.get(pos).copied().unwrap_or(f64::NAN),
         };
@@ -998,6 +1027,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     );
     report.insert("output_error".into(), oe_report);
     report.insert("bias_correction".into(), json!(bias_report));
+    report.insert("steady_bias_look".into(), steady_report);
     report.insert(
         "output_error_screen".into(),
         json!({"effects": screen_report, "named": oe_named.iter().map(|(i, _)| keys[*i].clone()).collect::<Vec<_>>()}),

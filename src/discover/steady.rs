@@ -1,0 +1,150 @@
+//! A second look for a steady bias, through a wider smoother.
+//!
+//! A rudder offset or a constant yaw moment changes the forces by about the same amount all
+//! along a run, so its fingerprint is the same seen through any smoother; the noise of the
+//! accelerations the smoother gives falls steeply with its half-width (about as h^−2.5 for the
+//! yaw acceleration of a local cubic). The selection's half-width is a compromise set by the
+//! fast effects (a steering delay, the rudder lift), whose fingerprints a wider smoother
+//! distorts: at 0.7 L/U0 instead of 0.5 for every effect, the protocol named a steering delay
+//! that was not there in 145 of 255 runs (seventh session; `named` fell from 0.79 to 0.33).
+//! So the steady biases get a second look at [`HALF_WIDTH_FACTOR`] times the half-width, with
+//! the effects already named held at their values. One is named when its ΔBIC and its
+//! stability inclusion (its confusion set's, as in the selection) pass the selection's own
+//! thresholds; its value is the one fitted there.
+//!
+//! Where it matters: the KVLCC2 model's 0.5° rudder offset (the protocol's small size), whose
+//! first-step ΔBIC is 6.9 at 0.5 L/U0 and 25.7 at 0.7 L/U0 (seed 1).
+
+use super::analysis::{self, DELTA_BIC_MIN, INCLUSION_MIN, Problem};
+use super::estimate::{Estimate, estimate};
+use super::library::{Candidate, Propulsion};
+use super::rng::Rng;
+use super::{Options, check_run, noise_sigma};
+use crate::data::Measured;
+use crate::model::Ship;
+use serde_json::{Value, json};
+
+/// The effects looked at: biases that are steady along a run.
+pub const STEADY_BIASES: [&str; 2] = ["rudder_offset", "yaw_moment"];
+
+/// The look's smoother half-width over the selection's.
+pub const HALF_WIDTH_FACTOR: f64 = 1.4;
+
+/// A steady bias the look names.
+#[derive(Debug, Clone)]
+pub struct Found {
+    /// Index of the candidate.
+    pub effect: usize,
+    /// Its values, fitted through the wider smoother with the named effects held.
+    pub values: Vec<f64>,
+    pub delta_bic: f64,
+    /// Inclusion of its confusion set over the look's resamples.
+    pub inclusion: f64,
+}
+
+/// What the look sees on the fit runs, from `ship` (the baseline with the `kept` effects at
+/// `vals`); the selection's smoother half-width is `h`. `set_members[i]` are the members of
+/// candidate `i`'s confusion set (indices into `cands`). Returns what it names, if anything,
+/// and its report.
+#[allow(clippy::too_many_arguments)]
+pub fn look(
+    base: &Ship,
+    prop: Propulsion,
+    ship: &Ship,
+    fit: &[Measured],
+    h: f64,
+    opt: &Options,
+    cands: &[Candidate],
+    kept: &[usize],
+    vals: &[Vec<f64>],
+    set_members: &[Vec<usize>],
+) -> (Option<Found>, Value) {
+    let steady: Vec<usize> = (0..cands.len()).filter(|&i| STEADY_BIASES.contains(&cands[i].key.as_str())).collect();
+    if steady.is_empty() || kept.iter().any(|i| steady.contains(i)) {
+        return (None, Value::Null);
+    }
+    let hw = HALF_WIDTH_FACTOR * h;
+    if let Some(e) = fit.iter().find_map(|m| check_run(base, m, hw).err()) {
+        return (None, json!({"half_width_s": hw, "skipped": e}));
+    }
+    let ests: Vec<Estimate> = fit.iter().map(|m| estimate(base, m, hw)).collect();
+    let (sigma, _) = noise_sigma(base, prop, fit, &ests, hw, opt.noise_replicates, opt.seed);
+    let pb = Problem { ests: &ests, prop, sigma };
+    let starts = pb.run_starts();
+    let rows: Vec<usize> = (0..pb.samples()).collect();
+
+    // The named effects and the steady biases, in that order.
+    let sub: Vec<usize> = kept.iter().chain(&steady).copied().collect();
+    let sub_cands: Vec<Candidate> = sub.iter().map(|&i| cands[i].clone()).collect();
+    let sub_vals: Vec<Vec<f64>> = sub.iter().map(|&i| vals[i].clone()).collect();
+    let z = pb.whitened(ship);
+    if !z.iter().all(|v| v.is_finite()) {
+        return (None, Value::Null);
+    }
+    let g = analysis::fingerprints(&pb, ship, &sub_cands, &sub_vals, &z);
+
+    // One forward step: each steady bias added to the named effects' columns.
+    let cols_kept: Vec<&Vec<f64>> = (0..kept.len()).flat_map(|k| g[k].iter()).collect();
+    let (_, rss_kept, _) = analysis::lstsq(&cols_kept, &z, &rows);
+    let n = rows.len() * 4;
+    let mut best: Option<(usize, f64)> = None;
+    let mut candidates = Vec::new();
+    for k in kept.len()..sub.len() {
+        let cols: Vec<&Vec<f64>> = cols_kept.iter().copied().chain(g[k].iter()).collect();
+        let (_, rss, res) = analysis::lstsq(&cols, &z, &rows);
+        let d = analysis::delta_bic(analysis::n_eff(n, analysis::ar1(&res, &starts)), rss_kept, rss, g[k].len());
+        candidates.push(json!({"effect": sub_cands[k].key, "delta_bic": d}));
+        if d.is_finite() && best.is_none_or(|b| d > b.1) {
+            best = Some((k, d));
+        }
+    }
+    let mut report = json!({"half_width_s": hw, "delta_bic": candidates});
+    let Some((k, d)) = best.filter(|b| b.1 > DELTA_BIC_MIN) else { return (None, report) };
+
+    // Stability: the selection's block bootstrap, on the problem linearised at `ship` (the
+    // baseline's residual reconstructed as z + G_kept (θ − θ_base)), greedy among `sub`.
+    let mut z_lin = z.clone();
+    for (kk, &i) in kept.iter().enumerate() {
+        for (j, col) in g[kk].iter().enumerate() {
+            let dv = vals[i][j] - cands[i].base[j];
+            for (zz, gg) in z_lin.iter_mut().zip(col) {
+                *zz += gg * dv;
+            }
+        }
+    }
+    let dt_grid = ests.iter().find(|e| e.len() > 1).map_or(1.0, |e| e.t[1] - e.t[0]);
+    let block = ((10.0 * base.scale.max(1.0).sqrt().recip() / dt_grid).round() as usize).max(2);
+    let members: Vec<usize> =
+        set_members[sub[k]].iter().filter_map(|m| sub.iter().position(|s| s == m)).chain([k]).collect();
+    let allowed = vec![true; sub.len()];
+    let mut hits = 0usize;
+    for b in 0..opt.selection_resamples {
+        let mut rng = Rng::stream(opt.seed, 7000 + b as u64);
+        let resampled = analysis::block_resample(&starts, block, &mut rng);
+        let (s, _, _) = analysis::greedy(&g, &z_lin, &resampled, &allowed, opt.max_effects);
+        if s.iter().any(|i| members.contains(i)) {
+            hits += 1;
+        }
+    }
+    let inclusion = hits as f64 / opt.selection_resamples.max(1) as f64;
+    report["inclusion"] = json!(inclusion);
+    if inclusion < INCLUSION_MIN {
+        return (None, report);
+    }
+
+    // Its value, fitted through the wide smoother with the named effects held.
+    let c = &sub_cands[k];
+    let (x, _, _) = analysis::lm_fit(&pb, ship, &[c], std::slice::from_ref(&sub_vals[k]), opt.lm_iterations);
+    let values = x.into_iter().next().unwrap_or_default();
+    let at_bound = c.params.iter().zip(&values).any(|(p, v)| {
+        let tol = 1e-4 * (p.hi - p.lo);
+        (v - p.lo).abs() < tol || (p.hi - v).abs() < tol
+    });
+    report["values"] = json!(values);
+    if at_bound {
+        report["rejected_at_bound"] = json!(true);
+        return (None, report);
+    }
+    report["named"] = json!(c.key);
+    (Some(Found { effect: sub[k], values, delta_bic: d, inclusion }), report)
+}
