@@ -14,6 +14,13 @@
 //!
 //! Where it matters: the KVLCC2 model's 0.5° rudder offset (the protocol's small size), whose
 //! first-step ΔBIC is 6.9 at 0.5 L/U0 and 25.7 at 0.7 L/U0 (seed 1).
+//!
+//! Measured and not adopted: the same look for the steering delay. The wider smoother's residual
+//! was taken less the fitted ship's own noise-free replays seen through that smoother, which
+//! removes the smoother's own delay. That removed the spurious delay (ΔBIC −7.1 on the KVLCC2
+//! null case, −7.0 on the Otello's 12 m/s wind). It also removed the KVLCC2's real 0.1 s delay
+//! (the small size): ΔBIC −5.8, 1.1 and −6.1 in seeds 1, 3 and 4. So the ΔBIC of 21–41 that the
+//! uncorrected wider look gave that delay was mostly the smoother's own.
 
 use super::analysis::{self, DELTA_BIC_MIN, INCLUSION_MIN, Problem};
 use super::estimate::{Estimate, estimate};
