@@ -82,7 +82,7 @@ fn assert_named(d: &Discovery, effect: &str, param: &str, truth: f64) {
     );
     for n in &d.named[1..] {
         assert!(
-            !(n.inclusion >= 0.8 && !first.confusion_set.contains(&n.effect)),
+            n.inclusion < 0.8 || first.confusion_set.contains(&n.effect),
             "also named {} with inclusion {}",
             n.effect,
             n.inclusion

@@ -133,16 +133,16 @@ pub fn import_runs(
                 .as_ref()
                 .and_then(|t| ["KVLCC2", "KCS", "5415"].iter().find(|n| t.contains(*n)).map(|n| n.to_string()))
         });
-        if let Some(l) = synth::lpp_named_in(&head) {
-            if (l - ship.l).abs() > 0.02 * ship.l {
-                anyhow::bail!(
-                    "{}: the run is of {} with L = {l} m, not of {} (L = {} m): runs of different ships cannot be discovered with one ship",
-                    f.display(),
-                    who.as_deref().unwrap_or("another ship"),
-                    ship.name,
-                    ship.l
-                );
-            }
+        if let Some(l) = synth::lpp_named_in(&head)
+            && (l - ship.l).abs() > 0.02 * ship.l
+        {
+            anyhow::bail!(
+                "{}: the run is of {} with L = {l} m, not of {} (L = {} m): runs of different ships cannot be discovered with one ship",
+                f.display(),
+                who.as_deref().unwrap_or("another ship"),
+                ship.name,
+                ship.l
+            );
         }
         if let Some(w) = who {
             if let Some((g, first)) = named.iter().find(|(n, _)| *n != w) {
@@ -161,13 +161,13 @@ pub fn import_runs(
 pub fn discover_main(a: DiscoverArgs) -> Result<ExitCode> {
     use crate::discover::{Options, discover};
     let ship = load_ship(&a.ship, &a.ship_args)?;
-    if let Some(out) = &a.out {
-        if out.canonicalize().ok().is_some_and(|o| a.ship.canonicalize().ok().is_some_and(|s| s == o)) {
-            anyhow::bail!(
-                "--out {} is the input ship file; discovery never overwrites it — choose another name",
-                out.display()
-            );
-        }
+    if let Some(out) = &a.out
+        && out.canonicalize().ok().is_some_and(|o| a.ship.canonicalize().ok().is_some_and(|s| s == o))
+    {
+        anyhow::bail!(
+            "--out {} is the input ship file; discovery never overwrites it — choose another name",
+            out.display()
+        );
     }
     let all: Vec<PathBuf> = a.measured.iter().chain(&a.holdout).cloned().collect();
     let runs = import_runs(&ship, &all, a.format.as_deref())?;
@@ -232,13 +232,13 @@ pub struct CalibrateArgs {
 pub fn calibrate_main(a: CalibrateArgs) -> Result<ExitCode> {
     use crate::discover::calibrate::{calibrate, load_targets};
     let ship = load_ship(&a.ship, &a.ship_args)?;
-    if let Some(out) = &a.out {
-        if out.canonicalize().ok().is_some_and(|o| a.ship.canonicalize().ok().is_some_and(|s| s == o)) {
-            anyhow::bail!(
-                "--out {} is the input ship file; calibrate never overwrites it — choose another name",
-                out.display()
-            );
-        }
+    if let Some(out) = &a.out
+        && out.canonicalize().ok().is_some_and(|o| a.ship.canonicalize().ok().is_some_and(|s| s == o))
+    {
+        anyhow::bail!(
+            "--out {} is the input ship file; calibrate never overwrites it — choose another name",
+            out.display()
+        );
     }
     let targets = load_targets(&a.targets).map_err(|e| anyhow!(e))?;
     let c = calibrate(&ship, &targets, &a.free).map_err(|e| anyhow!(e))?;

@@ -248,7 +248,7 @@ pub fn imo_main(a: ImoArgs) -> Result<ExitCode> {
         );
     } else {
         println!("{} — IMO MSC.137(76), L/V = {:.1} s at full scale", ship.name, l_over_v.unwrap_or(f64::NAN));
-        println!("{:<22} {:<28} {:>9} {:>9}  {}", "manoeuvre", "criterion", "value", "limit", "");
+        println!("{:<22} {:<28} {:>9} {:>9}  ", "manoeuvre", "criterion", "value", "limit");
         for (m, c) in &criteria {
             println!(
                 "{:<22} {:<28} {:>7.2} {:<2}{:>6.2} {:<2} {}",

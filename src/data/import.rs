@@ -1468,9 +1468,7 @@ pub fn local_slope(t: &[f64], v: &[f64], half_width: f64) -> Vec<f64> {
             }
             let (mut a, mut b) = (lo, hi);
             while b - a < 5 && (a > 0 || b < n) {
-                if a > 0 {
-                    a -= 1;
-                }
+                a = a.saturating_sub(1);
                 if b - a < 5 && b < n {
                     b += 1;
                 }

@@ -30,9 +30,7 @@ pub fn local_cubic(t: &[f64], y: &[f64], half_width_s: f64) -> (Vec<f64>, Vec<f6
         let (mut a, mut b) = (lo, hi);
         let want = (hi - lo).max(8);
         while b - a < want && (a > 0 || b < n) {
-            if a > 0 {
-                a -= 1;
-            }
+            a = a.saturating_sub(1);
             if b - a < want && b < n {
                 b += 1;
             }

@@ -193,13 +193,13 @@ pub fn check_run(ship: &Ship, m: &Measured, half_width_s: f64) -> Result<(), Str
             m.file
         ));
     }
-    if let Some(l) = m.lpp_m {
-        if (l - ship.l).abs() > 0.02 * ship.l {
-            return Err(format!(
-                "{}: the run is of a ship with L = {l} m, but {} has L = {} m: runs of different ships cannot be discovered together",
-                m.file, ship.name, ship.l
-            ));
-        }
+    if let Some(l) = m.lpp_m
+        && (l - ship.l).abs() > 0.02 * ship.l
+    {
+        return Err(format!(
+            "{}: the run is of a ship with L = {l} m, but {} has L = {} m: runs of different ships cannot be discovered together",
+            m.file, ship.name, ship.l
+        ));
     }
     Ok(())
 }
@@ -696,22 +696,26 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // The smoother's bias of the inverse-dynamics values, measured by refitting the fitted
     // ship's own noise-free replays of the fit runs and taken off (see `bias`).
     let mut bias_report = Vec::new();
-    if opt.bias_correction && rescued_by_replay.is_none() && !kept.is_empty() {
-        if let Some(ests_sim) = &replay_ests {
-            let pb_sim = Problem { ests: ests_sim, prop, sigma };
-            let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
-            let x0: Vec<Vec<f64>> = kept.iter().map(|&i| vals[i].clone()).collect();
-            let (x_sim, _, _) = analysis::lm_fit(&pb_sim, base, &set, &x0, opt.lm_iterations);
-            ship_cur = base.clone();
-            for (k, &i) in kept.iter().enumerate() {
-                let bounds: Vec<(f64, f64)> = cands[i].params.iter().map(|p| (p.lo, p.hi)).collect();
-                let fixed = bias::corrected(&vals[i], &x_sim[k], &bounds);
-                bias_report.push(json!({"effect": keys[i], "fitted": vals[i], "refitted_on_own_replays": x_sim[k], "corrected": fixed}));
-                vals[i] = fixed;
-                cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
-            }
-            z_cur = pb.whitened(&ship_cur);
+    if opt.bias_correction
+        && rescued_by_replay.is_none()
+        && !kept.is_empty()
+        && let Some(ests_sim) = &replay_ests
+    {
+        let pb_sim = Problem { ests: ests_sim, prop, sigma };
+        let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
+        let x0: Vec<Vec<f64>> = kept.iter().map(|&i| vals[i].clone()).collect();
+        let (x_sim, _, _) = analysis::lm_fit(&pb_sim, base, &set, &x0, opt.lm_iterations);
+        ship_cur = base.clone();
+        for (k, &i) in kept.iter().enumerate() {
+            let bounds: Vec<(f64, f64)> = cands[i].params.iter().map(|p| (p.lo, p.hi)).collect();
+            let fixed = bias::corrected(&vals[i], &x_sim[k], &bounds);
+            bias_report.push(
+                json!({"effect": keys[i], "fitted": vals[i], "refitted_on_own_replays": x_sim[k], "corrected": fixed}),
+            );
+            vals[i] = fixed;
+            cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
         }
+        z_cur = pb.whitened(&ship_cur);
     }
 
     // Output-error refinement of what was kept (see `output_error`): kept only if the replays
@@ -1265,10 +1269,10 @@ pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 7])]) -
     let mut grew = Vec::new();
     for (run, ch) in &before {
         for k in ["heading_deg", "yaw_rate_degps"] {
-            if let (Some(b), Some(a)) = (ch[k].as_f64(), after.get(run).and_then(|x| x[k].as_f64())) {
-                if a > b {
-                    grew.push(json!({"run": run, "channel": k, "rms_before": b, "rms_after": a}));
-                }
+            if let (Some(b), Some(a)) = (ch[k].as_f64(), after.get(run).and_then(|x| x[k].as_f64()))
+                && a > b
+            {
+                grew.push(json!({"run": run, "channel": k, "rms_before": b, "rms_after": a}));
             }
         }
     }

@@ -214,7 +214,7 @@ pub fn screen(
     resamples: usize,
     seed: u64,
 ) -> Option<Screened> {
-    let r = refine_on(ship, &[cand], &[cand.base.clone()], runs, iterations, &SCREEN_CHANNELS)?;
+    let r = refine_on(ship, &[cand], std::slice::from_ref(&cand.base), runs, iterations, &SCREEN_CHANNELS)?;
     let mut starts = Vec::new();
     let mut at = 0;
     for &n in &r.series_lengths {

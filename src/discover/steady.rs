@@ -53,7 +53,6 @@ pub struct Found {
 /// `vals`); the selection's smoother half-width is `h`. `set_members[i]` are the members of
 /// candidate `i`'s confusion set (indices into `cands`). Returns what it names, if anything,
 /// and its report.
-#[allow(clippy::too_many_arguments)]
 pub fn look(
     base: &Ship,
     prop: Propulsion,

@@ -383,10 +383,10 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
             ));
         }
     }
-    if let Some(loa) = h.loa_m {
-        if positive("hull.loa_m", loa)? < l {
-            return Err(at.at("hull.loa_m", format!("length over all {loa} m is shorter than L = {l} m")));
-        }
+    if let Some(loa) = h.loa_m
+        && positive("hull.loa_m", loa)? < l
+    {
+        return Err(at.at("hull.loa_m", format!("length over all {loa} m is shorter than L = {l} m")));
     }
     if b >= l {
         return Err(at.at("hull.beam_m", format!("beam {b} m is not less than the length {l} m")));
@@ -468,16 +468,14 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
     let engine = match &f.engine {
         None => None,
         Some(e) => {
-            if let Some(points) = &e.load_limit {
-                if points.len() < 2
+            if let Some(points) = &e.load_limit
+                && (points.len() < 2
                     || points.windows(2).any(|w| w[1][0] <= w[0][0])
-                    || points.iter().any(|p| !(p[1] > 0.0 && p[0] > 0.0))
-                {
-                    return Err(at.at(
-                        "engine.load_limit",
-                        "needs at least two [ν, P/P_MCR] points with ν increasing and P > 0",
-                    ));
-                }
+                    || points.iter().any(|p| !(p[1] > 0.0 && p[0] > 0.0)))
+            {
+                return Err(
+                    at.at("engine.load_limit", "needs at least two [ν, P/P_MCR] points with ν increasing and P > 0")
+                );
             }
             Some(Engine {
                 mcr_w: positive("engine.mcr_kw", e.mcr_kw)? * 1000.0,
@@ -577,13 +575,12 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
     let n = &f.numerics;
     let dt_s = n.dt_s.map(|v| positive("numerics.dt_s", v)).transpose()?;
     let control_dt_s = n.control_dt_s.map(|v| positive("numerics.control_dt_s", v)).transpose()?;
-    if let (Some(dt), Some(cdt)) = (dt_s, control_dt_s) {
-        if cdt < dt * (1.0 - 1e-9) {
-            return Err(at.at(
-                "numerics.control_dt_s",
-                format!("control step {cdt} s is shorter than the integration step {dt} s"),
-            ));
-        }
+    if let (Some(dt), Some(cdt)) = (dt_s, control_dt_s)
+        && cdt < dt * (1.0 - 1e-9)
+    {
+        return Err(
+            at.at("numerics.control_dt_s", format!("control step {cdt} s is shorter than the integration step {dt} s"))
+        );
     }
 
     Ok(Ship {
@@ -610,7 +607,7 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
         derivatives,
         derivative_info,
         resistance,
-        wetted_surface_m2: matches!(f.resistance.r0_prime, None).then_some(s_area),
+        wetted_surface_m2: f.resistance.r0_prime.is_none().then_some(s_area),
         propeller,
         torque_factor,
         engine,
@@ -816,10 +813,10 @@ fn rudder(f: &ShipFile, c_b: f64, b_over_l: f64, prop: &Propeller, at: &Locator)
         ("rudder.t_r", r.t_r, 0.0, 0.99),
         ("rudder.gamma", r.gamma, 0.0, 1.5),
     ] {
-        if let Some(v) = v {
-            if !(v >= lo && v <= hi) {
-                return Err(at.at(field, format!("must lie in [{lo}, {hi}], got {v}")));
-            }
+        if let Some(v) = v
+            && !(v >= lo && v <= hi)
+        {
+            return Err(at.at(field, format!("must lie in [{lo}, {hi}], got {v}")));
         }
     }
     let x = c_b * b_over_l;

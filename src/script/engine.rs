@@ -190,10 +190,10 @@ fn parse_override(name: &str, text: &str, default: &Dynamic) -> Fallible<Dynamic
     let bad = |what: &str| -> Box<EvalAltResult> {
         format!("parameter `{name}`: cannot read \"{text}\" as {what} (the default is {default})").into()
     };
-    if default.is_int() {
-        if let Ok(i) = t.parse::<INT>() {
-            return Ok(Dynamic::from_int(i));
-        }
+    if default.is_int()
+        && let Ok(i) = t.parse::<INT>()
+    {
+        return Ok(Dynamic::from_int(i));
     }
     // An integer default given a fractional value reads it as a float, like a float default.
     if default.is_int() || default.is_float() {

@@ -356,14 +356,14 @@ impl<'a> Simulation<'a> {
             );
             return false;
         }
-        if let Some(n) = orders.n_rps {
-            if !(n.is_finite() && n >= 0.0) {
-                self.end(
-                    EndReason::ScriptError,
-                    format!("the rpm order must be a finite, non-negative number ({})", n * 60.0),
-                );
-                return false;
-            }
+        if let Some(n) = orders.n_rps
+            && !(n.is_finite() && n >= 0.0)
+        {
+            self.end(
+                EndReason::ScriptError,
+                format!("the rpm order must be a finite, non-negative number ({})", n * 60.0),
+            );
+            return false;
         }
         if let Some(reason) = orders.stop.clone() {
             self.end(EndReason::ScriptStop, reason);
@@ -423,7 +423,7 @@ impl<'a> Simulation<'a> {
     }
 
     fn sample_if_due(&mut self) {
-        if self.steps % self.sample_every == 0 {
+        if self.steps.is_multiple_of(self.sample_every) {
             self.push_sample();
         }
     }
@@ -591,17 +591,13 @@ impl<'a> Simulation<'a> {
                 format!("drift angle {:.1}° is beyond the hull model's ±45°", s.drift().to_degrees()),
             ));
         }
-        if let Some(r) = &self.ship.roll {
-            if s.phi.abs() > r.capsize_rad {
-                return Some((
-                    EndReason::Capsize,
-                    format!(
-                        "heel {:.1}° exceeds the capsize angle {:.1}°",
-                        s.phi.to_degrees(),
-                        r.capsize_rad.to_degrees()
-                    ),
-                ));
-            }
+        if let Some(r) = &self.ship.roll
+            && s.phi.abs() > r.capsize_rad
+        {
+            return Some((
+                EndReason::Capsize,
+                format!("heel {:.1}° exceeds the capsize angle {:.1}°", s.phi.to_degrees(), r.capsize_rad.to_degrees()),
+            ));
         }
         None
     }
@@ -683,6 +679,15 @@ impl<'a> Simulation<'a> {
     }
 }
 
+#[inline]
+fn axpy(y: &[f64; State::LEN], a: f64, k: &[f64; State::LEN]) -> [f64; State::LEN] {
+    let mut out = [0.0; State::LEN];
+    for i in 0..State::LEN {
+        out[i] = y[i] + a * k[i];
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -693,13 +698,4 @@ mod tests {
         assert_eq!(default_step_s(7.0, 1.179), 0.03);
         assert_eq!(default_step_s(325.0, 10.0 * 1852.0 / 3600.0), 0.3);
     }
-}
-
-#[inline]
-fn axpy(y: &[f64; State::LEN], a: f64, k: &[f64; State::LEN]) -> [f64; State::LEN] {
-    let mut out = [0.0; State::LEN];
-    for i in 0..State::LEN {
-        out[i] = y[i] + a * k[i];
-    }
-    out
 }
