@@ -98,6 +98,10 @@ pub struct DiscoverArgs {
     /// screen off
     #[arg(long, value_name = "N", default_value_t = crate::discover::Options::default().output_error_screen_iterations)]
     pub output_error_screen: usize,
+    /// Skip the second look for a steady bias (rudder offset, constant yaw moment) through a
+    /// wider smoother, which runs when the selection names neither
+    #[arg(long)]
+    pub no_steady_look: bool,
     /// Write the ship with the named effects added (never the input file)
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -177,6 +181,7 @@ pub fn discover_main(a: DiscoverArgs) -> Result<ExitCode> {
         seed: a.seed,
         output_error_iterations: a.output_error,
         output_error_screen_iterations: a.output_error_screen,
+        steady_bias_look: !a.no_steady_look,
         ..Options::default()
     };
     let d = discover(&ship, fit, hold, &opt).map_err(|e| anyhow!(e))?;

@@ -85,6 +85,14 @@ pub fn to_text(d: &Discovery) -> String {
             let _ =
                 writeln!(s, "       found by the output-error screen on the replays' heel (ΔBIC and inclusion there)");
         }
+        let look = &r["steady_bias_look"];
+        if look["named"] == n.effect.as_str() {
+            let _ = writeln!(
+                s,
+                "       found by the steady-bias look through a smoother of half-width {:.2} s (ΔBIC and inclusion there)",
+                look["half_width_s"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
         let list = |v: &Value| v.as_array().into_iter().flatten().map(f).collect::<Vec<_>>().join(", ");
         for b in r["bias_correction"].as_array().into_iter().flatten().filter(|b| b["effect"] == n.effect) {
             let _ = writeln!(
