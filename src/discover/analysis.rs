@@ -378,6 +378,17 @@ pub fn greedy(
     (sel, steps, first_bic)
 }
 
+/// The analysis grid's step [s] of the estimates (1 s if no run has two samples).
+pub fn grid_step(ests: &[Estimate]) -> f64 {
+    ests.iter().find(|e| e.len() > 1).map_or(1.0, |e| e.t[1] - e.t[0])
+}
+
+/// The bootstrap block, in grid samples of step `dt_grid`: 10 s at full scale, Froude-scaled
+/// to the ship's `scale`, at least two samples.
+pub fn bootstrap_block(ship: &Ship, dt_grid: f64) -> usize {
+    ((10.0 * ship.scale.max(1.0).sqrt().recip() / dt_grid).round() as usize).max(2)
+}
+
 /// Block bootstrap rows: `count` blocks of `block` consecutive samples drawn within runs,
 /// as many samples as the original.
 pub fn block_resample(starts: &[(usize, usize)], block: usize, rng: &mut Rng) -> Vec<usize> {

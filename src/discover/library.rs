@@ -181,6 +181,15 @@ pub fn library(ship: &Ship, only: Option<&[String]>) -> (Vec<Candidate>, Vec<(St
 }
 
 impl Candidate {
+    /// A value at a bound of its range: the fit ended there, so the effect is not identified
+    /// (the data want something it cannot give: a steering delay of 0 s, a factor at its limit).
+    pub fn at_bound(&self, values: &[f64]) -> bool {
+        self.params.iter().zip(values).any(|(p, v)| {
+            let tol = 1e-4 * (p.hi - p.lo);
+            (v - p.lo).abs() < tol || (p.hi - v).abs() < tol
+        })
+    }
+
     /// The ship with this effect's parameters set to `values`.
     pub fn apply(&self, ship: &Ship, values: &[f64]) -> Ship {
         let mut s = ship.clone();

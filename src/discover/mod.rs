@@ -512,8 +512,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
 
     // Stability selection: block bootstrap of the problem linearised at the fit (the baseline
     // residual reconstructed as z_fit + G_sel (θ̂ − θ_base)), greedy selection in every resample.
-    let dt_grid = ests.iter().find(|e| e.len() > 1).map_or(1.0, |e| e.t[1] - e.t[0]);
-    let block = ((10.0 * base.scale.max(1.0).sqrt().recip() / dt_grid).round() as usize).max(2);
+    let dt_grid = analysis::grid_step(&ests);
+    let block = analysis::bootstrap_block(base, dt_grid);
     let mut z_lin = z_cur.clone();
     for &i in &sel {
         for (j, col) in g_cur[i].iter().enumerate() {
@@ -559,12 +559,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // Keep the selected effects that are stable; refit if some were dropped.
     // An effect whose fit ends on a bound of its range (e.g. a steering delay of 0 s, a factor
     // at its limit) has not been identified: the data want something the effect cannot give.
-    let at_bound = |i: usize| {
-        cands[i].params.iter().zip(&vals[i]).any(|(p, v)| {
-            let tol = 1e-4 * (p.hi - p.lo);
-            (v - p.lo).abs() < tol || (p.hi - v).abs() < tol
-        })
-    };
+    let at_bound = |i: usize| cands[i].at_bound(&vals[i]);
     let mut kept: Vec<usize> =
         sel.iter().copied().filter(|&i| set_inclusion[i] >= INCLUSION_MIN && !at_bound(i)).collect();
     let rejected: Vec<(String, f64)> =

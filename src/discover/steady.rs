@@ -118,8 +118,7 @@ pub fn look(
             }
         }
     }
-    let dt_grid = ests.iter().find(|e| e.len() > 1).map_or(1.0, |e| e.t[1] - e.t[0]);
-    let block = ((10.0 * base.scale.max(1.0).sqrt().recip() / dt_grid).round() as usize).max(2);
+    let block = analysis::bootstrap_block(base, analysis::grid_step(&ests));
     let members: Vec<usize> =
         set_members[sub[k]].iter().filter_map(|m| sub.iter().position(|s| s == m)).chain([k]).collect();
     let allowed = vec![true; sub.len()];
@@ -142,12 +141,8 @@ pub fn look(
     let c = &sub_cands[k];
     let (x, _, _) = analysis::lm_fit(&pb, ship, &[c], std::slice::from_ref(&sub_vals[k]), opt.lm_iterations);
     let values = x.into_iter().next().unwrap_or_default();
-    let at_bound = c.params.iter().zip(&values).any(|(p, v)| {
-        let tol = 1e-4 * (p.hi - p.lo);
-        (v - p.lo).abs() < tol || (p.hi - v).abs() < tol
-    });
     report["values"] = json!(values);
-    if at_bound {
+    if c.at_bound(&values) {
         report["rejected_at_bound"] = json!(true);
         return (None, report);
     }
