@@ -51,6 +51,11 @@ pub fn synthetic_trial(
 }
 
 /// The standard manoeuvre set of DISCOVERY.md (the port turn held out).
+///
+/// Measured in the seventh session and not adopted: the port turn fitted too. `named` fell
+/// from 0.81 to 0.78: the Otello's N'_v × 1.1 went from 4 to 0 of 5 seeds, and the
+/// out-of-library case went from 4 to 2 of 5 seeds with nothing named. The KVLCC2's rudder
+/// offset + yaw moment pair was still named as one set, fitted in 0 of 5 seeds.
 pub fn standard_set(
     truth: &Ship,
     base: &Ship,
