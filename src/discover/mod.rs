@@ -1303,7 +1303,7 @@ mod tests {
 
     /// The manoeuvre named for a linear-derivative pair rests on the drift-to-rate ratio v'/r'
     /// of a steady turn changing with the rudder angle; on the KVLCC2 model it does, by more
-    /// than a fifth between 10° and 35° (0.53 against 0.38 as measured).
+    /// than a fifth between 10° and 35° (0.52 against 0.38 as measured).
     #[test]
     fn steady_turn_drift_to_rate_ratio_falls_with_the_rudder_angle() {
         let ship = Ship::load(std::path::Path::new("ships/kvlcc2_model.toml"), &[]).expect("the KVLCC2 model");
