@@ -34,7 +34,8 @@ use serde_json::{Value, json};
 /// The effects looked at: biases that are steady along a run.
 pub const STEADY_BIASES: [&str; 2] = ["rudder_offset", "yaw_moment"];
 
-/// The look's smoother half-width over the selection's.
+/// The look's smoother half-width over the selection's. Not a knife edge: with 1.6 every case
+/// of the protocol passes and fails as with 1.4 (seventh session).
 pub const HALF_WIDTH_FACTOR: f64 = 1.4;
 
 /// A steady bias the look names.
