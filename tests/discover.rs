@@ -284,6 +284,29 @@ fn small_rudder_offset_is_found_by_the_steady_bias_look() {
     );
 }
 
+/// The look does not hand another effect's residual to a steady bias. In the protocol's
+/// Otello N'_v × 1.1 case, seed 2, the selection finds N'_v (ΔBIC 114) but its set's inclusion
+/// is 0.74, so it is not kept. Through the wider smoother a rudder offset then has ΔBIC 35. When
+/// the look's resamples could choose only among the steady biases, it was named (0.49°,
+/// inclusion 1.0). With the whole library in them, N'_v takes them.
+#[test]
+fn the_steady_bias_look_does_not_stand_in_for_another_effect() {
+    use helmsman::discover::protocol::{case_ships, cases, standard_set};
+    let case = cases(OTELLO)
+        .expect("the Otello cases")
+        .into_iter()
+        .find(|c| c.label == "hull.corrections.n_v" && c.size == "small")
+        .expect("the small N'_v case");
+    let (base, truth) = case_ships(&case).expect("its ships");
+    let (fit, hold) = standard_set(&truth, &base, 2000, case.turns).expect("the trials run");
+    let opt = Options { seed: 2, resimulate: false, ..Options::default() };
+    let d = discover(&base, &fit, &hold, &opt).unwrap_or_else(|e| panic!("{e}"));
+    let look = &d.report["steady_bias_look"];
+    assert!(look["delta_bic"][0]["delta_bic"].as_f64().expect("the look ran") > 10.0, "{look}");
+    assert!(look["inclusion"].as_f64().expect("resampled") < 0.8, "{look}");
+    assert!(!d.named.iter().any(|n| n.effect == "rudder_offset" || n.effect == "yaw_moment"), "{look}");
+}
+
 #[test]
 fn confusable_pair_is_reported_as_a_set() {
     // N'_r is confusable with N'_v (|cos| > 0.9 along these runs): the named set must say so.

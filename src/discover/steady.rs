@@ -10,7 +10,11 @@
 //! So the steady biases get a second look at [`HALF_WIDTH_FACTOR`] times the half-width, with
 //! the effects already named held at their values. One is named when its ΔBIC and its
 //! stability inclusion (its confusion set's, as in the selection) pass the selection's own
-//! thresholds; its value is the one fitted there.
+//! thresholds; its value is the one fitted there. The resamples choose among the whole library,
+//! not just the steady biases: otherwise a steady bias takes what another effect leaves. On the
+//! Otello's N'_v × 1.1 (seed 2) the selection finds N'_v but cannot keep it (set inclusion
+//! 0.74); a rudder offset restricted to the steady biases was then named at 0.49° with
+//! inclusion 1.0, and against the whole library its inclusion is 0.
 //!
 //! Where it matters: the KVLCC2 model's 0.5° rudder offset (the protocol's small size), whose
 //! first-step ΔBIC is 6.9 at 0.5 L/U0 and 25.7 at 0.7 L/U0 (seed 1).
@@ -80,8 +84,9 @@ pub fn look(
     let starts = pb.run_starts();
     let rows: Vec<usize> = (0..pb.samples()).collect();
 
-    // The named effects and the steady biases, in that order.
-    let sub: Vec<usize> = kept.iter().chain(&steady).copied().collect();
+    // The named effects, the steady biases and the rest of the library, in that order.
+    let rest: Vec<usize> = (0..cands.len()).filter(|i| !kept.contains(i) && !steady.contains(i)).collect();
+    let sub: Vec<usize> = kept.iter().chain(&steady).chain(&rest).copied().collect();
     let sub_cands: Vec<Candidate> = sub.iter().map(|&i| cands[i].clone()).collect();
     let sub_vals: Vec<Vec<f64>> = sub.iter().map(|&i| vals[i].clone()).collect();
     let z = pb.whitened(ship);
@@ -96,7 +101,7 @@ pub fn look(
     let n = rows.len() * 4;
     let mut best: Option<(usize, f64)> = None;
     let mut candidates = Vec::new();
-    for k in kept.len()..sub.len() {
+    for k in kept.len()..kept.len() + steady.len() {
         let cols: Vec<&Vec<f64>> = cols_kept.iter().copied().chain(g[k].iter()).collect();
         let (_, rss, res) = analysis::lstsq(&cols, &z, &rows);
         let d = analysis::delta_bic(analysis::n_eff(n, analysis::ar1(&res, &starts)), rss_kept, rss, g[k].len());
@@ -109,7 +114,9 @@ pub fn look(
     let Some((k, d)) = best.filter(|b| b.1 > DELTA_BIC_MIN) else { return (None, report) };
 
     // Stability: the selection's block bootstrap, on the problem linearised at `ship` (the
-    // baseline's residual reconstructed as z + G_kept (θ − θ_base)), greedy among `sub`.
+    // baseline's residual reconstructed as z + G_kept (θ − θ_base)), greedy over the whole
+    // library: a steady bias that only stands in for another effect (the N'_v that the
+    // selection found but could not keep) loses the resamples to it.
     let mut z_lin = z.clone();
     for (kk, &i) in kept.iter().enumerate() {
         for (j, col) in g[kk].iter().enumerate() {
