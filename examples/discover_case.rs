@@ -7,7 +7,7 @@
 //! An optional fifth argument sets the smoother half-width [s] instead of the default 0.5 L/U0
 //! (how the seventh session compared half-widths).
 
-use helmsman::discover::protocol::{case_ships, cases, standard_set, thesis_case};
+use helmsman::discover::protocol::{case_runs, find_case};
 use helmsman::discover::{Options, discover};
 
 fn main() {
@@ -23,31 +23,14 @@ fn main() {
         }
     };
     let seed: u64 = seed.parse().expect("SEED is a number");
-    let case = if label == "thesis" {
-        thesis_case(ship)
-    } else {
-        let all = cases(ship).unwrap_or_else(|e| {
-            eprintln!("{e}");
-            std::process::exit(2);
-        });
-        let labels: Vec<String> = all.iter().map(|c| format!("{} {}", c.label, c.size)).collect();
-        all.into_iter().find(|c| &c.label == label && (c.size == size || c.size == "-")).unwrap_or_else(|| {
-            eprintln!(
-                "no case `{label} {size}` for {ship}; the cases are (LABEL SIZE): {}, thesis -",
-                labels.join(", ")
-            );
-            std::process::exit(2);
-        })
-    };
-    let (base, truth) = case_ships(&case).unwrap_or_else(|e| {
+    let runs = find_case(ship, label, size).and_then(|case| case_runs(&case, seed)).unwrap_or_else(|e| {
         eprintln!("{e}");
         std::process::exit(2);
     });
-    let (fit, hold) = standard_set(&truth, &base, seed * 1000, case.turns).expect("the trials run");
     let d = discover(
-        &base,
-        &fit,
-        &hold,
+        &runs.base,
+        &runs.fit,
+        &runs.hold,
         &Options { seed, resimulate: false, half_width_s: half_width, ..Options::default() },
     )
     .expect("discovery");

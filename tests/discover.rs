@@ -250,23 +250,23 @@ fn null_added_mass_and_inertia_perturbed() {
     assert!(d.named.len() <= 1, "named {:?}", d.named.iter().map(|n| &n.effect).collect::<Vec<_>>());
 }
 
+/// A case of the full protocol (`discover::protocol`) at one seed, its runs as the protocol makes
+/// them.
+fn protocol_runs(ship_file: &str, label: &str, size: &str, seed: u64) -> helmsman::discover::protocol::CaseRuns {
+    use helmsman::discover::protocol::{case_runs, find_case};
+    find_case(ship_file, label, size).and_then(|c| case_runs(&c, seed)).unwrap_or_else(|e| panic!("{e}"))
+}
+
 /// The protocol's small rudder offset on the KVLCC2 model (0.5°, seed 1): below the selection's
 /// ΔBIC threshold through its smoother, found by the steady-bias look through the wider one and
 /// fitted within 25 % (the small-size rule); without the look, nothing is named.
 #[test]
 fn small_rudder_offset_is_found_by_the_steady_bias_look() {
-    use helmsman::discover::protocol::{case_ships, cases, standard_set};
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
-    let case = cases(file)
-        .expect("the KVLCC2 cases")
-        .into_iter()
-        .find(|c| c.label == "rudder_offset" && c.size == "small")
-        .expect("the small rudder offset case");
-    let (base, truth) = case_ships(&case).expect("its ships");
-    let (fit, hold) = standard_set(&truth, &base, 1000, case.turns).expect("the trials run");
+    let r = protocol_runs(file, "rudder_offset", "small", 1);
     let with = |look: bool| {
         let opt = Options { seed: 1, resimulate: false, steady_bias_look: look, ..Options::default() };
-        discover(&base, &fit, &hold, &opt).unwrap_or_else(|e| panic!("{e}"))
+        discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"))
     };
     let d = with(true);
     let first = d.named.first().expect("the offset named");
@@ -291,16 +291,9 @@ fn small_rudder_offset_is_found_by_the_steady_bias_look() {
 /// inclusion 1.0). With the whole library in them, N'_v takes them.
 #[test]
 fn the_steady_bias_look_does_not_stand_in_for_another_effect() {
-    use helmsman::discover::protocol::{case_ships, cases, standard_set};
-    let case = cases(OTELLO)
-        .expect("the Otello cases")
-        .into_iter()
-        .find(|c| c.label == "hull.corrections.n_v" && c.size == "small")
-        .expect("the small N'_v case");
-    let (base, truth) = case_ships(&case).expect("its ships");
-    let (fit, hold) = standard_set(&truth, &base, 2000, case.turns).expect("the trials run");
+    let r = protocol_runs(OTELLO, "hull.corrections.n_v", "small", 2);
     let opt = Options { seed: 2, resimulate: false, ..Options::default() };
-    let d = discover(&base, &fit, &hold, &opt).unwrap_or_else(|e| panic!("{e}"));
+    let d = discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"));
     let look = &d.report["steady_bias_look"];
     assert!(look["delta_bic"][0]["delta_bic"].as_f64().expect("the look ran") > 10.0, "{look}");
     assert!(look["inclusion"].as_f64().expect("resampled") < 0.8, "{look}");

@@ -96,10 +96,39 @@ fn load(file: &str, ov: &[(String, String)]) -> Result<Ship, String> {
 
 /// The ships of a case: the baseline (its `base` settings) and the truth (the baseline with the
 /// `truth` settings on top).
-pub fn case_ships(case: &Case) -> Result<(Ship, Ship), String> {
+fn case_ships(case: &Case) -> Result<(Ship, Ship), String> {
     let base = load(&case.ship_file, &case.base)?;
     let truth = load(&case.ship_file, &[case.base.clone(), case.truth.clone()].concat())?;
     Ok((base, truth))
+}
+
+/// A case's ships and its standard manoeuvre set at one seed, as the protocol runs them.
+pub struct CaseRuns {
+    pub base: Ship,
+    pub truth: Ship,
+    pub fit: Vec<Measured>,
+    pub hold: Vec<Measured>,
+}
+
+/// The ships and the runs of `case` at `seed`: the trials are seeded from `seed × 1000`, the
+/// discovery's own resamples from `seed` (see [`run_case`]).
+pub fn case_runs(case: &Case, seed: u64) -> Result<CaseRuns, String> {
+    let (base, truth) = case_ships(case)?;
+    let (fit, hold) = standard_set(&truth, &base, seed * 1000, case.turns)?;
+    Ok(CaseRuns { base, truth, fit, hold })
+}
+
+/// The case `label` of size `size` for `ship_file` (`thesis` for [`thesis_case`]); the error
+/// lists the cases there are.
+pub fn find_case(ship_file: &str, label: &str, size: &str) -> Result<Case, String> {
+    if label == "thesis" {
+        return Ok(thesis_case(ship_file));
+    }
+    let all = cases(ship_file)?;
+    let labels: Vec<String> = all.iter().map(|c| format!("{} {}", c.label, c.size)).collect();
+    all.into_iter().find(|c| c.label == label && (c.size == size || c.size == "-")).ok_or_else(|| {
+        format!("no case `{label} {size}` for {ship_file}; the cases are (LABEL SIZE): {}, thesis -", labels.join(", "))
+    })
 }
 
 /// The cases of the protocol for `ship_file` (with `windage`: wind cases too).
@@ -270,8 +299,7 @@ pub fn thesis_case(otello_file: &str) -> Case {
 /// Runs one case at one seed and judges it by the pass rules.
 pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
     let result = (|| -> Result<(Discovery, Value), String> {
-        let (base, truth) = case_ships(case)?;
-        let (fit, hold) = standard_set(&truth, &base, seed * 1000, case.turns)?;
+        let CaseRuns { base, truth, fit, hold } = case_runs(case, seed)?;
         let opt = Options { seed, resimulate, ..Options::default() };
         let d = discover(&base, &fit, &hold, &opt)?;
         let tol = if case.size == "small" { 0.25 } else { 0.10 };
