@@ -284,7 +284,7 @@ fn register_events(engine: &mut Engine, host: &SharedHost) {
 fn register_inputs(engine: &mut Engine, host: &SharedHost) {
     let h = host.clone();
     engine.register_fn("input", move |name: &str| -> Fallible<FLOAT> {
-        let host = h.borrow_mut();
+        let host = h.borrow();
         let t = host.t();
         let Some(inputs) = &host.inputs else {
             return Err(format!(
@@ -298,7 +298,7 @@ fn register_inputs(engine: &mut Engine, host: &SharedHost) {
     });
     let h = host.clone();
     engine.register_fn("input_at", move |name: &str, t: FLOAT| -> Fallible<FLOAT> {
-        let host = h.borrow_mut();
+        let host = h.borrow();
         let Some(inputs) = &host.inputs else {
             return Err(format!(
                 "input_at(\"{name}\", ...): this run has no recorded inputs (give them with --input FILE.csv)"
@@ -312,19 +312,19 @@ fn register_inputs(engine: &mut Engine, host: &SharedHost) {
     });
     let h = host.clone();
     engine.register_fn("input_end", move || -> Fallible<FLOAT> {
-        match &h.borrow_mut().inputs {
+        match &h.borrow().inputs {
             Some(i) => Ok(i.t.last().copied().unwrap_or(0.0)),
             None => Err("input_end(): this run has no recorded inputs (give them with --input FILE.csv)".into()),
         }
     });
     let h = host.clone();
     engine.register_fn("has_input", move |name: &str| -> bool {
-        h.borrow_mut().inputs.as_ref().is_some_and(|i| i.channel(name).is_some())
+        h.borrow().inputs.as_ref().is_some_and(|i| i.channel(name).is_some())
     });
 
     let h = host.clone();
     let crossing = move |name: &str, level: FLOAT| -> Fallible<Dynamic> {
-        let host = h.borrow_mut();
+        let host = h.borrow();
         let Some(now) = host.now else {
             return Err("crossing(...) needs a state: call it from init or step, not at the top level".into());
         };

@@ -110,7 +110,7 @@ impl ScriptHelmsman {
         let state = StateMap::with_fields(state_fields_read(&ast).as_deref());
 
         let used = {
-            let h = host.borrow_mut();
+            let h = host.borrow();
             let unknown: Vec<&str> =
                 params.iter().map(|(k, _)| k.as_str()).filter(|k| !h.used.iter().any(|(u, _)| u == k)).collect();
             if !unknown.is_empty() {
@@ -213,7 +213,7 @@ impl ScriptHelmsman {
         ) {
             return None;
         }
-        let host: SharedHost = Rc::new(RefCell::new(self.host.borrow_mut().scratch()));
+        let host: SharedHost = Rc::new(RefCell::new(self.host.borrow().scratch()));
         let trace = Rc::new(RefCell::new(Trace::default()));
         let engine = build_tracing(&host, &trace);
         let (mut scope, mut this) = (self.scope.clone(), self.this.clone());
