@@ -4,7 +4,7 @@
 //! along a run, so its fingerprint is the same seen through any smoother; the noise of the
 //! accelerations the smoother gives falls steeply with its half-width (about as h^−2.5 for the
 //! yaw acceleration of a local cubic: the variance of a local-polynomial estimate of the ν-th
-//! derivative goes as 1/(n h^(2ν+1)) with n ∝ h samples in the window; Fan and Gijbels, *Local
+//! derivative goes as 1/(n h^(2ν+1)) for n samples at a fixed rate; Fan and Gijbels, *Local
 //! Polynomial Modelling and Its Applications*, 1996, §3.2). The selection's half-width is a compromise set by the
 //! fast effects (a steering delay, the rudder lift), whose fingerprints a wider smoother
 //! distorts: at 0.7 L/U0 instead of 0.5 for every effect, the protocol named a steering delay
