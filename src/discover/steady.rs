@@ -7,8 +7,9 @@
 //! derivative goes as 1/(n h^(2ν+1)) for n samples at a fixed rate; Fan and Gijbels, *Local
 //! Polynomial Modelling and Its Applications*, 1996, §3.2). The selection's half-width is a
 //! compromise set by the fast effects (a steering delay, the rudder lift), whose fingerprints a
-//! wider smoother distorts: at 0.7 L/U0 instead of 0.5 for every effect, the protocol named a steering delay
-//! that was not there in 145 of 255 runs (seventh session; `named` fell from 0.79 to 0.33).
+//! wider smoother distorts: at 0.7 L/U0 instead of 0.5 for every effect, the protocol named a
+//! steering delay that was not there in 145 of 255 runs (seventh session; `named` fell from 0.79
+//! to 0.33).
 //! So the steady biases get a second look at [`HALF_WIDTH_FACTOR`] times the half-width, with
 //! the effects already named held at their values. One is named when its ΔBIC and its
 //! stability inclusion (its confusion set's, as in the selection) pass the selection's own
