@@ -348,6 +348,24 @@ fn a_script_that_reads_only_fields_sees_the_same_values_and_one_that_looks_sees_
 }
 
 #[test]
+fn what_init_sets_is_read_afresh_in_every_run_and_what_step_changes_is_not_fixed() {
+    // `gain` is set by init and only read by step, so the host writes its value into step once
+    // init has run; `count` is changed by step, `bumped` by a closure step calls, and `list` in
+    // place by a method call. A second run with another control step must see its own gain.
+    let src = "let gain = 0.0;\nlet count = 0.0;\nlet bumped = 0.0;\nlet list = [];\n\
+        fn init(s) { gain = s.control_dt * 100.0; count = 0.0; bumped = 0.0; list = []; }\n\
+        fn step(s) { count += 1.0; let bump = || bumped += 1.0; bump.call(); list.push(1); \
+        if count == 3.0 { stop(`${gain} ${count} ${bumped} ${list.len()}`); } gain }";
+    let mut h = ScriptHelmsman::compile("t.rhai", src, &[], None).unwrap();
+    let cfg = |dt: f64| RunConfig { duration_s: 10.0, control_dt_s: Some(dt), dt_s: Some(dt), ..Default::default() };
+    let rec = run(&kvlcc2(), &mut h, &cfg(0.05)).unwrap();
+    assert_eq!((rec.end.reason, rec.end.message.as_str()), (EndReason::ScriptStop, "5.0 3.0 3.0 3"));
+    let rec = run(&kvlcc2(), &mut h, &cfg(0.1)).unwrap();
+    assert_eq!(rec.end.message, "10.0 3.0 3.0 3");
+    assert!((rec.samples[1].delta_c - 10f64.to_radians()).abs() < 1e-12, "the order is the second run's gain");
+}
+
+#[test]
 fn this_is_memory_and_top_level_variables_are_visible() {
     let src = "let k = 2.0;\nfn init(s) { this.count = 0; }\nfn step(s) { this.count += 1; if this.count == 3 { stop(`count ${this.count}`); } k }";
     let mut h = ScriptHelmsman::compile("t.rhai", src, &[], None).unwrap();

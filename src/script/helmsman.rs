@@ -25,11 +25,19 @@ pub struct ScriptHelmsman {
     name: String,
     source: String,
     engine: Engine,
+    /// The script with the top level's constants inlined ([`inline_constants`]): what `init` runs.
+    base: AST,
+    /// What `step` runs: `base` with, once `init` has run, the variables no function but `init`
+    /// changes inlined too ([`written_outside_init`]).
     ast: AST,
+    /// The top-level names some function other than `init` may change.
+    written: Vec<String>,
     /// The top level's variables: `init` and `step` see them.
     scope: Scope<'static>,
     /// The memory between calls, bound as `this`.
     this: Dynamic,
+    /// The state maps `init` and `step` receive, each with the fields that function can read.
+    init_state: StateMap,
     state: StateMap,
     host: SharedHost,
     /// Parameter counts of `init` (if defined) and `step` (0 or 1: the state map).
@@ -106,8 +114,10 @@ impl ScriptHelmsman {
             }
             ScriptError::from_eval(name, source, e, "the top level", None)
         })?;
-        let ast = inline_constants(&engine, &scope, ast);
-        let state = StateMap::with_fields(state_fields_read(&ast).as_deref());
+        let ast = inline_constants(&engine, &scope, ast, &[]);
+        let written = written_outside_init(&ast);
+        let init_state = StateMap::with_fields(state_fields_read(&ast, "init").as_deref());
+        let state = StateMap::with_fields(state_fields_read(&ast, "step").as_deref());
 
         let used = {
             let h = host.borrow();
@@ -132,9 +142,12 @@ impl ScriptHelmsman {
             name: name.to_string(),
             source: source.to_string(),
             engine,
+            base: ast.clone(),
             ast,
+            written,
             scope,
             this: Dynamic::from_map(Map::new()),
+            init_state,
             state,
             host,
             init_arity,
@@ -160,14 +173,15 @@ impl ScriptHelmsman {
         &self.this
     }
 
-    /// Points the host functions at this call's observation and fills the state map.
-    fn begin(&mut self, ctx: &Context, obs: &Observation) -> Dynamic {
+    /// Points the host functions at this call's observation and fills the state map of `init`
+    /// or of `step`.
+    fn begin(&mut self, ctx: &Context, obs: &Observation, for_init: bool) -> Dynamic {
         {
             let mut h = self.host.borrow_mut();
             h.now = Some(obs.now);
             h.prev = obs.prev;
         }
-        self.state.update(ctx, &obs.now)
+        if for_init { self.init_state.update(ctx, &obs.now) } else { self.state.update(ctx, &obs.now) }
     }
 
     /// Hands over the events and a pending stop.
@@ -218,7 +232,8 @@ impl ScriptHelmsman {
         let engine = build_tracing(&host, &trace);
         let (mut scope, mut this) = (self.scope.clone(), self.this.clone());
         let options = CallFnOptions::new().eval_ast(false).rewind_scope(true).bind_this_ptr(&mut this);
-        let args = if arity == 1 { vec![self.state.handle()] } else { Vec::new() };
+        let state = if f == "init" { &self.init_state } else { &self.state };
+        let args = if arity == 1 { vec![state.handle()] } else { Vec::new() };
         let again = engine.call_fn_with_options::<Dynamic>(options, &mut scope, &self.ast, f, args).err()?;
         if std::mem::discriminant(&*again) != std::mem::discriminant(err) {
             return None;
@@ -306,11 +321,22 @@ impl ScriptHelmsman {
 impl Helmsman for ScriptHelmsman {
     fn init(&mut self, ctx: &Context, obs: &Observation, events: &mut Events) -> Result<(), HelmError> {
         self.this = Dynamic::from_map(Map::new());
-        let s = self.begin(ctx, obs);
+        self.ast = self.base.clone();
+        let s = self.begin(ctx, obs, true);
         let result = match self.init_arity {
             Some(n) => self.call("init", n, s).map(|_| ()),
             None => Ok(()),
         };
+        if result.is_ok() {
+            // What init set is now as fixed as a constant wherever nothing else writes it.
+            let fixed: Vec<&str> = self
+                .scope
+                .iter_raw()
+                .map(|(name, ..)| name)
+                .filter(|name| !self.written.iter().any(|w| w == name))
+                .collect();
+            self.ast = inline_constants(&self.engine, &self.scope, self.base.clone(), &fixed);
+        }
         // A stop from the top level or from init ends the run at the first step.
         let stop = self.end(events);
         self.host.borrow_mut().stop = stop;
@@ -318,7 +344,7 @@ impl Helmsman for ScriptHelmsman {
     }
 
     fn step(&mut self, ctx: &Context, obs: &Observation, events: &mut Events) -> Result<Orders, HelmError> {
-        let s = self.begin(ctx, obs);
+        let s = self.begin(ctx, obs, false);
         let result = self.call("step", self.step_arity, s);
         let stop = self.end(events);
         self.orders(result?, stop, &obs.now)
@@ -363,20 +389,24 @@ fn enclosing_loop(ast: &AST, pos: Position) -> Position {
     found
 }
 
-/// The fields of the state map the script can read: the `NAME`s of every `s.NAME` where `s` is
-/// the state parameter of `init` or `step`, or `None` (the whole map) when such a name is used in
-/// any other way anywhere in the script — passed to a function, copied, indexed, iterated,
-/// captured by a closure, or a variable of that name elsewhere — since the map could then be
-/// read whole.
-fn state_fields_read(ast: &AST) -> Option<Vec<String>> {
-    let names: Vec<String> = ast
+/// The fields of the state map that `function` (`init` or `step`) can read: the `NAME`s of every
+/// `s.NAME` where `s` is its state parameter, or `None` (the whole map) when that name is used in
+/// any other way in it or in a function it may call — passed to a function, copied, indexed,
+/// iterated, captured by a closure, or a variable of that name elsewhere — since the map could
+/// then be read whole. (The other of the two is left out: `init` and `step` are called by the
+/// host only, each with its own map.)
+fn state_fields_read(ast: &AST, function: &str) -> Option<Vec<String>> {
+    let other = if function == "init" { "step" } else { "init" };
+    let mut functions = ast.clone_functions_only();
+    functions.retain_functions(|_, _, name, _| name != other);
+    let names: Vec<String> = functions
         .iter_functions()
-        .filter(|f| (f.name == "step" || f.name == "init") && f.params.len() == 1)
+        .filter(|f| f.name == function && f.params.len() == 1)
         .map(|f| f.params[0].to_string())
         .collect();
     let mut fields: Vec<String> = Vec::new();
     let mut only_fields = true;
-    ast.walk(&mut |path: &[ASTNode]| {
+    functions.walk(&mut |path: &[ASTNode]| {
         let Some(ASTNode::Expr(var @ Expr::Variable(v, ..))) = path.last() else { return true };
         if !names.iter().any(|n| n.as_str() == v.1.as_str()) {
             return true;
@@ -415,16 +445,17 @@ fn state_fields_read(ast: &AST) -> Option<Vec<String>> {
 /// written into them as literals, now that their values are known: a constant read in `step` then
 /// costs nothing, where a variable is looked up by name in the scope every call.
 ///
-/// Only numbers, bools and strings are inlined, and never a name that some function takes as a
-/// parameter (rhai's optimizer would put the constant in the parameter's place). Positions are
-/// kept, so errors still point into the source.
-fn inline_constants(engine: &Engine, scope: &Scope, ast: AST) -> AST {
+/// `fixed` names top-level variables to inline as well (values that can no longer change, see
+/// [`written_outside_init`]). Only numbers, bools and strings are inlined, and never a name that
+/// some function takes as a parameter (rhai's optimizer would put the constant in the parameter's
+/// place). Positions are kept, so errors still point into the source.
+fn inline_constants(engine: &Engine, scope: &Scope, ast: AST, fixed: &[&str]) -> AST {
     let parameters: Vec<String> =
         ast.iter_functions().flat_map(|f| f.params.iter().map(|p| p.to_string()).collect::<Vec<_>>()).collect();
     let mut constants = Scope::new();
     for (name, is_constant, value) in scope.iter_raw() {
         let scalar = value.is_float() || value.is_int() || value.is_bool() || value.is_string() || value.is_char();
-        if is_constant && scalar && !parameters.iter().any(|p| p == name) {
+        if (is_constant || fixed.contains(&name)) && scalar && !parameters.iter().any(|p| p == name) {
             constants.push_constant_dynamic(name, value.flatten_clone());
         } else {
             // Keeps the shadowing right: a later variable of the same name is not a constant.
@@ -432,6 +463,59 @@ fn inline_constants(engine: &Engine, scope: &Scope, ast: AST) -> AST {
         }
     }
     engine.optimize_ast(&constants, ast, OptimizationLevel::Simple)
+}
+
+/// The names that a function other than `init` (or a closure) may change, which are therefore
+/// not fixed once `init` has run: every variable it assigns, declares (`let`, `for`, `catch`,
+/// so that a local never meets an inlined value of the same name), calls a method on or indexes
+/// (which may change it in place), or passes first to a function that is not an operator (a
+/// native function may take its first argument by reference). Everything else a function
+/// reads of the top level is only read.
+fn written_outside_init(ast: &AST) -> Vec<String> {
+    let mut written: Vec<String> = Vec::new();
+    let mut add = |name: &str| {
+        if !written.iter().any(|w| w == name) {
+            written.push(name.to_string());
+        }
+    };
+    // (rhai 1.27's `clone_functions_only_filtered` copies every function into an AST without
+    // functions of its own, so the filter is applied afterwards.)
+    let mut others = ast.clone_functions_only();
+    others.retain_functions(|_, _, name, _| name != "init");
+    others.walk(&mut |path: &[ASTNode]| {
+        match path.last() {
+            Some(ASTNode::Stmt(Stmt::Var(x, ..))) => add(&x.0.name),
+            Some(ASTNode::Stmt(Stmt::For(x, ..))) => {
+                add(&x.0.name);
+                if let Some(counter) = &x.1 {
+                    add(&counter.name);
+                }
+            }
+            // (rhai's walk does not visit the catch variable.)
+            Some(ASTNode::Stmt(Stmt::TryCatch(x, ..))) => {
+                if let Expr::Variable(v, ..) = &x.expr {
+                    add(&v.1);
+                }
+            }
+            Some(ASTNode::Expr(var @ Expr::Variable(v, ..))) => {
+                let first_of = |f: &rhai::FnCallExpr| {
+                    !f.is_operator_call() && f.args.first().is_some_and(|a| std::ptr::eq(a, *var))
+                };
+                let changes = match path.iter().rev().nth(1) {
+                    Some(ASTNode::Stmt(Stmt::Assignment(x))) => std::ptr::eq(&x.1.lhs, *var),
+                    Some(ASTNode::Stmt(Stmt::FnCall(f, ..)) | ASTNode::Expr(Expr::FnCall(f, ..))) => first_of(f),
+                    Some(ASTNode::Expr(Expr::Dot(x, ..) | Expr::Index(x, ..))) => std::ptr::eq(&x.lhs, *var),
+                    _ => false,
+                };
+                if changes {
+                    add(&v.1);
+                }
+            }
+            _ => {}
+        }
+        true
+    });
+    written
 }
 
 /// 1-based (line, column) of `fn NAME(` in the source, for errors about that function.
@@ -457,14 +541,17 @@ mod tests {
     use super::*;
 
     fn fields(src: &str) -> Option<Vec<String>> {
-        state_fields_read(&Engine::new().compile(src).expect("it compiles"))
+        state_fields_read(&Engine::new().compile(src).expect("it compiles"), "step")
     }
 
     #[test]
     fn the_state_fields_a_script_reads() {
         let names = |v: &[&str]| Some(v.iter().map(|s| s.to_string()).collect::<Vec<_>>());
         assert_eq!(fields("fn step(s) { s.t + s.heading + s.t }"), names(&["heading", "t"]));
-        assert_eq!(fields("fn init(q) { q.L }\nfn step(s) { s.t.abs() }"), names(&["L", "t"]));
+        // init and step have a map each.
+        let both = "fn init(q) { q.L + q.t }\nfn step(s) { s.t.abs() }";
+        assert_eq!(fields(both), names(&["t"]));
+        assert_eq!(state_fields_read(&Engine::new().compile(both).unwrap(), "init"), names(&["L", "t"]));
         assert_eq!(fields("fn step(s) { 0.0 }"), names(&[]));
         assert_eq!(fields("fn helper(x) { x.v }\nfn step(s) { s.u }"), names(&["u"]), "another name is not the state");
         // Any other use of the state's name may read the whole map.
@@ -482,6 +569,32 @@ mod tests {
         }
         // The same name used elsewhere (here a helper's parameter) counts too.
         assert_eq!(fields("fn helper(s) { s }\nfn step(s) { s.t }"), None);
+    }
+
+    #[test]
+    fn what_a_function_other_than_init_may_change() {
+        let written = |body: &str| {
+            let src = format!("let a = 0.0; let x = []; fn init(s) {{ a = 1.0; x = [1]; }}\nfn step(s) {{ {body} }}");
+            let mut w = written_outside_init(&Engine::new().compile(&src).expect("it compiles"));
+            w.retain(|n| n != "s");
+            w.sort();
+            w
+        };
+        let none: [&str; 0] = [];
+        // Reads, as an operand, as a later argument, returned: nothing changes.
+        assert_eq!(written("a * 2.0 + max(1.0, a) - a"), none, "init's writes do not count");
+        assert_eq!(written("if a > 0.0 { -a } else { a }"), none);
+        // Assigned, in place, through a method or a function's first argument, by a closure.
+        assert_eq!(written("a = 2.0; 0.0"), ["a"]);
+        assert_eq!(written("a += 2.0; 0.0"), ["a"]);
+        assert_eq!(written("x.push(1); 0.0"), ["x"]);
+        assert_eq!(written("x[0] = 2; 0.0"), ["x"]);
+        assert_eq!(written("push(x, 1); 0.0"), ["x"]);
+        assert_eq!(written("let f = || a = 3.0; f.call(); a"), ["a", "f"]);
+        // Declared: a local of the same name must not meet an inlined value.
+        assert_eq!(written("let a = 5.0; a"), ["a"]);
+        assert_eq!(written("let n = 0; for a in 0..3 { n += a; } n"), ["a", "n"]);
+        assert_eq!(written("try { throw 1; } catch (a) {} 0.0"), ["a"]);
     }
 
     #[test]
