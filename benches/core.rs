@@ -24,6 +24,10 @@ fn bench(c: &mut Criterion) {
             evaluate(black_box(&ship), &mm, black_box(&state), &inputs)
         })
     });
+    let shared = Inputs::new(&ship, controls);
+    c.bench_function("force evaluation, delta-only terms shared (as an RK4 stage)", |b| {
+        b.iter(|| evaluate(black_box(&ship), &mm, black_box(&state), black_box(&shared)))
+    });
     let plain = Ship::load(Path::new("ships/otello_ballast.toml"), &[]).unwrap();
     let cfg = RunConfig { duration_s: 1000.0, ..Default::default() };
     c.bench_function("1000 s Otello 10/10 zig-zag, full record + measures", |b| {

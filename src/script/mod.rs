@@ -35,6 +35,10 @@
 //!   level has run, its number, bool and string constants are written into the functions as
 //!   literals (not where a function takes a parameter of that name), where a `let` variable is
 //!   looked up by name on every read. The standard scripts declare their parameters so.
+//!   Likewise, once `init` has run, a top-level variable that no other function changes (assigns,
+//!   declares again, changes in place or hands first to a named function) is written into `step`
+//!   as its value: what `init` derived from the state (`kd_lu = kd * s.L / U0`) is then as cheap
+//!   as a constant. Each run's `init` starts again from the script as compiled.
 //!
 //! # Host functions
 //!
