@@ -284,6 +284,33 @@ fn small_rudder_offset_is_found_by_the_steady_bias_look() {
     );
 }
 
+/// The interval rule. In the protocol's KVLCC2 N'_v × 1.3 case, seed 2, the selection keeps
+/// N'_v, N'_r, a rudder lift and N'_rrr (inclusion 0.82). The consistency check rejects the rudder
+/// lift, and without it N'_rrr comes out at 0.81 with the interval 0.45 … 1.31, which holds its
+/// baseline 1: it was named, outside the truth's confusion set, until the rule dropped it.
+#[test]
+fn an_effect_whose_interval_holds_no_change_is_not_named() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    let r = protocol_runs(file, "hull.corrections.n_v", "large", 2);
+    let opt = Options { seed: 2, resimulate: false, ..Options::default() };
+    let d = discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"));
+    let dropped = d.report["rejected_by_interval"].as_array().expect("the rule's list");
+    assert!(dropped.iter().any(|x| x["effect"] == "hull.corrections.n_rrr"), "{dropped:?}");
+    for x in dropped {
+        let (lo, hi) = (x["ci95"]["factor"][0].as_f64().unwrap(), x["ci95"]["factor"][1].as_f64().unwrap());
+        assert!(lo <= 1.0 && 1.0 <= hi, "{x}");
+    }
+    let names: Vec<&str> = d.named.iter().map(|n| n.effect.as_str()).collect();
+    assert_eq!(names.first(), Some(&"hull.corrections.n_v"), "{names:?}");
+    assert!(names.iter().all(|n| ["hull.corrections.n_v", "hull.corrections.n_r"].contains(n)), "{names:?}");
+    for n in &d.named {
+        let ci = &n.ci95["factor"];
+        let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+        assert!(!(lo <= 1.0 && 1.0 <= hi), "{} named with {lo} … {hi}", n.effect);
+    }
+    honest_sets(&d);
+}
+
 /// The look does not hand another effect's residual to a steady bias. In the protocol's
 /// Otello N'_v × 1.1 case, seed 2, the selection finds N'_v (ΔBIC 114) but its set's inclusion
 /// is 0.74, so it is not kept. Through the wider smoother a rudder offset then has ΔBIC 35. When

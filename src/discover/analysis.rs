@@ -411,6 +411,42 @@ pub fn block_resample(starts: &[(usize, usize)], block: usize, rng: &mut Rng) ->
     rows
 }
 
+/// The 95 % intervals of a fit's parameters about their values, by a block bootstrap of the
+/// linearised fit at the solution: `jac` are its Jacobian columns, `z` its whitened residual. For
+/// each column, (lo, hi) offsets from the fitted value: minus the 97.5 % and 2.5 % quantiles of
+/// the resampled shift, taken about its median (a basic bootstrap, symmetric about θ̂ when the
+/// shift's distribution is). Resample b uses the stream (`seed`, 5000 + b), as every interval of
+/// a discovery does, so that two calls on the same fit agree.
+pub fn interval_offsets(
+    jac: &[Vec<f64>],
+    z: &[f64],
+    starts: &[(usize, usize)],
+    block: usize,
+    seed: u64,
+    resamples: usize,
+) -> Vec<(f64, f64)> {
+    if jac.is_empty() || resamples == 0 {
+        return vec![(0.0, 0.0); jac.len()];
+    }
+    let cols: Vec<&Vec<f64>> = jac.iter().collect();
+    let mut shifts: Vec<Vec<f64>> = vec![Vec::with_capacity(resamples); jac.len()];
+    for b in 0..resamples {
+        let rows = block_resample(starts, block, &mut Rng::stream(seed, 5000 + b as u64));
+        let (d, _, _) = lstsq(&cols, z, &rows);
+        for (k, v) in d.iter().enumerate() {
+            shifts[k].push(*v);
+        }
+    }
+    shifts
+        .iter_mut()
+        .map(|d| {
+            d.sort_by(f64::total_cmp);
+            let q = |p: f64| d[((p * (d.len() - 1) as f64).round() as usize).min(d.len() - 1)];
+            (q(0.5) - q(0.975), q(0.5) - q(0.025))
+        })
+        .collect()
+}
+
 /// Bounded Levenberg–Marquardt on the whitened residual, the Jacobian re-computed (finite
 /// differences) at every iteration. `set` are the candidates fitted, `x0` their starting values.
 /// Returns the values, the final whitened residual and the Jacobian columns at the solution.

@@ -569,6 +569,24 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         (vals, ship_cur, z_cur, jac_final) = refit_from_base(&pb, base, &cands, &kept, &base_vals, &z_base, opt);
     }
 
+    // An effect whose 95 % interval holds its baseline value in every parameter is not named (see
+    // [`drop_unclear`]); checked again whenever the consistency check has changed the set.
+    let mut rejected_by_interval = Vec::new();
+    let mut fitted = (vals, ship_cur, z_cur, jac_final);
+    rejected_by_interval.extend(drop_unclear(
+        &pb,
+        base,
+        &cands,
+        &base_vals,
+        &z_base,
+        opt,
+        block,
+        &mut kept,
+        &[],
+        &mut fitted,
+    ));
+    (vals, ship_cur, z_cur, jac_final) = fitted;
+
     // A second look for a steady bias through a wider smoother (see `steady`), before the
     // replay guard, which then judges it as the last effect named.
     let mut steady_named: Option<(usize, f64)> = None;
@@ -684,7 +702,24 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let rejected_by_consistency: Vec<&consistency::Check> = consistency_checks.iter().filter(|c| !c.passes()).collect();
     if !rejected_by_consistency.is_empty() {
         kept.retain(|&i| !rejected_by_consistency.iter().any(|c| c.effect == keys[i]));
-        (vals, ship_cur, z_cur, jac_final) = refit_from_base(&pb, base, &cands, &kept, &base_vals, &z_base, opt);
+        let mut fitted = refit_from_base(&pb, base, &cands, &kept, &base_vals, &z_base, opt);
+        // Without the rejected effect, another may no longer be told from no change (on the
+        // KVLCC2 model's N'_v × 1.3, an N'_rrr next to the rejected rudder lift). The steady
+        // look's effect is judged by its own, wider smoother.
+        let exempt: Vec<usize> = steady_named.iter().map(|s| s.0).collect();
+        rejected_by_interval.extend(drop_unclear(
+            &pb,
+            base,
+            &cands,
+            &base_vals,
+            &z_base,
+            opt,
+            block,
+            &mut kept,
+            &exempt,
+            &mut fitted,
+        ));
+        (vals, ship_cur, z_cur, jac_final) = fitted;
         replay_ests = if kept.is_empty() { None } else { estimates_of_replays(&ship_cur) };
     }
 
@@ -799,20 +834,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     }
 
     // Confidence intervals: block bootstrap of the linearised fit at the solution.
-    let kcols = jac_final.len();
-    let mut boot: Vec<Vec<f64>> = vec![Vec::new(); kcols];
-    if kcols > 0 {
-        let cols: Vec<&Vec<f64>> = jac_final.iter().collect();
-        for b in 0..opt.ci_resamples {
-            let mut rng = Rng::stream(opt.seed, 5000 + b as u64);
-            let rows = analysis::block_resample(&starts, block, &mut rng);
-            // Residual bootstrap around the fit: z* = J θ̂-part + resampled residual blocks.
-            let (d, _, _) = analysis::lstsq(&cols, &z_cur, &rows);
-            for (k, v) in d.iter().enumerate() {
-                boot[k].push(*v);
-            }
-        }
-    }
+    let offsets = analysis::interval_offsets(&jac_final, &z_cur, &starts, block, opt.seed, opt.ci_resamples);
     let mut named = Vec::new();
     let mut col = 0;
     for (rank, &i) in kept.iter().enumerate() {
@@ -820,14 +842,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         let np = c.params.len();
         let mut lo_hi = Vec::new();
         for j in 0..np {
-            let mut d = boot.get(col + j).cloned().unwrap_or_default();
-            d.sort_by(f64::total_cmp);
-            let q = |p: f64| {
-                if d.is_empty() { 0.0 } else { d[((p * (d.len() - 1) as f64).round() as usize).min(d.len() - 1)] }
-            };
-            // Bootstrap spread of the estimate: θ̂ + (quantiles of the resampled shift),
-            // symmetric about θ̂ (a percentile interval of the shift, basic bootstrap).
-            let (mut lo, mut hi) = (vals[i][j] - q(0.975) + q(0.5), vals[i][j] - q(0.025) + q(0.5));
+            let (to_lo, to_hi) = offsets.get(col + j).copied().unwrap_or((0.0, 0.0));
+            let (mut lo, mut hi) = (vals[i][j] + to_lo, vals[i][j] + to_hi);
             // After an output-error refinement the interval also covers the refinement's own
             // (autocorrelation-inflated) Gauss–Newton interval: the bootstrap saw only the
             // inverse-dynamics estimator.
@@ -1011,6 +1027,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         ),
     );
     report.insert("rejected_at_bound".into(), json!(rejected_at_bound));
+    report.insert("rejected_by_interval".into(), json!(rejected_by_interval));
     report.insert(
         "replay_guard".into(),
         json!({"replay_steering_cost": kept_steering_cost, "limit": REPLAY_STEERING_COST_MAX}),
@@ -1091,6 +1108,79 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         .collect();
     let grid_t = ests.iter().map(|e| e.t.clone()).collect();
     Ok(Discovery { report: Value::Object(report), named, improved, ship_text, rejected, grid_t, z_base, explained })
+}
+
+/// The interval rule (not in DISCOVERY.md): an effect in `kept` whose 95 % interval holds its
+/// baseline value in every parameter is dropped and the rest refitted (`fitted`: the values of
+/// every candidate, the fitted ship, its whitened residual and Jacobian, as [`refit_from_base`]
+/// returns them). The selection saw it, but the data do not tell its size from no change (on
+/// the KVLCC2 model's N'_v × 1.3, an N'_rrr × 0.77 with the interval 0.41 … 1.28 next to a split
+/// N'_v + N'_r). One at a time, the least clear first, because a confusable partner left in the
+/// fit widens the other's interval. The intervals are those the report gives
+/// ([`analysis::interval_offsets`]); `exempt` effects are not judged. Returns what was dropped,
+/// for the report.
+#[allow(clippy::too_many_arguments)]
+fn drop_unclear(
+    pb: &Problem,
+    base: &Ship,
+    cands: &[Candidate],
+    base_vals: &[Vec<f64>],
+    z_base: &[f64],
+    opt: &Options,
+    block: usize,
+    kept: &mut Vec<usize>,
+    exempt: &[usize],
+    fitted: &mut (Vec<Vec<f64>>, Ship, Vec<f64>, Vec<Vec<f64>>),
+) -> Vec<Value> {
+    let starts = pb.run_starts();
+    let mut dropped = Vec::new();
+    while !kept.is_empty() {
+        let (vals, _, z, jac) = &*fitted;
+        let offsets = analysis::interval_offsets(jac, z, &starts, block, opt.seed, opt.ci_resamples);
+        let widths: Vec<usize> = kept.iter().map(|&i| cands[i].params.len()).collect();
+        if offsets.len() != widths.iter().sum::<usize>() {
+            break;
+        }
+        let first_column = |k: usize| widths[..k].iter().sum::<usize>();
+        let clearance = |k: usize| {
+            let i = kept[k];
+            let cols = &offsets[first_column(k)..first_column(k) + widths[k]];
+            cols.iter()
+                .enumerate()
+                .map(|(j, &(to_lo, to_hi))| baseline_clearance(vals[i][j], base_vals[i][j], to_lo, to_hi))
+                .fold(0.0, f64::max)
+        };
+        let unclear = (0..kept.len())
+            .filter(|&k| !exempt.contains(&kept[k]))
+            .map(|k| (k, clearance(k)))
+            .filter(|(_, c)| *c <= 1.0)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let Some((k, _)) = unclear else { break };
+        let (i, c0) = (kept[k], first_column(k));
+        let named = |x: &[f64]| -> Map<String, Value> {
+            cands[i].params.iter().zip(x).map(|(p, v)| (p.name.to_string(), json!(v))).collect()
+        };
+        let ci: Map<String, Value> = cands[i]
+            .params
+            .iter()
+            .zip(vals[i].iter().zip(&offsets[c0..]))
+            .map(|(p, (v, (lo, hi)))| (p.name.to_string(), json!([v + lo, v + hi])))
+            .collect();
+        dropped.push(
+            json!({"effect": cands[i].key, "values": named(&vals[i]), "baseline": named(&base_vals[i]), "ci95": ci}),
+        );
+        kept.remove(k);
+        *fitted = refit_from_base(pb, base, cands, kept, base_vals, z_base, opt);
+    }
+    dropped
+}
+
+/// How clearly a fitted value θ̂ is away from its baseline θ₀, given its 95 % interval
+/// θ̂ + `to_lo` … θ̂ + `to_hi`: |θ̂ − θ₀| over the interval's half on θ₀'s side. Above 1 the
+/// interval excludes θ₀.
+fn baseline_clearance(value: f64, baseline: f64, to_lo: f64, to_hi: f64) -> f64 {
+    let half = if baseline < value { -to_lo } else { to_hi };
+    if half > 0.0 { (value - baseline).abs() / half } else { f64::INFINITY }
 }
 
 /// The effects `kept` fitted anew from their baseline values by the inverse dynamics: the values
@@ -1287,6 +1377,19 @@ pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 7])]) -
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_baseline_value_inside_the_interval_is_not_cleared() {
+        // θ̂ = 0.8 with the interval 0.45 … 1.30: the baseline 1 lies inside, 0.2 of the way to hi.
+        let c = baseline_clearance(0.8, 1.0, -0.35, 0.5);
+        assert!((c - 0.4).abs() < 1e-12 && c <= 1.0, "{c}");
+        // The same interval about 1.16 (1.11 … 1.20) excludes 1: cleared on the low side.
+        let c = baseline_clearance(1.16, 1.0, -0.05, 0.04);
+        assert!((c - 3.2).abs() < 1e-12, "{c}");
+        // An additive effect at 0 (its baseline): never cleared; a degenerate interval always is.
+        assert_eq!(baseline_clearance(0.0, 0.0, -0.1, 0.1), 0.0);
+        assert_eq!(baseline_clearance(0.3, 0.0, 0.0, 0.0), f64::INFINITY);
+    }
 
     #[test]
     fn replay_steering_cost_weighs_runs_and_channels_alike() {

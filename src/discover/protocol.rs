@@ -396,6 +396,7 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
             "refitted_by_replay": d.report.get("refitted_by_replay"),
             "replay_guard": d.report["replay_guard"],
             "rejected_by_consistency": d.report["rejected_by_consistency"],
+            "rejected_by_interval": d.report["rejected_by_interval"],
             "channel_consistency": d.report["channel_consistency"],
         }),
         Err(e) => {
