@@ -5,7 +5,7 @@
 //!
 //! Budgets are counts and seeds; cases run in parallel, results are kept in a fixed order.
 
-use helmsman::discover::protocol::{cases, rates, run_case, thesis_case};
+use helmsman::discover::protocol::{cases, pooled_coverage, rates, run_case, thesis_case};
 use rayon::prelude::*;
 
 fn main() {
@@ -33,7 +33,12 @@ fn main() {
     let jobs: Vec<(usize, u64)> = (0..all.len()).flat_map(|i| (1..=seeds).map(move |s| (i, s))).collect();
     eprintln!("{} cases × {seeds} seeds = {} discoveries", all.len(), jobs.len());
     let results: Vec<serde_json::Value> = jobs.par_iter().map(|&(i, s)| run_case(&all[i], s, true)).collect();
-    let report = serde_json::json!({"seeds": seeds, "rates": rates(&results), "results": results});
+    let report = serde_json::json!({
+        "seeds": seeds,
+        "rates": rates(&results),
+        "interval_coverage_pooled": pooled_coverage(&results),
+        "results": results,
+    });
     std::fs::write(&out, serde_json::to_string_pretty(&report).expect("json")).unwrap_or_else(|e| panic!("{out}: {e}"));
     eprintln!("report written to {out}");
 }

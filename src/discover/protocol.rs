@@ -310,6 +310,7 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
                 let mut named_ok = true;
                 let mut fitted_ok = true;
                 let mut covered = true;
+                let mut truth_valued = true;
                 for (e, p, v) in &case.expect {
                     let n = d.named.iter().find(|n| &n.effect == e);
                     let in_set = d.named.iter().any(|n| n.confusion_set.contains(e));
@@ -331,6 +332,7 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
                         None => {
                             fitted_ok = false;
                             covered = false;
+                            truth_valued = false;
                         }
                     }
                 }
@@ -349,6 +351,8 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
                 checks.insert("named".into(), json!(named_ok && !extra));
                 checks.insert("fitted".into(), json!(fitted_ok));
                 checks.insert("ci_covers".into(), json!(covered));
+                // Not a verdict (see `pooled_coverage`): whether every truth effect has a value.
+                checks.insert("coverage_detail".into(), json!({"truth_named": truth_valued}));
             }
             "null" => {
                 checks.insert("null".into(), json!(d.named.len() <= 1));
@@ -489,9 +493,32 @@ pub fn rates(results: &[Value]) -> Value {
     Value::Object(out)
 }
 
+/// The interval rule pooled over the cases: the share of the runs in which every truth effect is
+/// named (with a value) whose 95 % intervals cover the truth. With five seeds a case's own
+/// `ci_covers` rate can only be 0.8 or 1, so it cannot show whether the intervals cover in 90–98 %
+/// of the runs, as DISCOVERY.md's rule asks; pooled, the runs are enough to tell.
+pub fn pooled_coverage(results: &[Value]) -> Value {
+    let named: Vec<&Value> =
+        results.iter().filter(|r| r["checks"]["coverage_detail"]["truth_named"] == json!(true)).collect();
+    let covered = named.iter().filter(|r| r["checks"]["ci_covers"] == json!(true)).count();
+    let rate = if named.is_empty() { Value::Null } else { json!(covered as f64 / named.len() as f64) };
+    json!({"runs_with_the_truth_named": named.len(), "truth_inside_the_intervals": covered, "rate": rate})
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pooled_coverage_counts_only_the_runs_that_name_the_truth() {
+        let run = |named: bool, covers: bool| json!({"checks": {"ci_covers": covers, "coverage_detail": {"truth_named": named}}});
+        let results = [run(true, true), run(true, false), run(true, true), run(false, false), json!({"checks": {}})];
+        let p = pooled_coverage(&results);
+        assert_eq!(p["runs_with_the_truth_named"], 3);
+        assert_eq!(p["truth_inside_the_intervals"], 2);
+        assert!((p["rate"].as_f64().unwrap() - 2.0 / 3.0).abs() < 1e-12);
+        assert!(pooled_coverage(&[]).get("rate").is_some_and(Value::is_null));
+    }
 
     #[test]
     fn an_effect_is_visible_in_the_replay_where_the_gap_rule_finds_an_affected_channel() {
