@@ -1114,7 +1114,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
 /// baseline value in every parameter is dropped and the rest refitted (`fitted`: the values of
 /// every candidate, the fitted ship, its whitened residual and Jacobian, as [`refit_from_base`]
 /// returns them). The selection saw it, but the data do not tell its size from no change (on
-/// the KVLCC2 model's N'_v × 1.3, an N'_rrr × 0.77 with the interval 0.41 … 1.28 next to a split
+/// the KVLCC2 model's N'_v × 1.3, an N'_rrr × 0.81 with the interval 0.45 … 1.31 next to a split
 /// N'_v + N'_r). One at a time, the least clear first, because a confusable partner left in the
 /// fit widens the other's interval. The intervals are those the report gives
 /// ([`analysis::interval_offsets`]); `exempt` effects are not judged. Returns what was dropped,
@@ -1380,7 +1380,7 @@ mod tests {
 
     #[test]
     fn a_baseline_value_inside_the_interval_is_not_cleared() {
-        // θ̂ = 0.8 with the interval 0.45 … 1.30: the baseline 1 lies inside, 0.2 of the way to hi.
+        // θ̂ = 0.8 with the interval 0.45 … 1.30: the baseline 1 lies inside, 0.4 of the way to 1.30.
         let c = baseline_clearance(0.8, 1.0, -0.35, 0.5);
         assert!((c - 0.4).abs() < 1e-12 && c <= 1.0, "{c}");
         // The same interval about 1.16 (1.11 … 1.20) excludes 1: cleared on the low side.
