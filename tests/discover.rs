@@ -300,6 +300,11 @@ fn an_effect_whose_interval_holds_no_change_is_not_named() {
         let (lo, hi) = (x["ci95"]["factor"][0].as_f64().unwrap(), x["ci95"]["factor"][1].as_f64().unwrap());
         assert!(lo <= 1.0 && 1.0 <= hi, "{x}");
     }
+    let text = helmsman::discover::report::to_text(&d);
+    assert!(
+        text.contains("not named: hull.corrections.n_rrr — stable in the selection, but its 95 % interval holds the baseline value (factor "),
+        "{text}"
+    );
     let names: Vec<&str> = d.named.iter().map(|n| n.effect.as_str()).collect();
     assert_eq!(names.first(), Some(&"hull.corrections.n_v"), "{names:?}");
     assert!(names.iter().all(|n| ["hull.corrections.n_v", "hull.corrections.n_r"].contains(n)), "{names:?}");

@@ -63,6 +63,17 @@ pub fn to_text(d: &Discovery) -> String {
             f(&x["limit"])
         );
     }
+    for x in r["rejected_by_interval"].as_array().into_iter().flatten() {
+        let ci = x["ci95"].as_object().into_iter().flatten();
+        let spans: Vec<String> =
+            ci.map(|(p, c)| format!("{p} {} … {}, baseline {}", f(&c[0]), f(&c[1]), f(&x["baseline"][p]))).collect();
+        let _ = writeln!(
+            s,
+            "not named: {} — stable in the selection, but its 95 % interval holds the baseline value ({})",
+            x["effect"].as_str().unwrap_or(""),
+            spans.join("; ")
+        );
+    }
     if d.named.is_empty() {
         let _ =
             writeln!(s, "named: none (no effect reaches ΔBIC > 10 and 80 % inclusion, and steers no worse in replays)");
