@@ -627,3 +627,29 @@ pub fn erfc(x: f64) -> f64 {
 pub fn channel(c: usize) -> &'static str {
     CHANNELS[c]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bootstrap interval of a mean of independent unit-variance noise (one parameter, a
+    /// column of ones over all four channels, blocks of one sample) is the textbook one:
+    /// ±1.96/√N about the estimate, symmetric.
+    #[test]
+    fn interval_offsets_of_a_mean_match_the_normal_interval() {
+        let samples = 2000;
+        let mut rng = Rng::new(7);
+        let z: Vec<f64> = (0..samples * 4).map(|_| rng.normal()).collect();
+        let ones = vec![1.0; samples * 4];
+        let offsets = interval_offsets(&[ones], &z, &[(0, samples)], 1, 3, 400);
+        let (to_lo, to_hi) = offsets[0];
+        let half = 1.96 / ((samples * 4) as f64).sqrt();
+        assert!(to_lo < 0.0 && to_hi > 0.0, "{offsets:?}");
+        for w in [-to_lo, to_hi] {
+            assert!((w / half - 1.0).abs() < 0.15, "half-width {w} against {half}");
+        }
+        // No columns, no intervals; no resamples, zero widths.
+        assert!(interval_offsets(&[], &z, &[(0, samples)], 1, 3, 400).is_empty());
+        assert_eq!(interval_offsets(&[vec![1.0; samples * 4]], &z, &[(0, samples)], 1, 3, 0), vec![(0.0, 0.0)]);
+    }
+}
