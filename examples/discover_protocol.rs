@@ -5,7 +5,7 @@
 //!
 //! Budgets are counts and seeds; cases run in parallel, results are kept in a fixed order.
 
-use helmsman::discover::protocol::{cases, pooled_coverage, rates, run_case, thesis_case};
+use helmsman::discover::protocol::{cases, pooled_coverage, rate_means, rates, run_case, thesis_case};
 use rayon::prelude::*;
 
 fn main() {
@@ -33,9 +33,11 @@ fn main() {
     let jobs: Vec<(usize, u64)> = (0..all.len()).flat_map(|i| (1..=seeds).map(move |s| (i, s))).collect();
     eprintln!("{} cases × {seeds} seeds = {} discoveries", all.len(), jobs.len());
     let results: Vec<serde_json::Value> = jobs.par_iter().map(|&(i, s)| run_case(&all[i], s, true)).collect();
+    let rates = rates(&results);
     let report = serde_json::json!({
         "seeds": seeds,
-        "rates": rates(&results),
+        "rate_means": rate_means(&rates),
+        "rates": rates,
         "interval_coverage_pooled": pooled_coverage(&results),
         "results": results,
     });

@@ -493,6 +493,22 @@ pub fn rates(results: &[Value]) -> Value {
     Value::Object(out)
 }
 
+/// The mean over the cases of each pass rate in `rates` (as [`rates`] returns them): one
+/// number per rule, each case weighted alike, whatever its seed count. This is the summary the
+/// session notes quote.
+pub fn rate_means(rates: &Value) -> Value {
+    let mut sums: std::collections::BTreeMap<String, (f64, usize)> = Default::default();
+    for case in rates.as_object().into_iter().flatten().map(|(_, c)| c) {
+        for (rule, r) in case["rates"].as_object().into_iter().flatten() {
+            if let Some(r) = r.as_f64() {
+                let e = sums.entry(rule.clone()).or_default();
+                *e = (e.0 + r, e.1 + 1);
+            }
+        }
+    }
+    sums.into_iter().map(|(k, (sum, n))| (k, json!({"mean": sum / n as f64, "cases": n}))).collect()
+}
+
 /// The interval rule pooled over the cases: the share of the runs in which every truth effect is
 /// named (with a value) whose 95 % intervals cover the truth. With five seeds a case's own
 /// `ci_covers` rate can only be 0.8 or 1, so it cannot show whether the intervals cover in 90–98 %
@@ -508,6 +524,19 @@ pub fn pooled_coverage(results: &[Value]) -> Value {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rate_means_weigh_each_case_alike() {
+        let rates = json!({
+            "a": {"seeds": 5, "rates": {"named": 1.0, "fitted": 0.4}},
+            "b": {"seeds": 10, "rates": {"named": 0.5}},
+        });
+        let m = rate_means(&rates);
+        assert_eq!(m["named"]["mean"], 0.75);
+        assert_eq!(m["named"]["cases"], 2);
+        assert_eq!(m["fitted"]["mean"], 0.4);
+        assert_eq!(m["fitted"]["cases"], 1);
+    }
 
     #[test]
     fn pooled_coverage_counts_only_the_runs_that_name_the_truth() {
