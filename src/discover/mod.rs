@@ -571,20 +571,11 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
 
     // An effect whose 95 % interval holds its baseline value in every parameter is not named (see
     // [`drop_unclear`]); checked again whenever the consistency check has changed the set.
-    let mut rejected_by_interval = Vec::new();
+    let interval_rule = |kept: &mut Vec<usize>, exempt: &[usize], fitted: &mut (_, _, _, _)| {
+        drop_unclear(&pb, base, &cands, &base_vals, &z_base, opt, block, kept, exempt, fitted)
+    };
     let mut fitted = (vals, ship_cur, z_cur, jac_final);
-    rejected_by_interval.extend(drop_unclear(
-        &pb,
-        base,
-        &cands,
-        &base_vals,
-        &z_base,
-        opt,
-        block,
-        &mut kept,
-        &[],
-        &mut fitted,
-    ));
+    let mut rejected_by_interval = interval_rule(&mut kept, &[], &mut fitted);
     (vals, ship_cur, z_cur, jac_final) = fitted;
 
     // A second look for a steady bias through a wider smoother (see `steady`), before the
@@ -707,18 +698,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         // KVLCC2 model's N'_v × 1.3, an N'_rrr next to the rejected rudder lift). The steady
         // look's effect is judged by its own, wider smoother.
         let exempt: Vec<usize> = steady_named.iter().map(|s| s.0).collect();
-        rejected_by_interval.extend(drop_unclear(
-            &pb,
-            base,
-            &cands,
-            &base_vals,
-            &z_base,
-            opt,
-            block,
-            &mut kept,
-            &exempt,
-            &mut fitted,
-        ));
+        rejected_by_interval.extend(interval_rule(&mut kept, &exempt, &mut fitted));
         (vals, ship_cur, z_cur, jac_final) = fitted;
         replay_ests = if kept.is_empty() { None } else { estimates_of_replays(&ship_cur) };
     }
