@@ -151,6 +151,32 @@ impl Helmsman for ZigZag {
     }
 }
 
+/// With the propeller ordered to stop, the governor runs n down and the ship slows: the thrust
+/// never exceeds the approach thrust and the speed never grows (the B-series cubic beyond its
+/// zero-thrust advance ratio had pushed the Otello to 97 kn).
+#[test]
+fn a_propeller_ordered_to_stop_slows_the_ship() {
+    // Ships with an engine (the governor follows the order; without one the rpm is constant).
+    for file in ["ships/otello_ballast.toml", "ships/aida_loaded.toml"] {
+        let s = ship(file, &[]);
+        let cfg = RunConfig { duration_s: 200.0 * s.l / s.approach.speed_mps, rps: Some(0.0), ..Default::default() };
+        let rec = run(&s, &mut FixedRudder(0.0), &cfg).expect("approach");
+        let first = rec.samples[0];
+        for w in rec.samples.windows(2) {
+            assert!(
+                w[1].speed <= w[0].speed + 1e-9,
+                "{file}: speeds up at {} s: {} → {}",
+                w[1].t,
+                w[0].speed,
+                w[1].speed
+            );
+            assert!(w[1].thrust <= first.thrust, "{file}: thrust {} N at {} s", w[1].thrust, w[1].t);
+        }
+        let last = rec.last().expect("samples");
+        assert!(last.speed < 0.5 * first.speed, "{file}: {} of {} m/s left", last.speed, first.speed);
+    }
+}
+
 fn zigzag_measures(s: &Ship, dt: f64, control_dt: f64) -> (TurningMeasures, Vec<f64>) {
     let cfg = RunConfig { duration_s: 400.0, dt_s: Some(dt), control_dt_s: Some(control_dt), ..Default::default() };
     let (_, tm) = turn(s, 35.0, cfg.clone());

@@ -142,16 +142,31 @@ fn temp_dir(test: &str) -> PathBuf {
     dir
 }
 
-#[test]
-fn a_simulated_run_written_as_csv_replays_to_itself() {
-    let s = ship("ships/kvlcc2_marin.toml");
+/// A 400 s 20°/20° zig-zag of `ship_file`, written as a record CSV into `dir` and imported.
+fn zigzag_written_and_read(ship_file: &str, dir: &std::path::Path) -> (Ship, helmsman::sim::Record, Measured) {
+    let s = ship(ship_file);
     let cfg = RunConfig { duration_s: 400.0, ..Default::default() };
     let rec = run(&s, &mut Zigzag { order: 20f64.to_radians(), psi0: 0.0 }, &cfg).expect("approach");
-    let dir = temp_dir("round-trip");
     let path = dir.join("zigzag.csv");
     std::fs::write(&path, helmsman::io::record_csv::to_csv(&rec)).expect("write");
     let format = Format::load(&crate_dir().join("formats/helmsman_record.toml")).unwrap_or_else(|e| panic!("{e}"));
     let m = import(&path, &format, &ShipLimits::of(&s)).unwrap_or_else(|e| panic!("{e}"));
+    (s, rec, m)
+}
+
+#[test]
+fn a_simulated_run_written_as_csv_replays_to_itself() {
+    // Both formulations: the thesis form's body origin is G, the MMG form's midship, and the CSV
+    // and the comparison must both put the velocities at midship (x_G = −4.7 m on the Otello
+    // would otherwise leave a drift "error" of x_G r/U, about 0.6° in this zig-zag).
+    for ship_file in ["ships/kvlcc2_marin.toml", "ships/otello_ballast.toml"] {
+        round_trip(ship_file);
+    }
+}
+
+fn round_trip(ship_file: &str) {
+    let dir = temp_dir(&format!("round-trip-{}", ship_file.replace(['/', '.'], "-")));
+    let (s, rec, m) = zigzag_written_and_read(ship_file, &dir);
     assert_eq!(m.rows, rec.samples.len());
     let c = compare(&s, &m).expect("replay");
     assert_eq!(c.replay.end_reason, "duration");
@@ -166,7 +181,7 @@ fn a_simulated_run_written_as_csv_replays_to_itself() {
     for ch in &c.channels {
         assert!(
             ch.max_abs <= tol(ch.channel),
-            "{:?}: max |sim − measured| {} > {}",
+            "{ship_file} {:?}: max |sim − measured| {} > {}",
             ch.channel,
             ch.max_abs,
             tol(ch.channel)
@@ -181,6 +196,68 @@ fn a_simulated_run_written_as_csv_replays_to_itself() {
         }
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_position_reference_off_midship_shows_as_the_drift_slope_against_r_over_u() {
+    // The Otello zig-zag written as if its positions and velocities were of a point 25 m aft of
+    // midship, read as midship's: the measured drift is then β − x r/U with x = −25 m, and the
+    // drift check must give that slope back, with a constant near zero.
+    let x_ref = -25.0;
+    let dir = temp_dir("reference-point");
+    let (s, _, _) = zigzag_written_and_read("ships/otello_ballast.toml", &dir);
+    let text = std::fs::read_to_string(dir.join("zigzag.csv")).expect("read");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+    let (cx, cy, cpsi, cv, cr) = (col("x_m"), col("y_m"), col("heading_deg"), col("v_mps"), col("yaw_rate_degps"));
+    let mut moved = header.join(",") + "\n";
+    for line in lines {
+        let mut f: Vec<f64> = line.split(',').map(|v| v.parse().expect("number")).collect();
+        let (psi, r) = (f[cpsi].to_radians(), f[cr].to_radians());
+        f[cx] += x_ref * psi.cos();
+        f[cy] += x_ref * psi.sin();
+        f[cv] += x_ref * r;
+        moved += &(f.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(",") + "\n");
+    }
+    let path = dir.join("moved.csv");
+    std::fs::write(&path, moved).expect("write");
+    let format = Format::load(&crate_dir().join("formats/helmsman_record.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let m = import(&path, &format, &ShipLimits::of(&s)).unwrap_or_else(|e| panic!("{e}"));
+    let c = compare(&s, &m).expect("replay");
+    let d = c.drift_against_rate.expect("the zig-zag turns enough for the check");
+    assert!((d.reference_x_m - x_ref).abs() < 0.5, "{d:?}");
+    assert!(d.constant_deg.abs() < 0.01 && d.rms_after_deg < 0.05 * d.rms_deg, "{d:?}");
+    assert!(d.explains_much());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_format_file_can_start_from_the_marin_format() {
+    // formats/marin_reference_aft.toml is the built-in MARIN format with a position reference
+    // 18 m aft of midship: the MARIN reading (title, rudder flip, time rebuilt) is kept, and the
+    // positions are moved 18 m forward along the heading.
+    let f = Format::load(&crate_dir().join("formats/marin_reference_aft.toml")).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(f.antenna_m, Some((-18.0, 0.0)));
+    let path = marin("zz_20");
+    let moved = import(&path, &f, &ShipLimits::default()).unwrap_or_else(|e| panic!("{e}"));
+    let plain = import_marin("zz_20");
+    assert_eq!(moved.rows, plain.rows);
+    assert_eq!(moved.manoeuvre, plain.manoeuvre, "the manoeuvre from the MARIN title line");
+    for kind in ["antenna_to_midship", "time_rebuilt"] {
+        assert!(moved.repairs.iter().any(|r| r.kind == kind), "{kind} missing from {:#?}", moved.repairs);
+    }
+    let (a, b) = (&moved.traces, &plain.traces);
+    assert_eq!(a.delta, b.delta, "the rudder flipped as in the built-in format");
+    for i in [0, a.len() / 2, a.len() - 1] {
+        // Both are relative to their own first sample, which moved by 18 m along the first heading.
+        let (dx, dy) = (a.x[i] - b.x[i], a.y[i] - b.y[i]);
+        let want = (18.0 * (a.psi[i].cos() - a.psi[0].cos()), 18.0 * (a.psi[i].sin() - a.psi[0].sin()));
+        assert!((dx - want.0).abs() < 1e-6 && (dy - want.1).abs() < 1e-6, "{i}: {dx} {dy} vs {want:?}");
+        assert!((a.v[i] - (b.v[i] + 18.0 * b.r[i])).abs() < 1e-9, "{i}: v moved by −x r (x = −18 m)");
+    }
+    let bad = Format::from_toml("bad.toml", "base = \"nmea\"\n").expect_err("an unknown base");
+    assert!(bad.to_string().contains("bad.toml:1") && bad.to_string().contains("base `nmea`"), "{bad}");
 }
 
 #[test]

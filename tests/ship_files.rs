@@ -81,6 +81,26 @@ fn every_ship_file_has_an_approach_condition() {
     assert!(errors.is_empty(), "approach conditions that do not solve:\n{}", errors.join("\n"));
 }
 
+/// Beyond what the propeller can give, the approach has no solution, at any speed: every ship
+/// with an engine fails with a clear message, from just above its top speed to absurd speeds
+/// (300 kn once came back as "0 rpm", the B-series cubic giving thrust again at huge J).
+#[test]
+fn an_approach_speed_beyond_the_propeller_is_an_error() {
+    for file in ["ships/otello_ballast.toml", "ships/aida_ballast.toml", "ships/faust.toml"] {
+        let ship = load(file);
+        for kn in [60.0, 230.0, 300.0, 1000.0] {
+            let u = kn * 1852.0 / 3600.0;
+            match solve_approach(&ship, Some(u)) {
+                Err(e) => assert!(
+                    e.to_string().contains("no propeller speed holds") || e.to_string().contains("beyond the engine"),
+                    "{file} {kn} kn: {e}"
+                ),
+                Ok(a) => panic!("{file} at {kn} kn: an approach {a:?}"),
+            }
+        }
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // (b) derived checks against the literature
 

@@ -264,6 +264,7 @@ pub fn compare_main(args: CompareArgs) -> Result<ExitCode> {
     let spec = args.format.clone().unwrap_or_else(|| detect_format(&args.measured).to_string());
     let format = resolve_format(&spec, &args.map)?;
     let m = import(&args.measured, &format, &ShipLimits::of(&ship)).map_err(|e| anyhow!(e))?;
+    super::discover_cmd::ship_of_run(&ship, &args.measured, &m)?;
     let c = compare(&ship, &m).map_err(|e| anyhow!("{}: {e}", args.ship.display()))?;
     let written = match &args.out {
         Some(dir) => write_out(dir, &out_files(&c)?, args.force)?,
@@ -320,6 +321,19 @@ fn compare_text(c: &Comparison) -> String {
             ch.bias,
             ch.max_abs,
             ch.t_max_s
+        );
+    }
+    if let Some(d) = c.drift_against_rate.filter(|d| d.explains_much()) {
+        let place = if d.reference_x_m >= 0.0 { "forward of" } else { "aft of" };
+        let _ = writeln!(
+            s,
+            "  drift against r/U: the error is {:+.3}° + r/U × {:+.1} m (RMS {:.3}° → {:.3}°): the slope a position \
+             reference {:.1} m {place} midship would leave, or a sway force error ∝ r (which would also move the heading)",
+            d.constant_deg,
+            d.reference_x_m,
+            d.rms_deg,
+            d.rms_after_deg,
+            d.reference_x_m.abs(),
         );
     }
     let _ = writeln!(s, "where they disagree most (windows of L/U0 = {:.1} s):", c.window_s);

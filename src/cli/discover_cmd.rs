@@ -5,7 +5,7 @@ use super::{ShipArgs, load_ship, parse_pairs};
 use crate::discover::synth::{self, NoiseLevel};
 use crate::io::atomic::write_atomic;
 use anyhow::{Context as _, Result, anyhow};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// `helmsman synth --ship FILE --script FILE [--param K=V]... [--set K=V]... [--speed KN]
@@ -116,6 +116,29 @@ pub struct DiscoverArgs {
     pub json: bool,
 }
 
+/// The ship a measured file names (a `synth` comment line, a MARIN title), after checking that
+/// its length, when the file gives one, is `ship`'s (to 2 %): a run of another ship replays as
+/// nonsense (an Otello zig-zag on the 7 m KVLCC2 model capsizes at once).
+pub fn ship_of_run(ship: &crate::model::Ship, file: &Path, m: &crate::data::Measured) -> Result<Option<String>> {
+    let head =
+        std::fs::read(file).map(|b| String::from_utf8_lossy(&b[..b.len().min(600)]).into_owned()).unwrap_or_default();
+    let who = synth::ship_named_in(&head).or_else(|| {
+        m.title.as_ref().and_then(|t| ["KVLCC2", "KCS", "5415"].iter().find(|n| t.contains(*n)).map(|n| n.to_string()))
+    });
+    if let Some(l) = synth::lpp_named_in(&head)
+        && (l - ship.l).abs() > 0.02 * ship.l
+    {
+        anyhow::bail!(
+            "{}: the run is of {} with L = {l} m, not of {} (L = {} m): runs of different ships cannot be replayed or discovered with one ship",
+            file.display(),
+            who.as_deref().unwrap_or("another ship"),
+            ship.name,
+            ship.l
+        );
+    }
+    Ok(who)
+}
+
 /// Imports measured runs for `ship`, refusing files that name another ship.
 pub fn import_runs(
     ship: &crate::model::Ship,
@@ -130,25 +153,7 @@ pub fn import_runs(
         let spec = format.map(str::to_string).unwrap_or_else(|| super::data_cmd::detect_format(f).to_string());
         let fmt = Format::resolve(&spec).map_err(|e| anyhow!(e))?;
         let m = import(f, &fmt, &limits).map_err(|e| anyhow!(e))?;
-        let head =
-            std::fs::read(f).map(|b| String::from_utf8_lossy(&b[..b.len().min(600)]).into_owned()).unwrap_or_default();
-        let who = synth::ship_named_in(&head).or_else(|| {
-            m.title
-                .as_ref()
-                .and_then(|t| ["KVLCC2", "KCS", "5415"].iter().find(|n| t.contains(*n)).map(|n| n.to_string()))
-        });
-        if let Some(l) = synth::lpp_named_in(&head)
-            && (l - ship.l).abs() > 0.02 * ship.l
-        {
-            anyhow::bail!(
-                "{}: the run is of {} with L = {l} m, not of {} (L = {} m): runs of different ships cannot be discovered with one ship",
-                f.display(),
-                who.as_deref().unwrap_or("another ship"),
-                ship.name,
-                ship.l
-            );
-        }
-        if let Some(w) = who {
+        if let Some(w) = ship_of_run(ship, f, &m)? {
             if let Some((g, first)) = named.iter().find(|(n, _)| *n != w) {
                 anyhow::bail!(
                     "runs of different ships mixed: {} is of {w}, but {first} is of {g}; discover one ship at a time",

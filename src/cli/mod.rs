@@ -64,6 +64,14 @@ pub enum Command {
 /// Entry point of the binary: errors are printed to stderr with exit code 2.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    let workbench = match &cli.command {
+        Some(Command::Tui(_)) => true,
+        None => opens_the_workbench(),
+        Some(_) => false,
+    };
+    if !workbench {
+        restore_default_sigpipe();
+    }
     match dispatch(cli) {
         Ok(code) => code,
         Err(e) => {
@@ -73,11 +81,31 @@ pub fn main() -> ExitCode {
     }
 }
 
+/// `helmsman` without a command opens the workbench on a terminal; in a pipe or a batch job it
+/// runs the same default manoeuvre headless.
+fn opens_the_workbench() -> bool {
+    use std::io::IsTerminal;
+    std::io::stdin().is_terminal() && std::io::stdout().is_terminal()
+}
+
+/// Rust ignores SIGPIPE, so printing into a closed pipe (`helmsman run ... | head`) is an error
+/// that `println!` turns into a panic. A headless command should end quietly instead, as `cat`
+/// does: put back the default action, which ends the process when the reader has gone. Not in
+/// the workbench: its signal handling (SIGTERM, SIGHUP) writes to a self-pipe that may be
+/// closed while it shuts down, and it prints to the terminal only.
+fn restore_default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: setting a signal's disposition to its default at start-up, before any other
+    // thread exists, has no preconditions.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn dispatch(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         None => {
-            use std::io::IsTerminal;
-            if std::io::stdin().is_terminal() && std::io::stdout().is_terminal() {
+            if opens_the_workbench() {
                 crate::tui::tui_main(crate::tui::TuiArgs::default())
             } else {
                 // Not on a terminal (a pipe, a batch job): the same default manoeuvre, headless.

@@ -7,7 +7,7 @@ use crate::measures::summary::summary;
 use crate::measures::{CriteriaBuilder, Criterion, turning, zigzag};
 use crate::model::Ship;
 use crate::script::{RecordedInputs, ScriptHelmsman, standard_script};
-use crate::sim::{Record, RunConfig, run};
+use crate::sim::{EndReason, Record, RunConfig, run};
 use crate::units::{kn_to_mps, rpm_to_rps};
 use anyhow::{Context as _, Result, anyhow, bail};
 use rayon::prelude::*;
@@ -22,19 +22,19 @@ pub struct RunSettings {
     #[arg(long = "param", value_name = "K=V")]
     pub param: Vec<String>,
     /// Approach speed [kn] (default: the ship file's)
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub speed: Option<f64>,
     /// Initial propeller order [rpm] (default: the approach rpm)
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rpm: Option<f64>,
     /// Longest run [s] (default: 400 L/U0; scripts normally stop themselves)
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Integration step [s] (default ≈ 0.005 L/U0)
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub dt: Option<f64>,
     /// Control step [s] (default: the integration step)
-    #[arg(long = "control-dt")]
+    #[arg(long = "control-dt", allow_negative_numbers = true)]
     pub control_dt: Option<f64>,
     /// Recorded channels for the script's input(channel), CSV with a t_s column
     #[arg(long)]
@@ -108,8 +108,10 @@ pub fn run_script(
         }
         None => None,
     };
+    let cfg = s.run_config(ship);
+    cfg.check_steps(ship, cfg.speed_mps.unwrap_or(ship.approach.speed_mps)).map_err(|e| anyhow!("{e}"))?;
     let mut helm = ScriptHelmsman::compile(script_name, source, params, inputs).map_err(|e| anyhow!("{e}"))?;
-    run(ship, &mut helm, &s.run_config(ship)).map_err(|e| anyhow!("{}: {e}", ship.name))
+    run(ship, &mut helm, &cfg).map_err(|e| anyhow!("{}: {e}", ship.name))
 }
 
 /// The JSON object of `helmsman run --json`.
@@ -218,27 +220,37 @@ pub fn imo_main(a: ImoArgs) -> Result<ExitCode> {
         })
         .collect();
     let mut manoeuvres = serde_json::Map::new();
-    let mut criteria: Vec<(String, Criterion)> = Vec::new();
+    let mut criteria: Vec<(String, Criterion, Option<&str>)> = Vec::new();
     for (name, rec) in &results {
         let rec = rec.as_ref().map_err(|e| anyhow!("{name}: {e}"))?;
-        let b = CriteriaBuilder::for_record(rec);
+        // Every criterion of the set, a missing one as not measured (a failure): a turn that
+        // ran away before 90° must not leave "all criteria met".
+        let b = CriteriaBuilder::for_record(rec).requiring_all();
         let built = if name.starts_with("turning") {
-            turning(rec).map(|m| b.turning(&m).build())
+            b.turning_of(turning(rec).as_ref())
         } else if name.starts_with("zigzag_10") {
-            zigzag(rec).map(|m| b.zigzag10(&m).build())
+            b.zigzag10_of(zigzag(rec).as_ref())
         } else {
-            zigzag(rec).map(|m| b.zigzag20(&m).build())
+            b.zigzag20_of(zigzag(rec).as_ref())
         };
-        criteria.extend(built.unwrap_or_default().into_iter().map(|c| (name.to_string(), c)));
+        let end = if rec.end.reason == EndReason::ScriptStop { None } else { Some(rec.end.reason.as_str()) };
+        criteria.extend(built.build().into_iter().map(|c| (name.to_string(), c, end)));
         manoeuvres.insert(name.to_string(), json!({ "end": rec.end.reason.as_str(), "measures": summary(rec) }));
     }
-    let all_pass = criteria.iter().all(|(_, c)| c.pass);
+    let all_pass = criteria.iter().all(|(_, c, _)| c.pass);
     let l_over_v =
         results.first().and_then(|(_, r)| r.as_ref().ok()).map(|r| CriteriaBuilder::for_record(r).l_over_v_s());
     if a.json {
         let table: Vec<Value> = criteria
             .iter()
-            .map(|(m, c)| json!({"manoeuvre": m, "criterion": c.name, "value": c.value, "limit": c.limit, "unit": c.unit, "pass": c.pass}))
+            .map(|(m, c, end)| {
+                let value = if c.value.is_finite() { json!(c.value) } else { Value::Null };
+                let mut o = json!({"manoeuvre": m, "criterion": c.name, "value": value, "limit": c.limit, "unit": c.unit, "pass": c.pass});
+                if !c.value.is_finite() {
+                    o["not_measured"] = json!(not_measured(*end));
+                }
+                o
+            })
             .collect();
         println!(
             "{}",
@@ -249,21 +261,42 @@ pub fn imo_main(a: ImoArgs) -> Result<ExitCode> {
     } else {
         println!("{} — IMO MSC.137(76), L/V = {:.1} s at full scale", ship.name, l_over_v.unwrap_or(f64::NAN));
         println!("{:<22} {:<28} {:>9} {:>9}  ", "manoeuvre", "criterion", "value", "limit");
-        for (m, c) in &criteria {
-            println!(
-                "{:<22} {:<28} {:>7.2} {:<2}{:>6.2} {:<2} {}",
-                m,
-                c.name,
-                c.value,
-                c.unit,
-                c.limit,
-                c.unit,
-                if c.pass { "pass" } else { "FAIL" }
-            );
+        for (m, c, end) in &criteria {
+            if c.value.is_finite() {
+                println!(
+                    "{:<22} {:<28} {:>7.2} {:<2}{:>6.2} {:<2} {}",
+                    m,
+                    c.name,
+                    c.value,
+                    c.unit,
+                    c.limit,
+                    c.unit,
+                    if c.pass { "pass" } else { "FAIL" }
+                );
+            } else {
+                println!(
+                    "{:<22} {:<28} {:>7} {:<2}{:>6.2} {:<2} FAIL: not measured, {}",
+                    m,
+                    c.name,
+                    "—",
+                    c.unit,
+                    c.limit,
+                    c.unit,
+                    not_measured(*end)
+                );
+            }
         }
         println!("{}", if all_pass { "all criteria met" } else { "some criteria are NOT met" });
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Why an IMO criterion has no value: the run's end, when it ended other than by the script.
+fn not_measured(end: Option<&str>) -> String {
+    match end {
+        Some(reason) => format!("the run ended `{reason}` before the measure"),
+        None => "the run did not reach the measure".into(),
+    }
 }
 
 #[derive(clap::Args, Debug)]

@@ -183,8 +183,12 @@ pub struct Comparison {
     pub measures: Vec<MeasurePair>,
     pub measures_measured: RecordMeasures,
     pub measures_simulated: RecordMeasures,
+    /// The drift error against r/U (see [`DriftAgainstRate`]); `None` on a run that hardly turns.
+    pub drift_against_rate: Option<DriftAgainstRate>,
     #[serde(skip)]
     pub measured_record: Record,
+    /// The replay, its velocities, speed and drift moved to the midship point, where the
+    /// measurement has them ([`Record::velocities_at_midship`]).
     #[serde(skip)]
     pub simulated_record: Record,
     #[serde(skip)]
@@ -266,7 +270,11 @@ pub fn compare_replayed(ship: &Ship, m: &Measured, mut sim: Record) -> Compariso
         measured_record.lpp_m = ship.l;
     }
     apply_orders(&mut sim, &orders);
+    // Compared at midship, where the import puts the measured velocities: at G (the thesis
+    // form's body origin) a noise-free Otello turn would show a drift "error" of x_G r/U, 0.7°.
+    sim.velocities_at_midship();
     let aligned = align(m, &sim);
+    let drift_against_rate = drift_against_rate(m, &aligned, ship.l);
     let tr = &m.traces;
     let (u, v) = initial_velocity(ship, m);
     let u0 = if u.hypot(v) > 0.0 { u.hypot(v) } else { sim.approach_speed_mps };
@@ -303,10 +311,73 @@ pub fn compare_replayed(ship: &Ship, m: &Measured, mut sim: Record) -> Compariso
         measures,
         measures_measured: mm,
         measures_simulated: ms,
+        drift_against_rate,
         measured_record,
         simulated_record: sim,
         aligned,
     }
+}
+
+/// The drift error (simulation − measurement) fitted by least squares as c + x r/U over the
+/// samples, with the measured r and U.
+///
+/// Why: a measurement whose positions are of a point x forward of midship, taken as midship's,
+/// has the drift β_midship − x r/U (small angles), so an unknown reference point leaves exactly
+/// this slope in the drift error, and a misaligned heading or a cross current a constant. So
+/// does a sway-force error proportional to r (a wrong Y'_r), but that one also changes the
+/// heading and the yaw rate, which a reference point does not: the check names a candidate to
+/// try (a format file's `[antenna]`), not a cause.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DriftAgainstRate {
+    /// The slope x [m]: the position reference, forward of midship, that would leave it.
+    pub reference_x_m: f64,
+    /// The constant c [deg].
+    pub constant_deg: f64,
+    /// RMS of the drift error, and of what the fit leaves [deg].
+    pub rms_deg: f64,
+    pub rms_after_deg: f64,
+}
+
+impl DriftAgainstRate {
+    /// The fit takes away at least a fifth of a drift error of at least 0.1° (a choice: the
+    /// threshold for saying so in the text report; the JSON always has the fit).
+    pub fn explains_much(&self) -> bool {
+        self.rms_deg >= 0.1 && self.rms_after_deg <= 0.8 * self.rms_deg
+    }
+}
+
+/// The run turns too little for the slope when r L/U spreads by less than this (a choice: a
+/// turning diameter of 100 L; straight runs leave the slope to noise).
+const MIN_RATE_SPREAD_R_PRIME: f64 = 0.01;
+
+/// [`DriftAgainstRate`] of an alignment, or `None` for a run without enough turning.
+fn drift_against_rate(m: &Measured, a: &Aligned, lpp_m: f64) -> Option<DriftAgainstRate> {
+    let tr = &m.traces;
+    let drift = Quantity::ALL.iter().position(|q| *q == Quantity::Drift)?;
+    let rows: Vec<(f64, f64)> = (0..a.t.len())
+        .filter(|&i| tr.speed(i) > 0.0)
+        .map(|i| (tr.r[i] / tr.speed(i), a.error[drift][i].to_radians()))
+        .collect();
+    let n = rows.len() as f64;
+    if rows.len() < 3 {
+        return None;
+    }
+    let mean_x = rows.iter().map(|r| r.0).sum::<f64>() / n;
+    let mean_y = rows.iter().map(|r| r.1).sum::<f64>() / n;
+    let sxx = rows.iter().map(|r| (r.0 - mean_x).powi(2)).sum::<f64>();
+    let sxy = rows.iter().map(|r| (r.0 - mean_x) * (r.1 - mean_y)).sum::<f64>();
+    if (sxx / n).sqrt() * lpp_m < MIN_RATE_SPREAD_R_PRIME {
+        return None;
+    }
+    let slope = sxy / sxx;
+    let constant = mean_y - slope * mean_x;
+    let rms = |f: &dyn Fn(&(f64, f64)) -> f64| (rows.iter().map(|r| f(r).powi(2)).sum::<f64>() / n).sqrt().to_degrees();
+    Some(DriftAgainstRate {
+        reference_x_m: slope,
+        constant_deg: constant.to_degrees(),
+        rms_deg: rms(&|r| r.1),
+        rms_after_deg: rms(&|r| r.1 - constant - slope * r.0),
+    })
 }
 
 /// Both runs at the measured times within the simulated span.

@@ -11,6 +11,7 @@
 //!
 //! ```toml
 //! name = "my trial logger"
+//! # base = "marin"         # start from a built-in format (`marin`, `csv`) and change only what follows
 //! delimiter = ","            # ",", ";", "\t", "tab" or "whitespace"
 //! skip_lines = 0             # lines before the header (or before the data without a header)
 //! header = true              # the first line after them names the columns
@@ -542,7 +543,19 @@ impl Format {
             err(file, line, None, format!("format file: {}", e.message().trim()))
         })?;
         let at = |needle: &str| line_of(text, needle, 0);
-        let mut f = Format::empty(raw.name.as_deref().unwrap_or(file));
+        // `base` starts from a built-in format, so that a file needs only what it changes (the
+        // MARIN format with a position reference, say); without it, from the generic defaults.
+        let mut f = match &raw.base {
+            Some(b) => Format::builtin(b).ok_or_else(|| {
+                err(file, at("base"), None, format!("base `{b}` is not a built-in format (`marin` or `csv`)"))
+            })?,
+            None => Format::empty(file),
+        };
+        match (&raw.name, &raw.base) {
+            (Some(name), _) => f.name = name.clone(),
+            (None, Some(b)) => f.name = format!("{b} as changed by {file}"),
+            (None, None) => {}
+        }
         f.file = Some(file.to_string());
         if let Some(d) = &raw.delimiter {
             f.delimiter = Delimiter::parse(d).ok_or_else(|| {
@@ -554,11 +567,15 @@ impl Format {
                 )
             })?;
         }
-        f.skip_lines = raw.skip_lines.unwrap_or(0);
-        f.header = raw.header.unwrap_or(true);
+        f.skip_lines = raw.skip_lines.unwrap_or(f.skip_lines);
+        if let Some(h) = raw.header {
+            f.header = h;
+            f.infer_from_header = h;
+        } else if raw.base.is_none() {
+            f.infer_from_header = f.header;
+        }
         f.comment = raw.comment.filter(|c| !c.is_empty()).or(f.comment);
-        f.starts_at_order = raw.starts_at_order.unwrap_or(false);
-        f.infer_from_header = f.header;
+        f.starts_at_order = raw.starts_at_order.unwrap_or(f.starts_at_order);
         if let Some(l) = raw.lpp_m {
             if !(l.is_finite() && l > 0.0) {
                 return Err(err(file, at("lpp_m"), None, format!("lpp_m must be a positive length in metres ({l})")));
@@ -576,8 +593,8 @@ impl Format {
                     format!("time.rebuild_dt_s must be a positive step in seconds ({dt})"),
                 ));
             }
-            f.rebuild_dt_s = t.rebuild_dt_s;
-            f.time_significant_digits = t.significant_digits;
+            f.rebuild_dt_s = t.rebuild_dt_s.or(f.rebuild_dt_s);
+            f.time_significant_digits = t.significant_digits.or(f.time_significant_digits);
         }
         if let Some(a) = raw.antenna {
             if !(a.x_m.is_finite() && a.y_m.is_finite()) {
@@ -704,6 +721,7 @@ fn line_of(text: &str, needle: &str, from: usize) -> Option<usize> {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FormatFile {
+    base: Option<String>,
     name: Option<String>,
     delimiter: Option<String>,
     skip_lines: Option<usize>,

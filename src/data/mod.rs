@@ -543,6 +543,7 @@ impl Measured {
             dt_s: self.dt_s,
             control_dt_s: self.dt_s,
             samples,
+            origin_x_m: 0.0,
             marks: Vec::new(),
             logs: Vec::new(),
             orders: orders.changes(|t| interpolate(&tr.t, &tr.n, t)),

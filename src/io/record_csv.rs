@@ -1,5 +1,7 @@
 //! The run record as CSV with units in the header (`t_s,x_m,y_m,heading_deg,...`): user units
-//! (deg, kn, rpm, kW) for the motion, SI for the force components.
+//! (deg, kn, rpm, kW) for the motion, SI for the force components. The motion is that of the
+//! midship point, positions and velocities alike (a thesis-form run's velocities are moved there
+//! from G), as a measured record has it.
 
 use crate::model::effects::FORCE_EFFECT_NAMES;
 use crate::model::forces::Forces;
@@ -62,8 +64,9 @@ pub fn to_csv(rec: &Record) -> String {
             // Shortest representation that round-trips: nothing is lost.
             out.push_str(&format!("{v}"));
         };
+        let motion = s.at_midship(rec.origin_x_m);
         for (_, f) in &MOTION_COLUMNS {
-            push(f(s));
+            push(f(&motion));
         }
         for c in components(s) {
             for v in c.as_array() {

@@ -65,18 +65,32 @@ impl Criterion {
 }
 
 /// Collects the criteria that the available measures allow; a measure that is missing (the
-/// turn did not reach 90°, the zig-zag has one overshoot only) adds no criterion.
+/// turn did not reach 90°, the zig-zag has one overshoot only) adds no criterion, unless the
+/// builder is [`CriteriaBuilder::requiring_all`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct CriteriaBuilder {
     l_over_v_s: f64,
     criteria: Vec<Criterion>,
+    require_all: bool,
 }
 
 impl CriteriaBuilder {
     /// For a ship of length `lpp_m` at test speed `speed_mps`, model scale `scale` (1 at full
     /// scale).
     pub fn new(lpp_m: f64, speed_mps: f64, scale: f64) -> Self {
-        CriteriaBuilder { l_over_v_s: length_over_speed_full_scale_s(lpp_m, speed_mps, scale), criteria: Vec::new() }
+        CriteriaBuilder {
+            l_over_v_s: length_over_speed_full_scale_s(lpp_m, speed_mps, scale),
+            criteria: Vec::new(),
+            require_all: false,
+        }
+    }
+
+    /// Every criterion of a manoeuvre is added, a missing measure as not measured (value NaN,
+    /// failed): a verdict over the standard set must not pass a ship whose turn ran away before
+    /// 90° (the live verdict of the workbench, on a run still going, leaves them out instead).
+    pub fn requiring_all(mut self) -> Self {
+        self.require_all = true;
+        self
     }
 
     /// With L, the approach speed and the scale of a record.
@@ -90,17 +104,24 @@ impl CriteriaBuilder {
     }
 
     fn push(mut self, name: &'static str, value: Option<f64>, limit: f64, unit: &'static str) -> Self {
-        if let Some(v) = value {
-            self.criteria.push(Criterion::new(name, v, limit, unit));
+        match value {
+            Some(v) => self.criteria.push(Criterion::new(name, v, limit, unit)),
+            None if self.require_all => self.criteria.push(Criterion::new(name, f64::NAN, limit, unit)),
+            None => {}
         }
         self
     }
 
     /// Advance and tactical diameter of a turning circle (MSC.137(76) §5.3.1).
     pub fn turning(self, m: &TurningMeasures) -> Self {
-        self.push("advance", m.advance_L, ADVANCE_LIMIT_L, "L").push(
+        self.turning_of(Some(m))
+    }
+
+    /// [`Self::turning`] of measures that may be missing altogether (a run that ended first).
+    pub fn turning_of(self, m: Option<&TurningMeasures>) -> Self {
+        self.push("advance", m.and_then(|m| m.advance_L), ADVANCE_LIMIT_L, "L").push(
             "tactical_diameter",
-            m.tactical_diameter_L,
+            m.and_then(|m| m.tactical_diameter_L),
             TACTICAL_DIAMETER_LIMIT_L,
             "L",
         )
@@ -109,17 +130,22 @@ impl CriteriaBuilder {
     /// First and second overshoot of a 10°/10° zig-zag (§5.3.3.1) and the initial turning
     /// distance from it (§5.3.2, 10° rudder).
     pub fn zigzag10(self, m: &ZigzagMeasures) -> Self {
+        self.zigzag10_of(Some(m))
+    }
+
+    /// [`Self::zigzag10`] of measures that may be missing altogether.
+    pub fn zigzag10_of(self, m: Option<&ZigzagMeasures>) -> Self {
         let lv = self.l_over_v_s;
-        self.push("initial_turning", m.initial_turning_L, INITIAL_TURNING_LIMIT_L, "L")
+        self.push("initial_turning", m.and_then(|m| m.initial_turning_L), INITIAL_TURNING_LIMIT_L, "L")
             .push(
                 "zigzag10_first_overshoot",
-                m.overshoots_deg.first().copied(),
+                m.and_then(|m| m.overshoots_deg.first().copied()),
                 zigzag10_first_overshoot_limit_deg(lv),
                 "deg",
             )
             .push(
                 "zigzag10_second_overshoot",
-                m.overshoots_deg.get(1).copied(),
+                m.and_then(|m| m.overshoots_deg.get(1).copied()),
                 zigzag10_second_overshoot_limit_deg(lv),
                 "deg",
             )
@@ -127,9 +153,14 @@ impl CriteriaBuilder {
 
     /// First overshoot of a 20°/20° zig-zag (§5.3.3.2).
     pub fn zigzag20(self, m: &ZigzagMeasures) -> Self {
+        self.zigzag20_of(Some(m))
+    }
+
+    /// [`Self::zigzag20`] of measures that may be missing altogether.
+    pub fn zigzag20_of(self, m: Option<&ZigzagMeasures>) -> Self {
         self.push(
             "zigzag20_first_overshoot",
-            m.overshoots_deg.first().copied(),
+            m.and_then(|m| m.overshoots_deg.first().copied()),
             ZIGZAG20_FIRST_OVERSHOOT_LIMIT_DEG,
             "deg",
         )

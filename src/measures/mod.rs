@@ -206,6 +206,7 @@ pub(crate) mod testing {
             dt_s: 0.1,
             control_dt_s: 0.1,
             samples,
+            origin_x_m: 0.0,
             marks: Vec::new(),
             logs: Vec::new(),
             orders: Vec::new(),

@@ -122,5 +122,18 @@ fn solve_rps(ship: &Ship, u0: f64, c_tp: f64, c_q: f64) -> Result<f64, ApproachE
         if x(mid) > 0.0 { hi = mid } else { lo = mid }
     }
     // Take the end whose |X| is smaller: a straight run then holds its speed to rounding.
-    Ok(if x(lo).abs() <= x(hi).abs() { lo } else { hi })
+    let n = if x(lo).abs() <= x(hi).abs() { lo } else { hi };
+    // The bisection assumes X rising through zero on the bracket; if X(0) is not a resistance
+    // (negative), or the end is not a root, say so rather than return a speed that is none.
+    let resistance = -x(0.0);
+    if !(resistance > 0.0 && x(n).abs() <= 1e-6 * resistance) {
+        return Err(ApproachError(format!(
+            "no propeller speed holds {:.2} kn: the surge force does not pass through zero between 0 and {:.1} rpm (X = {:.4e} N at {:.1} rpm)",
+            mps_to_kn(u0),
+            rps_to_rpm(n_hi),
+            x(n),
+            rps_to_rpm(n)
+        )));
+    }
+    Ok(n)
 }

@@ -7,8 +7,9 @@
 /// An open-water curve of a fixed propeller.
 #[derive(Debug, Clone, PartialEq)]
 pub enum OpenWater {
-    /// K_T and K_Q as cubics in J, lowest power first (B-series collapsed, or MMG quadratic).
-    Polynomial { kt: Cubic, kq: Option<Cubic> },
+    /// K_T and K_Q as cubics in J, lowest power first (B-series collapsed, or MMG quadratic),
+    /// each continued along its tangent beyond its zero ([`Tail`]).
+    Polynomial { kt: Cubic, kq: Option<Cubic>, kt_tail: Tail, kq_tail: Tail },
     /// A table of (J, K_T, K_Q), J increasing, interpolated monotonically (Fritsch–Carlson).
     Table { j: Vec<f64>, kt: Vec<f64>, kq: Option<Vec<f64>>, kt_slopes: Vec<f64>, kq_slopes: Option<Vec<f64>> },
 }
@@ -16,13 +17,18 @@ pub enum OpenWater {
 impl OpenWater {
     /// The B-series curve collapsed for blade number `z`, pitch ratio `pd`, area ratio `ae`.
     pub fn b_series(z: f64, pd: f64, ae: f64) -> Self {
-        OpenWater::Polynomial { kt: collapse(&KT_TERMS, z, pd, ae), kq: Some(collapse(&KQ_TERMS, z, pd, ae)) }
+        OpenWater::polynomial(collapse(&KT_TERMS, z, pd, ae), Some(collapse(&KQ_TERMS, z, pd, ae)))
     }
 
     /// The quadratic curves of the MMG method, K = k0 + k1 J + k2 J².
     pub fn quadratic(kt: [f64; 3], kq: Option<[f64; 3]>) -> Self {
         let cubic = |[a, b, c]: [f64; 3]| [a, b, c, 0.0];
-        OpenWater::Polynomial { kt: cubic(kt), kq: kq.map(cubic) }
+        OpenWater::polynomial(cubic(kt), kq.map(cubic))
+    }
+
+    fn polynomial(kt: Cubic, kq: Option<Cubic>) -> Self {
+        let kq_tail = kq.as_ref().map_or(Tail::NONE, Tail::at_zero_of);
+        OpenWater::Polynomial { kt_tail: Tail::at_zero_of(&kt), kt, kq, kq_tail }
     }
 
     /// A tabulated curve; slopes for monotone cubic Hermite interpolation computed once.
@@ -36,7 +42,7 @@ impl OpenWater {
     #[inline]
     pub fn kt(&self, j: f64) -> f64 {
         match self {
-            OpenWater::Polynomial { kt, .. } => horner(kt, j),
+            OpenWater::Polynomial { kt, kt_tail, .. } => kt_tail.or_curve(kt, j),
             OpenWater::Table { j: js, kt, kt_slopes, .. } => hermite(js, kt, kt_slopes, j),
         }
     }
@@ -45,7 +51,7 @@ impl OpenWater {
     #[inline]
     pub fn kq(&self, j: f64) -> Option<f64> {
         match self {
-            OpenWater::Polynomial { kq, .. } => kq.as_ref().map(|c| horner(c, j)),
+            OpenWater::Polynomial { kq, kq_tail, .. } => kq.as_ref().map(|c| kq_tail.or_curve(c, j)),
             OpenWater::Table { j: js, kq, kq_slopes, .. } => match (kq, kq_slopes) {
                 (Some(q), Some(s)) => Some(hermite(js, q, s, j)),
                 _ => None,
@@ -63,6 +69,55 @@ impl OpenWater {
 
 /// Coefficients of J⁰..J³: a fixed-size array, so Horner's scheme unrolls.
 pub type Cubic = [f64; 4];
+
+/// The continuation of a polynomial curve beyond its zero (the zero-thrust or zero-torque
+/// advance ratio J_0) along its tangent there.
+///
+/// Why: the polynomials are fitted to the ahead quadrant, J from 0 to about J_0. Past it the
+/// B-series cubic turns up again (on the Otello's propeller K_T is positive once more above
+/// J ≈ 4.5), and since J = V_A/(nD), ρ n² D⁴ K_T(J) grows like 1/n as the propeller slows at
+/// speed: a ship ordered to 5 rpm was pushed to 27 kn. Along the tangent the thrust is a drag
+/// ρ n D³ K_T'(J_0) V_A (to first order a windmilling propeller's) that falls to zero with n.
+/// The MMG quadratic changes too (its −k₂ J² drag is replaced), but only beyond J_0 (0.82 on
+/// the KVLCC2, against 0.4–0.5 in manoeuvres).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tail {
+    /// J_0, where the curve first falls through zero; infinite when it does not in (0, 3].
+    pub j0: f64,
+    /// The curve's slope dK/dJ at J_0.
+    pub slope: f64,
+}
+
+impl Tail {
+    const NONE: Tail = Tail { j0: f64::INFINITY, slope: 0.0 };
+    /// Advance ratios searched for the zero, and the step of the scan before bisection.
+    const J_SEARCH_MAX: f64 = 3.0;
+    const J_SCAN_STEP: f64 = 0.01;
+
+    /// The tangent at the first zero of `c` on (0, 3] where it falls from positive.
+    fn at_zero_of(c: &Cubic) -> Tail {
+        let steps = (Self::J_SEARCH_MAX / Self::J_SCAN_STEP) as usize;
+        let Some(k) = (1..=steps).find(|&k| horner(c, k as f64 * Self::J_SCAN_STEP) <= 0.0) else {
+            return Tail::NONE;
+        };
+        let (mut lo, mut hi) = ((k - 1) as f64 * Self::J_SCAN_STEP, k as f64 * Self::J_SCAN_STEP);
+        if horner(c, lo) <= 0.0 {
+            return Tail::NONE; // not positive at J = 0: not an ahead-quadrant curve
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if horner(c, mid) > 0.0 { lo = mid } else { hi = mid }
+        }
+        let j0 = 0.5 * (lo + hi);
+        Tail { j0, slope: (3.0 * c[3] * j0 + 2.0 * c[2]) * j0 + c[1] }
+    }
+
+    /// The curve `c` at J, or its tangent beyond J_0.
+    #[inline]
+    fn or_curve(&self, c: &Cubic, j: f64) -> f64 {
+        if j > self.j0 { horner(c, self.j0) + self.slope * (j - self.j0) } else { horner(c, j) }
+    }
+}
 
 /// Σ C J^s (P/D)^t (A_E/A_0)^u Z^v as a polynomial in J.
 fn collapse(terms: &[(f64, i32, i32, i32, i32)], z: f64, pd: f64, ae: f64) -> Cubic {
@@ -228,6 +283,28 @@ pub(crate) const KQ_TERMS: [(f64, i32, i32, i32, i32); 47] = [
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Past the zero-thrust advance ratio the curve follows its tangent, so that the thrust at a
+    /// fixed speed of advance, n² K_T(V_A/(nD)), falls to zero with n instead of growing like
+    /// 1/n along the cubic (the Otello's propeller: Z 5, P/D 1.0174, A_E/A_0 0.70).
+    #[test]
+    fn beyond_zero_thrust_the_curve_is_its_tangent_and_thrust_falls_with_n() {
+        let ow = OpenWater::b_series(5.0, 1.0174, 0.70);
+        let OpenWater::Polynomial { kt, kt_tail, kq_tail, .. } = &ow else { panic!("a polynomial") };
+        assert!((1.05..1.15).contains(&kt_tail.j0) && horner(kt, kt_tail.j0).abs() < 1e-12, "{kt_tail:?}");
+        assert!(kq_tail.j0 > kt_tail.j0, "torque vanishes after thrust: {kq_tail:?} {kt_tail:?}");
+        // Continuous at J_0, below it the cubic itself, beyond it a straight line.
+        let j0 = kt_tail.j0;
+        assert!((ow.kt(j0 + 1e-9) - ow.kt(j0 - 1e-9)).abs() < 1e-8);
+        assert_eq!(ow.kt(0.5), horner(kt, 0.5));
+        assert!((ow.kt(5.0) - kt_tail.slope * (5.0 - j0)).abs() < 1e-12 && ow.kt(5.0) < 0.0);
+        // Thrust ∝ n² K_T(V_A/(nD)) at V_A/D = 1 rev: a drag whose size falls with n.
+        let thrust = |n: f64| n * n * ow.kt(1.0 / n);
+        let drags: Vec<f64> = [0.5, 0.2, 0.1, 0.01, 0.001].iter().map(|&n| -thrust(n)).collect();
+        assert!(drags.iter().all(|d| *d > 0.0) && drags.windows(2).all(|w| w[1] < w[0]), "{drags:?}");
+        // A curve that never falls to zero on (0, 3] is left alone.
+        assert_eq!(OpenWater::quadratic([0.3, 0.0, 0.0], None).kt(10.0), 0.3);
+    }
 
     /// DATA.md §4 check values (Oosterveld & van Oossanen 1975).
     #[test]

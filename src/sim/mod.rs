@@ -169,6 +169,57 @@ pub fn default_step_s(l: f64, u0: f64) -> f64 {
     step.max(1e-4)
 }
 
+/// Longest integration step, as a fraction of L/U0 (ten times MODEL.md §12's default): beyond it
+/// RK4 no longer follows the yaw response (a choice; §12's convergence is shown at 0.005).
+pub const MAX_STEP_L_PER_U: f64 = 0.05;
+/// Longest control step, as a fraction of L/U0 (a choice: the helmsman acts at least four times
+/// while the ship runs its length).
+pub const MAX_CONTROL_STEP_L_PER_U: f64 = 0.25;
+/// Most samples a run may record (a choice: about 1 GB of record at 472 bytes a sample).
+pub const MAX_SAMPLES: f64 = 2.0e6;
+
+impl RunConfig {
+    /// Checks the duration and the steps against the ship at approach speed `u0` [m/s] before a
+    /// run: a zero step would never end, a tiny one would ask for terabytes of record, a NaN or
+    /// huge one would integrate nonsense. The message names the setting and its limit.
+    pub fn check_steps(&self, ship: &Ship, u0: f64) -> Result<(), String> {
+        let l_per_u = ship.l / u0;
+        let dt = self.dt_s.or(ship.dt_s).unwrap_or_else(|| default_step_s(ship.l, u0));
+        let control = self.control_dt_s.or(ship.control_dt_s).unwrap_or(dt).max(dt);
+        let finite_positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{name} must be a positive number of seconds, not {v}"))
+            }
+        };
+        finite_positive("the duration", self.duration_s)?;
+        finite_positive("the integration step (dt)", dt)?;
+        finite_positive("the control step (control-dt)", control)?;
+        let max_dt = MAX_STEP_L_PER_U * l_per_u;
+        if dt > max_dt {
+            return Err(format!(
+                "the integration step (dt) {dt} s is longer than {MAX_STEP_L_PER_U} L/U0 = {max_dt:.3} s for this ship at this speed: RK4 would not follow the yaw response (the default is {} s)",
+                default_step_s(ship.l, u0)
+            ));
+        }
+        let max_control = MAX_CONTROL_STEP_L_PER_U * l_per_u;
+        if control > max_control {
+            return Err(format!(
+                "the control step (control-dt) {control} s is longer than {MAX_CONTROL_STEP_L_PER_U} L/U0 = {max_control:.3} s for this ship at this speed"
+            ));
+        }
+        let samples = self.duration_s / control;
+        if samples > MAX_SAMPLES {
+            return Err(format!(
+                "{} s at a control step of {control} s would record {samples:.3e} samples, more than {MAX_SAMPLES:.0e}: take a longer step or a shorter --duration",
+                self.duration_s
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Runs a manoeuvre. Fails only when there is no approach condition.
 pub fn run(ship: &Ship, helm: &mut dyn Helmsman, cfg: &RunConfig) -> Result<Record, ApproachError> {
     let approach = solve_approach(ship, cfg.speed_mps)?;
@@ -246,7 +297,9 @@ impl<'a> Simulation<'a> {
             scale: ship.scale,
             dt_s: dt,
             control_dt_s: control_dt,
-            samples: Vec::with_capacity((cfg.duration_s / control_dt) as usize + 2),
+            // Room for the whole run up to a cap: the duration is often only a backstop.
+            samples: Vec::with_capacity(((cfg.duration_s / control_dt).min(1.0e5) as usize) + 2),
+            origin_x_m: origin_offset,
             marks: Vec::new(),
             logs: Vec::new(),
             orders: Vec::new(),

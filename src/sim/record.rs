@@ -1,6 +1,7 @@
 //! The record of a run: one sample per output interval, the events and the end reason.
 
 use crate::model::dynamics::ForceBreakdown;
+use crate::model::forces::angle_of;
 use serde::Serialize;
 
 /// Why a run ended (MODEL.md §12; the strings are a contract).
@@ -93,6 +94,19 @@ pub struct Sample {
     pub forces: ForceBreakdown,
 }
 
+impl Sample {
+    /// The sample with its sway velocity, speed and drift moved from a body origin `origin_x_m`
+    /// forward of midship to the midship point: v_midship = v − x_o r (rigid body). Measured
+    /// data are at midship (the import moves them there), so this is what they compare with.
+    pub fn at_midship(&self, origin_x_m: f64) -> Sample {
+        if origin_x_m == 0.0 {
+            return *self;
+        }
+        let v = self.v - origin_x_m * self.r;
+        Sample { v, speed: self.u.hypot(v), beta: angle_of(-v, self.u), ..*self }
+    }
+}
+
 /// The whole run.
 #[derive(Debug, Clone, Serialize)]
 pub struct Record {
@@ -105,6 +119,9 @@ pub struct Record {
     pub dt_s: f64,
     pub control_dt_s: f64,
     pub samples: Vec<Sample>,
+    /// The body origin the samples' velocities are of, forward of midship [m]: x_G in the
+    /// thesis form (MODEL.md §3), 0 in the MMG form and for measured records (midship).
+    pub origin_x_m: f64,
     pub marks: Vec<Event>,
     pub logs: Vec<Event>,
     /// Every change of the orders, at its exact time.
@@ -117,6 +134,14 @@ pub struct Record {
 impl Record {
     pub fn last(&self) -> Option<&Sample> {
         self.samples.last()
+    }
+
+    /// Moves every sample's velocities to the midship point ([`Sample::at_midship`]).
+    pub fn velocities_at_midship(&mut self) {
+        for s in &mut self.samples {
+            *s = s.at_midship(self.origin_x_m);
+        }
+        self.origin_x_m = 0.0;
     }
 
     /// The exact time of a rudder-order change recorded in (t_before, t_after], if any.

@@ -374,13 +374,8 @@ fn prepare(spec: &RunSpec) -> Result<Prepared, RunError> {
         }
     };
     let cfg = s.run_config(&ship);
-    if !(cfg.duration_s.is_finite() && cfg.duration_s > 0.0) {
-        return Err(RunError::Other(format!(
-            "the duration must be a positive number of seconds, not {}",
-            cfg.duration_s
-        )));
-    }
     let approach = solve_approach(&ship, cfg.speed_mps).map_err(|e| RunError::Other(format!("{}: {e}", ship.name)))?;
+    cfg.check_steps(&ship, approach.speed_mps).map_err(RunError::Other)?;
     Ok(Prepared { ship, approach, cfg, helm, script, params, measured: None })
 }
 

@@ -1,0 +1,77 @@
+//! The command line's answers to settings it cannot run with, and its verdicts on runs that end
+//! early: each a clear message and exit code, never a hang, an abort or a silent pass.
+
+use std::io::Read;
+use std::process::{Command, Output, Stdio};
+
+const OTELLO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/otello_ballast.toml");
+
+fn helmsman(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_helmsman")).args(args).output().expect("run helmsman")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn steps_the_integrator_cannot_take_are_refused_with_the_limit() {
+    // A zero step never ended, 1e-9 s asked for petabytes of record, NaN and 1000 s integrated
+    // nonsense; a negative value is read as a number (not as an unknown option).
+    let cases: [(&[&str], &str); 6] = [
+        (&["--dt", "0"], "must be a positive number of seconds, not 0"),
+        (&["--dt", "nan"], "not NaN"),
+        (&["--dt", "-0.1"], "not -0.1"),
+        (&["--dt", "1e-9"], "samples, more than"),
+        (&["--dt", "1000"], "is longer than 0.05 L/U0"),
+        (&["--control-dt", "30"], "is longer than 0.25 L/U0"),
+    ];
+    for (extra, want) in cases {
+        let mut args = vec!["run", "--ship", OTELLO, "--script", "zigzag.rhai"];
+        args.extend_from_slice(extra);
+        let o = helmsman(&args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {e}");
+        assert!(e.contains(want) && !e.contains("panicked"), "{extra:?}: {e}");
+    }
+}
+
+#[test]
+fn imo_does_not_pass_a_ship_whose_turns_run_away() {
+    // With Y'_vvv not flipped the PCTC's 35° turns end `drift_out_of_range` before 90°: their
+    // criteria are failed as not measured, not left out of an "all criteria met".
+    let o = helmsman(&["imo", "--ship", OTELLO, "--set", "hull.corrections.y_vvv=1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(v["pass"], false);
+    let rows = v["criteria"].as_array().expect("criteria");
+    let turning: Vec<&serde_json::Value> =
+        rows.iter().filter(|c| c["manoeuvre"].as_str().is_some_and(|m| m.starts_with("turning"))).collect();
+    assert_eq!(turning.len(), 4, "advance and tactical diameter, both sides: {turning:?}");
+    for c in turning {
+        assert!(c["value"].is_null() && c["pass"] == false, "{c}");
+        assert!(c["not_measured"].as_str().is_some_and(|s| s.contains("drift_out_of_range")), "{c}");
+    }
+    // The unmodified ship passes with every criterion measured (6 manoeuvres, 12 criteria).
+    let o = helmsman(&["imo", "--ship", OTELLO, "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(v["pass"], true);
+    assert_eq!(v["criteria"].as_array().map(Vec::len), Some(12));
+}
+
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    // `helmsman run ... | head -c 10`: the reader has gone before the summary is printed (here
+    // the read end is closed at once, before the run ends); the program must not panic.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_helmsman"))
+        .args(["run", "--ship", OTELLO, "--script", "zigzag.rhai"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    drop(child.stdout.take());
+    let mut e = String::new();
+    child.stderr.take().expect("stderr").read_to_string(&mut e).expect("stderr");
+    child.wait().expect("wait");
+    assert!(!e.contains("panicked") && !e.contains("Broken pipe"), "{e}");
+}
