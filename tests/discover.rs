@@ -250,6 +250,30 @@ fn null_added_mass_and_inertia_perturbed() {
     assert!(d.named.len() <= 1, "named {:?}", d.named.iter().map(|n| &n.effect).collect::<Vec<_>>());
 }
 
+/// Noise-free data of the unchanged ship (`synth --noise none`, as when planning a trial): what
+/// is left is the smoother's own bias, far above a noise floor of nothing, and the inverse
+/// dynamics selected a 0.65 s steering delay (ΔBIC 11). Its replays steered worse; the replay
+/// guard's output-error refit brought it back to 0.003 s (95 % −0.27 … 0.18 s), and that
+/// "rescue" was named. A refit that only returns to the baseline must rescue nothing.
+#[test]
+fn noise_free_data_of_the_unchanged_ship_name_nothing() {
+    let kv = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    for (ship, name) in [(OTELLO, "clean_otello.csv"), (kv, "clean_kvlcc2.csv")] {
+        let f = tmp(name);
+        let f = f.to_str().unwrap();
+        let (ok, err) =
+            helmsman(&["synth", "--ship", ship, "--script", "zigzag.rhai", "--noise", "none", "--out", f, "--force"]);
+        assert!(ok, "{err}");
+        let out = Command::new(env!("CARGO_BIN_EXE_helmsman"))
+            .args(["discover", "--ship", ship, "--measured", f, "--json"])
+            .output()
+            .expect("discover");
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let d: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        assert_eq!(d["named"].as_array().map(Vec::len), Some(0), "{ship}: named {}", d["named"]);
+    }
+}
+
 /// A case of the full protocol (`discover::protocol`) at one seed, its runs as the protocol makes
 /// them.
 fn protocol_runs(ship_file: &str, label: &str, size: &str, seed: u64) -> helmsman::discover::protocol::CaseRuns {
@@ -518,6 +542,29 @@ fn discover_never_overwrites_the_input_ship() {
     let (ok, err) =
         helmsman(&["discover", "--ship", OTELLO, "--measured", a.to_str().unwrap(), "--out", OTELLO, "--force"]);
     assert!(!ok && err.contains("never overwrites"), "{err}");
+}
+
+#[test]
+fn discover_refuses_existing_outputs_before_writing_anything() {
+    // --out new, --report a directory that already holds a file: nothing may be written (the
+    // ship file used to be written before the report failed).
+    let a = tmp("zz_partial.csv");
+    helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--out", a.to_str().unwrap(), "--force"]);
+    let dir = tmp("partial_report");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("discovery.json"), "{}").unwrap();
+    let new_ship = tmp("partial_new.toml");
+    let _ = std::fs::remove_file(&new_ship);
+    let args = ["discover", "--ship", OTELLO, "--measured", a.to_str().unwrap(), "--out", new_ship.to_str().unwrap()];
+    let (ok, err) = helmsman(&[&args[..], &["--report", dir.to_str().unwrap()]].concat());
+    assert!(!ok && err.contains("already holds files") && err.contains("--force"), "{err}");
+    assert!(!new_ship.exists(), "the ship file was written although the report was refused");
+    assert_eq!(std::fs::read_to_string(dir.join("discovery.json")).unwrap(), "{}");
+    // An existing --out is refused the same way, before the work.
+    std::fs::write(&new_ship, "# mine").unwrap();
+    let (ok, err) = helmsman(&args);
+    assert!(!ok && err.contains("already exists"), "{err}");
+    assert_eq!(std::fs::read_to_string(&new_ship).unwrap(), "# mine");
 }
 
 #[test]

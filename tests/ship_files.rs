@@ -213,12 +213,12 @@ bad_ships! {
     unknown_field                     => 8,  "unknown field `bream_m`";
     unknown_section                   => 37, "unknown field `wind`";
     unknown_effect                    => 37, "unknown field `squat`";
-    wrong_type                        => 7,  "invalid type: string \"190.5\", expected f64";
-    negative_blades                   => 24, "integer `-5`, expected u32";
+    wrong_type                        => 7,  "field `hull.lpp_m`: invalid type: string \"190.5\", expected f64";
+    negative_blades                   => 24, "field `propeller.blades`: invalid value: integer `-5`, expected u32";
     missing_field                     => 6,  "missing field `beam_m`";
     missing_section                   => 1,  "missing field `approach`";
     roll_without_kg                   => 37, "missing field `kg_m`";
-    unknown_form                      => 4,  "unknown variant `thesys`";
+    unknown_form                      => 4,  "field `ship.form`: unknown variant `thesys`";
     block_coefficient_above_one       => 11, "`hull.displacement_t`: gives a block coefficient C_B = 1.2057";
     negative_length                   => 7,  "`hull.lpp_m`: must be a positive number";
     negative_draft                    => 10, "`hull.draft_aft_m`: must be a positive number";
@@ -300,4 +300,14 @@ fn every_bad_ship_fixture_is_in_the_table() {
     for (name, _, _) in BAD_SHIPS {
         assert!(on_disk.iter().any(|n| n == name), "table entry without a fixture: {name}");
     }
+}
+
+/// A `--set` value of the wrong type names the field and the argument that set it.
+#[test]
+fn a_set_of_the_wrong_type_names_the_field_and_the_argument() {
+    let path = manifest_path("ships/otello_ballast.toml");
+    let e = Ship::load(&path, &[("hull.lpp_m".into(), "abc".into())]).expect_err("a string for a length");
+    let msg = e.to_string();
+    assert_eq!(e.field, "hull.lpp_m", "{msg}");
+    assert!(msg.contains("--set hull.lpp_m=abc") && msg.contains("expected f64"), "{msg}");
 }

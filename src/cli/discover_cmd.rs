@@ -178,6 +178,25 @@ pub fn discover_main(a: DiscoverArgs) -> Result<ExitCode> {
             out.display()
         );
     }
+    // Refuse existing outputs before any work, so that nothing is half written: the ship file and
+    // the report are written only after the discovery, and the report's file names depend on it.
+    if !a.force {
+        if let Some(out) = &a.out
+            && out.exists()
+        {
+            anyhow::bail!("--out {} already exists; not replacing it (use --force)", out.display());
+        }
+        if let Some(dir) = &a.report
+            && let Ok(mut entries) = std::fs::read_dir(dir)
+            && let Some(Ok(first)) = entries.next()
+        {
+            anyhow::bail!(
+                "--report {} already holds files ({} …); not writing into it (use --force, or an empty or new directory)",
+                dir.display(),
+                first.file_name().to_string_lossy()
+            );
+        }
+    }
     let all: Vec<PathBuf> = a.measured.iter().chain(&a.holdout).cloned().collect();
     let runs = import_runs(&ship, &all, a.format.as_deref())?;
     let (fit, hold) = runs.split_at(a.measured.len());

@@ -632,7 +632,20 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             if let Some(r) = output_error::refine(base, &set, &x0, &replay_runs, REPLAY_RESCUE_ITERATIONS) {
                 let refitted = analysis::ship_with(base, &set, &r.values);
                 let cost_refitted = cost_of(&refitted);
-                if cost_refitted <= 1.0 {
+                // A refit that steers better only by going back to the baseline has rescued
+                // nothing: every effect must stay clear of its baseline value in some parameter
+                // by its output-error interval (the interval rule, for the values the rescue
+                // gives; on a noise-free Otello zig-zag a 0.65 s steering delay came back as
+                // 0.003 s, 95 % −0.27 … 0.18 s, and was named).
+                let clear_of_baseline = |k: usize, i: usize| {
+                    let first: usize = set[..k].iter().map(|c| c.params.len()).sum();
+                    (0..cands[i].params.len()).any(|j| {
+                        let w = r.covariance.as_ref().map_or(0.0, |c| 1.96 * c[(first + j, first + j)].max(0.0).sqrt());
+                        (r.values[k][j] - base_vals[i][j]).abs() > w
+                    })
+                };
+                let all_clear = kept.iter().enumerate().all(|(k, &i)| clear_of_baseline(k, i));
+                if cost_refitted <= 1.0 && all_clear {
                     for (k, &i) in kept.iter().enumerate() {
                         vals[i] = r.values[k].clone();
                     }

@@ -97,8 +97,19 @@ pub fn zigzag(rec: &Record) -> Option<ZigzagMeasures> {
         }
     }
 
+    // The initial turning is the first swing's: from the first execute to that swing's peak
+    // (after the counter order). A zig-zag whose first swing stays below 10° has none; a later
+    // swing to the same side is no initial turning (a 5.9° zig-zag reached 10° after its fourth
+    // execute).
     let side = first_side.sign();
-    let c10 = first_crossing(s, first, s.len(), INITIAL_TURNING_HEADING_RAD, |p| side * dev(p));
+    let first_swing_end = match ex.get(1) {
+        Some(&i2) => {
+            let end = ex.get(2).copied().unwrap_or(s.len());
+            (i2..end).max_by(|&a, &b| (side * dev(&s[a])).total_cmp(&(side * dev(&s[b])))).map_or(end, |k| k + 1)
+        }
+        None => s.len(),
+    };
+    let c10 = first_crossing(s, first, first_swing_end, INITIAL_TURNING_HEADING_RAD, |p| side * dev(p));
     let initial_turning_m = c10.map(|c| track_length(s, first, c.index, c.fraction));
     let time = |k: usize| ex.get(k).map(|&i| execute_instant(rec, i).t - e1.t);
 
@@ -235,6 +246,35 @@ mod tests {
             assert!(m.initial_turning_m.is_some_and(|d| (d - U * t2).abs() < 0.01), "{:?}", m.initial_turning_m);
             assert!(m.initial_turning_L.is_some_and(|d| (d - U * t2 / L).abs() < 1e-4));
         }
+    }
+
+    #[test]
+    fn initial_turning_is_of_the_first_swing_only() {
+        // A 6°/6° zig-zag whose first swing peaks at 8°: its heading never changes 10° before
+        // the swing back, so there is no initial turning, although the third half-wave (12°,
+        // to the same side) passes 10°.
+        let amp: [f64; 3] = [8.0, 9.0, 12.0];
+        let dev_of = |t: f64| {
+            let ph = OMEGA * (t - T1);
+            if ph <= 0.0 { 0.0 } else { amp[((ph / PI) as usize).min(2)].to_radians() * ph.sin() }
+        };
+        let n = ((T1 + 3.0 * PI / OMEGA) / DT) as usize;
+        let mut s = track(DT, n, U, |t| PSI0 + dev_of(t), |_| 0.0, |_| 0.0);
+        let check = 6f64.to_radians();
+        let mut order = 0.0;
+        for p in &mut s {
+            let dev = p.psi - PSI0;
+            if p.t >= T1 && order == 0.0 {
+                order = check;
+            } else if order > 0.0 && dev >= check || order < 0.0 && dev <= -check {
+                order = -order;
+            }
+            p.delta_c = order;
+        }
+        let m = zigzag(&record(s, L, U)).expect("a zig-zag");
+        assert!(m.execute_times_s.len() >= 3, "{:?}", m.execute_times_s);
+        assert_eq!(m.initial_turning_m, None, "time {:?}", m.time_to_10deg_s);
+        assert_eq!(m.time_to_10deg_s, None);
     }
 
     #[test]

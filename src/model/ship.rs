@@ -209,12 +209,20 @@ impl Ship {
             if let Some(path) = first_non_finite(&table, "") {
                 return Err(located.at(&path, "must be a finite number"));
             }
-            ShipFile::deserialize_table(table).map_err(|e| ShipError {
-                file: file.to_string(),
-                line: None,
-                column: None,
-                field: String::new(),
-                message: format!("after --set: {}", e.message().trim()),
+            ShipFile::deserialize_table(table).map_err(|(e, text)| {
+                // The key at fault, found in the text the overridden table was read from; named
+                // with its --set argument when an override set it.
+                let key = e.span().and_then(|sp| key_on_line(&text, line_col(&text, sp.start).0));
+                match key {
+                    Some(k) => located.at(&k, format!("after --set: {}", e.message().trim())),
+                    None => ShipError {
+                        file: file.to_string(),
+                        line: None,
+                        column: None,
+                        field: String::new(),
+                        message: format!("after --set: {}", e.message().trim()),
+                    },
+                }
             })?
         };
         build(raw, &located)
@@ -222,9 +230,11 @@ impl Ship {
 }
 
 impl ShipFile {
-    fn deserialize_table(table: toml::Table) -> Result<ShipFile, toml::de::Error> {
+    /// The table read as a ship file; on an error, also the text it was read from (where the
+    /// error's span points).
+    fn deserialize_table(table: toml::Table) -> Result<ShipFile, (toml::de::Error, String)> {
         let text = toml::to_string(&table).expect("a TOML table serialises");
-        toml::from_str(&text)
+        toml::from_str(&text).map_err(|e| (e, text))
     }
 }
 
@@ -285,7 +295,9 @@ impl Locator<'_> {
             .unwrap_or_default();
         let message = e.message().trim().to_string();
         let message = if field.is_empty() { message } else { format!("{message} (at `{field}`)") };
-        ShipError { file: self.file.to_string(), line, column, field: String::new(), message }
+        // The key whose value is wrong, when the error points into a `key = value` line.
+        let key = line.and_then(|l| key_on_line(self.text, l)).unwrap_or_default();
+        ShipError { file: self.file.to_string(), line, column, field: key, message }
     }
 
     /// An error about dotted field `field`.
@@ -316,8 +328,36 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 /// Line and column of a dotted key: a `key = …` line under its `[table]` header, or the header
 /// itself for a table path. Good enough for ship files, which use plain keys and headers.
 fn find_key(text: &str, dotted: &str) -> Option<(usize, usize)> {
-    let mut table: Vec<String> = Vec::new();
     let mut best_table_line = None;
+    for k in defined_keys(text) {
+        if k.dotted == dotted {
+            return Some((k.line, k.column));
+        }
+        if k.is_table && dotted.starts_with(&format!("{}.", k.dotted)) {
+            best_table_line = Some((k.line, 1));
+        }
+    }
+    best_table_line
+}
+
+/// The dotted key a `key = …` on 1-based `line` defines, if any (for a parse error's field).
+fn key_on_line(text: &str, line: usize) -> Option<String> {
+    defined_keys(text).into_iter().find(|k| k.line == line && !k.is_table).map(|k| k.dotted)
+}
+
+/// A table header or a key defined in ship-file text, with where.
+struct DefinedKey {
+    dotted: String,
+    line: usize,
+    column: usize,
+    is_table: bool,
+}
+
+/// Every `[table]` header and `key = …` of the text, in order, with its dotted path. The lines
+/// of a multi-line array value are skipped (they are not headers).
+fn defined_keys(text: &str) -> Vec<DefinedKey> {
+    let mut out = Vec::new();
+    let mut table: Vec<String> = Vec::new();
     // Depth of an open multi-line array value: its lines are not table headers.
     let mut depth: i32 = 0;
     for (i, raw) in text.lines().enumerate() {
@@ -333,24 +373,22 @@ fn find_key(text: &str, dotted: &str) -> Option<(usize, usize)> {
         if line.starts_with('[') {
             let name = line.trim_matches(|c| c == '[' || c == ']').trim();
             table = name.split('.').map(|s| s.trim().to_string()).collect();
-            if table.join(".") == dotted {
-                return Some((i + 1, raw.find('[').unwrap_or(0) + 1));
-            }
-            if dotted.starts_with(&format!("{}.", table.join("."))) {
-                best_table_line = Some((i + 1, 1));
-            }
+            out.push(DefinedKey {
+                dotted: table.join("."),
+                line: i + 1,
+                column: raw.find('[').unwrap_or(0) + 1,
+                is_table: true,
+            });
             continue;
         }
         if let Some((key, _)) = line.split_once('=') {
             let mut path = table.clone();
             path.extend(key.trim().split('.').map(|s| s.trim().trim_matches('"').to_string()));
-            if path.join(".") == dotted {
-                let col = raw.find(key.trim()).unwrap_or(0) + 1;
-                return Some((i + 1, col));
-            }
+            let column = raw.find(key.trim()).unwrap_or(0) + 1;
+            out.push(DefinedKey { dotted: path.join("."), line: i + 1, column, is_table: false });
         }
     }
-    best_table_line
+    out
 }
 
 fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
