@@ -75,3 +75,37 @@ fn a_closed_pipe_ends_the_output_quietly() {
     child.wait().expect("wait");
     assert!(!e.contains("panicked") && !e.contains("Broken pipe"), "{e}");
 }
+
+#[test]
+fn a_forced_sweep_into_an_old_directory_leaves_only_its_own_points() {
+    let dir = std::env::temp_dir().join(format!("helmsman-cli-sweep-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.to_str().expect("a UTF-8 path");
+    let sweep = |range: &str, force: bool| {
+        let p = format!("rudder={range}");
+        let mut args = vec!["sweep", "--ship", OTELLO, "--script", "zigzag.rhai", "--param", &p, "--out", out];
+        if force {
+            args.push("--force");
+        }
+        helmsman(&args)
+    };
+    assert!(sweep("10:25:5", false).status.success());
+    let points = || {
+        let mut v: Vec<String> = std::fs::read_dir(&dir)
+            .expect("the directory")
+            .filter_map(|e| e.ok()?.file_name().into_string().ok())
+            .filter(|n| n.starts_with("point_"))
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(points().len(), 4);
+    std::fs::write(dir.join("notes.txt"), "mine").expect("a file of the user's");
+    let o = sweep("10:15:5", false);
+    assert!(!o.status.success() && stderr(&o).contains("--force"), "{}", stderr(&o));
+    let o = sweep("10:15:5", true);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(points(), ["point_0000.csv", "point_0001.csv"]);
+    assert!(dir.join("notes.txt").exists(), "only the sweep's own point files are removed");
+    std::fs::remove_dir_all(&dir).ok();
+}

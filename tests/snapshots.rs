@@ -6,7 +6,7 @@
 //! Snapshots keep the measures and the record decimated to one row per 10 s, rounded to five
 //! significant digits: stable across machines, yet a 0.1 % change shows.
 
-use helmsman::measures::summary::summary;
+use helmsman::measures::summary::{MEASURE_KEYS, summary};
 use helmsman::measures::{spiral_loop, spiral_points, turning, zigzag};
 use helmsman::model::Ship;
 use helmsman::script::{RecordedInputs, ScriptHelmsman, standard_scripts};
@@ -106,6 +106,10 @@ fn every_standard_script_on_two_ships_matches_its_snapshot() {
         for (script, _) in standard_scripts() {
             let rec = run_script(&s, script, &params_for(script));
             assert_ne!(rec.end.reason, EndReason::ScriptError, "{ship_name} {script}: {}", rec.end.message);
+            // The list that target files are checked against knows every key a run gives.
+            for key in summary(&rec).keys() {
+                assert!(MEASURE_KEYS.contains(&key.as_str()), "{ship_name} {script}: `{key}` is not in MEASURE_KEYS");
+            }
             let name = format!("{}__{}", ship_name, script.trim_end_matches(".rhai"));
             insta::with_settings!({ snapshot_path => "../snapshots", prepend_module_to_snapshot => false, omit_expression => true }, {
                 insta::assert_snapshot!(name, snapshot_text(&rec));

@@ -294,27 +294,40 @@ pub fn calibrate_main(a: CalibrateArgs) -> Result<ExitCode> {
             r["misfit_after"].as_f64().unwrap_or(0.0)
         );
         for f in r["free"].as_array().into_iter().flatten() {
+            let bound = match (f["at_bound"].as_bool(), f["bounds"].as_array()) {
+                (Some(true), Some(b)) => format!(
+                    "  at its bound ({} … {}): the targets push it there",
+                    b[0].as_f64().unwrap_or(f64::NAN),
+                    b[1].as_f64().unwrap_or(f64::NAN)
+                ),
+                _ => String::new(),
+            };
             println!(
-                "  {} {:.4} → {:.4}",
+                "  {} {:.4} → {:.4}{bound}",
                 f["name"].as_str().unwrap_or(""),
                 f["before"].as_f64().unwrap_or(0.0),
                 f["after"].as_f64().unwrap_or(0.0)
             );
         }
         for part in ["fit", "validation"] {
+            let (mut within, mut all) = (0, 0);
             for m in r[part].as_array().into_iter().flatten() {
                 for t in m["targets"].as_array().into_iter().flatten() {
+                    let ok = t["within_tolerance"].as_bool().unwrap_or(false);
+                    (within, all) = (within + usize::from(ok), all + 1);
                     println!(
-                        "  {part:<10} {:<14} {:<22} trial {:>7.3}  baseline {:>7}  calibrated {:>7}  (±{})",
+                        "  {part:<10} {:<14} {:<22} trial {:>7.3}  baseline {:>7}  calibrated {:>7}  (±{}) {}",
                         m["manoeuvre"].as_str().unwrap_or(""),
                         t["measure"].as_str().unwrap_or(""),
                         t["trial"].as_f64().unwrap_or(0.0),
                         t["baseline"].as_f64().map_or("—".into(), |v| format!("{v:.3}")),
                         t["calibrated"].as_f64().map_or("—".into(), |v| format!("{v:.3}")),
-                        t["tolerance"]
+                        t["tolerance"],
+                        if ok { "within" } else { "OUTSIDE" }
                     );
                 }
             }
+            println!("  {part}: {within} of {all} targets within tolerance");
         }
         let w = r["plausibility_warnings"].as_array().map_or(0, |a| a.len());
         println!(

@@ -391,6 +391,7 @@ pub fn sweep_main(a: SweepArgs) -> Result<ExitCode> {
     let table = json!({ "ship": ship.name, "script": name, "param": key, "points": rows });
     if let Some(dir) = &a.out {
         write_atomic(&dir.join("summary.json"), serde_json::to_string_pretty(&table)?.as_bytes(), a.force)?;
+        remove_stale_points(dir, results.len())?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&table)?);
@@ -398,6 +399,27 @@ pub fn sweep_main(a: SweepArgs) -> Result<ExitCode> {
         print_table(&key, &rows);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Removes the `point_NNNN.csv` files of an earlier, longer sweep into the same directory (only
+/// reachable with --force): left behind, a 2-point sweep over a 4-point one would leave points 2
+/// and 3 beside a summary that does not list them.
+fn remove_stale_points(dir: &Path, written: usize) -> Result<()> {
+    let stale = |name: &str| {
+        name.strip_prefix("point_")
+            .and_then(|r| r.strip_suffix(".csv"))
+            .filter(|n| n.len() == 4)
+            .and_then(|n| n.parse::<usize>().ok())
+            .is_some_and(|i| i >= written)
+    };
+    for entry in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+        let path = entry?.path();
+        if path.file_name().and_then(|n| n.to_str()).is_some_and(stale) {
+            std::fs::remove_file(&path).with_context(|| format!("removing the stale {}", path.display()))?;
+            eprintln!("removed {} (a point of an earlier sweep)", path.display());
+        }
+    }
+    Ok(())
 }
 
 /// One line per point: the parameter, the end and the main measures.

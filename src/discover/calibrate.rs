@@ -52,6 +52,9 @@ pub struct Target {
 
 /// At most this many free parameters (the contract).
 pub const MAX_FREE: usize = 3;
+/// A free parameter within this fraction of its range from a bound is reported at the bound: the
+/// simplex stops short of a bound it presses against (n_r at 0.508 of [0.5, 2] on the Otello).
+pub const AT_BOUND_FRACTION: f64 = 0.01;
 /// Nelder–Mead iterations.
 pub const ITERATIONS: usize = 80;
 
@@ -82,11 +85,47 @@ pub fn load_targets(path: &Path) -> Result<Targets, String> {
         if m.target.iter().any(|t| !(t.tolerance > 0.0)) {
             return Err(format!("{}: manoeuvre {}: every tolerance must be positive", path.display(), m.name));
         }
+        for t in &m.target {
+            check_measure_key(&t.measure).map_err(|why| {
+                let needle = format!("\"{}\"", t.measure);
+                let line =
+                    text.lines().position(|l| l.contains(&needle)).map_or(String::new(), |i| format!(":{}", i + 1));
+                format!("{}{line}: manoeuvre {}: measure `{}` {why}", path.display(), m.name, t.measure)
+            })?;
+        }
     }
     if !t.manoeuvre.iter().any(|m| m.role == "fit") {
         return Err(format!("{}: no manoeuvre has use = \"fit\"", path.display()));
     }
     Ok(t)
+}
+
+/// A target's measure key must be one [`summary`] gives (a misspelt one would only ever be
+/// "missing" and weigh as a miss in the fit), with `[i]` only on the list-valued ones.
+fn check_measure_key(key: &str) -> Result<(), String> {
+    use crate::measures::summary::MEASURE_KEYS;
+    let (name, index) = match key.split_once('[') {
+        Some((n, rest)) => (n, Some(rest)),
+        None => (key, None),
+    };
+    if !MEASURE_KEYS.contains(&name) {
+        let stem: String = name.chars().take(4).collect();
+        let near: Vec<&str> = MEASURE_KEYS
+            .iter()
+            .copied()
+            .filter(|k| k.split('_').next() == name.split('_').next() || k.starts_with(&stem))
+            .collect();
+        let hint = if near.is_empty() { String::new() } else { format!(" (did you mean {}?)", near.join(", ")) };
+        return Err(format!(
+            "is not a measure that a run gives{hint}; the measures are those of `helmsman run --json`"
+        ));
+    }
+    if let Some(rest) = index
+        && !(rest.ends_with(']') && rest.trim_end_matches(']').parse::<usize>().is_ok())
+    {
+        return Err("has a bad index: write name[i] with i = 0, 1, ...".into());
+    }
+    Ok(())
 }
 
 /// A measure by key from `helmsman run --json`'s measures, `name[i]` indexing arrays.
@@ -260,7 +299,7 @@ pub fn calibrate(base: &Ship, targets: &Targets, free: &[String]) -> Result<Cali
     let w = warnings(&ship);
     let report = json!({
         "ship": base.name,
-        "free": free.iter().zip(&x).zip(&x0).zip(&bounds).map(|(((k, v), v0), b)| json!({"name": k, "before": v0, "after": v, "bounds": b, "at_bound": (v - b[0]).abs() < 1e-3 * (b[1] - b[0]) || (b[1] - v).abs() < 1e-3 * (b[1] - b[0])})).collect::<Vec<_>>(),
+        "free": free.iter().zip(&x).zip(&x0).zip(&bounds).map(|(((k, v), v0), b)| json!({"name": k, "before": v0, "after": v, "bounds": b, "at_bound": (v - b[0]).abs() < AT_BOUND_FRACTION * (b[1] - b[0]) || (b[1] - v).abs() < AT_BOUND_FRACTION * (b[1] - b[0])})).collect::<Vec<_>>(),
         "misfit_before": f_start,
         "misfit_after": fv[best],
         "iterations": ITERATIONS,
@@ -269,4 +308,33 @@ pub fn calibrate(base: &Ship, targets: &Targets, free: &[String]) -> Result<Cali
         "plausibility_warnings": w,
     });
     Ok(Calibration { ship, values: x, report })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_misspelt_or_badly_indexed_measure_is_refused_with_its_line() {
+        let dir = std::env::temp_dir().join(format!("helmsman-calibrate-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/ships/trials/otello.toml")).unwrap();
+        let path = dir.join("targets.toml");
+        std::fs::write(&path, &good).unwrap();
+        assert!(load_targets(&path).is_ok(), "the shipped targets file is valid");
+        for (from, to, want) in [
+            (
+                "\"advance_L\"",
+                "\"advance_X\"",
+                "measure `advance_X` is not a measure that a run gives (did you mean advance_L",
+            ),
+            ("\"overshoots_deg[1]\"", "\"overshoots_deg[x]\"", "measure `overshoots_deg[x]` has a bad index"),
+        ] {
+            let line = good.lines().position(|l| l.contains(from)).expect("in the file") + 1;
+            std::fs::write(&path, good.replacen(from, to, 1)).unwrap();
+            let e = load_targets(&path).expect_err(to);
+            assert!(e.contains(&format!("targets.toml:{line}: ")) && e.contains(want), "{e}");
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

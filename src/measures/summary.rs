@@ -11,6 +11,53 @@ use super::{pullouts, spiral_loop, spiral_points, spiral_points_between_marks, t
 use crate::sim::Record;
 use serde_json::{Map, Value};
 
+/// Every key [`summary`] can give (a target file or a script names measures by these; the
+/// unit test `every_summary_key_is_listed` keeps the list complete).
+pub const MEASURE_KEYS: &[&str] = &[
+    // turning
+    "advance_L",
+    "advance_m",
+    "execute_time_s",
+    "first_inward_heel_deg",
+    "rudder_deg",
+    "side",
+    "steady_diameter_L",
+    "steady_diameter_m",
+    "steady_drift_deg",
+    "steady_heel_deg",
+    "steady_rate_degps",
+    "steady_speed_mps",
+    "steady_speed_ratio",
+    "tactical_diameter_L",
+    "tactical_diameter_m",
+    "time_180_s",
+    "time_90_s",
+    "transfer_L",
+    "transfer_m",
+    "residual_rate_degps",
+    "residual_rates_degps",
+    // zig-zag
+    "check_angles_deg",
+    "execute_times_s",
+    "first_side",
+    "initial_turning_L",
+    "initial_turning_m",
+    "overshoot_times_s",
+    "overshoots_deg",
+    "unfinished_overshoot_deg",
+    "period_s",
+    "time_to_10deg_s",
+    "time_to_second_execute_s",
+    // spiral
+    "spiral_rudder_deg",
+    "spiral_rate_degps",
+    "spiral_loop_width_deg",
+    "spiral_loop_height_degps",
+    // every record
+    "max_heel_deg",
+    "manoeuvre",
+];
+
 /// The kind of manoeuvre a record's rudder orders describe.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
