@@ -568,6 +568,53 @@ fn discover_refuses_existing_outputs_before_writing_anything() {
 }
 
 #[test]
+fn written_ship_files_keep_the_sources_and_assumption_comments() {
+    // The ship files discover and calibrate write are the input's text with the changes set in
+    // place: every `# assumption` line of the Otello file survives, and the new file loads with
+    // the change.
+    let original = std::fs::read_to_string(OTELLO).unwrap();
+    let comments: Vec<&str> = original.lines().filter(|l| l.contains("assumption")).collect();
+    assert!(comments.len() >= 3, "the Otello file marks its assumptions");
+    let data = tmp("offset_for_out.csv");
+    let (ok, err) = helmsman(&[
+        "synth",
+        "--ship",
+        OTELLO,
+        "--script",
+        "zigzag.rhai",
+        "--set",
+        "effects.rudder_offset.deg=1.5",
+        "--seed",
+        "1",
+        "--out",
+        data.to_str().unwrap(),
+        "--force",
+    ]);
+    assert!(ok, "{err}");
+    let discovered = tmp("discovered.toml");
+    let calibrated = tmp("calibrated.toml");
+    let targets = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/trials/otello.toml");
+    for (args, out) in [
+        (vec!["discover", "--ship", OTELLO, "--measured", data.to_str().unwrap()], &discovered),
+        (vec!["calibrate", "--ship", OTELLO, "--targets", targets, "--free", "effects.rudder_lift.scale"], &calibrated),
+    ] {
+        let mut args = args.clone();
+        args.extend(["--out", out.to_str().unwrap(), "--force"]);
+        let (ok, err) = helmsman(&args);
+        assert!(ok, "{args:?}: {err}");
+        let text = std::fs::read_to_string(out).unwrap();
+        for c in &comments {
+            assert!(text.contains(c.trim()), "{}: lost `{c}`", out.display());
+        }
+        Ship::load(out, &[]).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let d = Ship::load(&discovered, &[]).unwrap();
+    assert!(d.effects.rudder_offset_rad.abs() > 0.0, "the named offset is in the file");
+    let text = std::fs::read_to_string(&calibrated).unwrap();
+    assert!(text.contains("[effects.rudder_lift]") || text.contains("rudder_lift"), "{text}");
+}
+
+#[test]
 fn calibrated_otello_raises_no_plausibility_warning() {
     let s = Ship::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/ships/otello_ballast_calibrated.toml")), &[])
         .unwrap();

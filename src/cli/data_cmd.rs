@@ -129,7 +129,8 @@ fn import_text(r: &ImportReport) -> String {
         m.format,
         m.title.as_ref().map(|t| format!(": \"{t}\"")).unwrap_or_default()
     );
-    let _ = writeln!(s, "{} rows; time 0–{:.2} s, Δt {} s ({:.3} Hz)", m.rows, r.t_end_s, m.dt_s, r.rate_hz);
+    let _ =
+        writeln!(s, "{} rows; time 0–{:.2} s, Δt {} s ({:.3} Hz)", m.rows, r.t_end_s, round_sig(m.dt_s, 6), r.rate_hz);
     if let Some(l) = m.lpp_m {
         let _ = writeln!(s, "L = {l} m");
     }
@@ -290,7 +291,7 @@ fn compare_text(c: &Comparison) -> String {
         s,
         "replay: measured rudder and rpm open loop, {:.1} s at Δt {} s, from u {:.3} m/s, v {:+.3} m/s, r {:+.4} °/s, ψ {:.2}°, φ {:+.2}°, δ {:+.2}°, {:.1} rpm; ended: {} at {:.1} s{}",
         r.duration_s,
-        r.dt_s,
+        round_sig(r.dt_s, 6),
         r.initial_u_mps,
         r.initial_v_mps,
         r.initial_r_degps,
@@ -368,4 +369,14 @@ fn compare_text(c: &Comparison) -> String {
     }
     s.push_str(&orders_text(&c.orders));
     s
+}
+
+/// `x` to `digits` significant digits, for printing a step read off a file's time column
+/// (0.09999999999999432 s is 0.1 s).
+fn round_sig(x: f64, digits: i32) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let scale = 10f64.powi(digits - 1 - x.abs().log10().floor() as i32);
+    (x * scale).round() / scale
 }

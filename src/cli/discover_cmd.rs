@@ -219,7 +219,7 @@ pub fn discover_main(a: DiscoverArgs) -> Result<ExitCode> {
             } else {
                 d.named.iter().map(|n| n.sentence.clone()).collect::<Vec<_>>().join("; ")
             },
-            d.ship_text
+            super::changed_ship_text(&a.ship, &a.ship_args, &d.overrides)?
         );
         write_atomic(out, text.as_bytes(), a.force).with_context(|| format!("writing {}", out.display()))?;
     }
@@ -273,13 +273,15 @@ pub fn calibrate_main(a: CalibrateArgs) -> Result<ExitCode> {
     let c = calibrate(&ship, &targets, &a.free).map_err(|e| anyhow!(e))?;
     if let Some(out) = &a.out {
         let changes: Vec<String> = a.free.iter().zip(&c.values).map(|(k, v)| format!("{k} = {v:.4}")).collect();
+        let settings: Vec<(String, String)> =
+            a.free.iter().zip(&c.values).map(|(k, v)| (k.clone(), format!("{v}"))).collect();
         let text = format!(
             "# {} calibrated by `helmsman calibrate --targets {} --free {}`:\n# {}\n# (fit and validation closeness: run the same command with --json)\n{}",
             ship.name,
             a.targets.display(),
             a.free.join(","),
             changes.join(", "),
-            toml::to_string(&c.ship.file).map_err(|e| anyhow!("cannot serialise the ship: {e}"))?
+            super::changed_ship_text(&a.ship, &a.ship_args, &settings)?
         );
         write_atomic(out, text.as_bytes(), a.force).with_context(|| format!("writing {}", out.display()))?;
     }

@@ -7,7 +7,7 @@ pub mod ship_report;
 
 use crate::model::Ship;
 use crate::units::kn_to_mps;
-use anyhow::{Result, anyhow};
+use anyhow::{Context as _, Result, anyhow};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -174,6 +174,30 @@ pub fn load_ship(path: &Path, args: &ShipArgs) -> Result<Ship> {
         }
     }
     Ship::load(path, &overrides).map_err(|e| anyhow!(e))
+}
+
+/// The text of the ship file `path` names (the file, or the embedded standard ship of that
+/// name), for writing a changed copy that keeps its comments.
+pub fn ship_source_text(path: &Path) -> Result<String> {
+    if !path.exists() {
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if let Some((_, text)) = STANDARD_SHIPS.iter().find(|(n, _)| *n == name) {
+            return Ok(text.to_string());
+        }
+    }
+    std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
+}
+
+/// The ship file `path` with the command's `--set` overrides and then `changes` written into its
+/// own text (comments kept), checked to load as a ship.
+pub fn changed_ship_text(path: &Path, args: &ShipArgs, changes: &[(String, String)]) -> Result<String> {
+    let mut all = parse_pairs("--set", &args.set)?;
+    all.extend_from_slice(changes);
+    let text = crate::model::ship::edit_ship_text(&ship_source_text(path)?, &all)
+        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    Ship::from_toml(&path.display().to_string(), &text, &[])
+        .map_err(|e| anyhow!("the changed ship does not validate: {e}"))?;
+    Ok(text)
 }
 
 /// `helmsman` without a command and without a terminal: the embedded default manoeuvre, headless.

@@ -113,8 +113,12 @@ pub struct Discovery {
     pub report: Value,
     pub named: Vec<Named>,
     pub improved: Ship,
-    /// The improved ship as ship-file text (named effects added).
+    /// The improved ship as ship-file text (named effects added), serialised from the parsed
+    /// file: comments are lost. A caller with the ship file's own text writes it edited with
+    /// [`Discovery::overrides`] instead ([`crate::model::ship::edit_ship_text`]).
     pub ship_text: String,
+    /// The named effects as ship-file settings (dotted key, value).
+    pub overrides: Vec<(String, String)>,
     /// The candidates that passed ΔBIC in the full data but not the stability selection.
     pub rejected: Vec<(String, f64)>,
     /// Grid times of each fit run, the baseline's whitened residual (stacked, 4 per sample) and
@@ -1100,7 +1104,17 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         })
         .collect();
     let grid_t = ests.iter().map(|e| e.t.clone()).collect();
-    Ok(Discovery { report: Value::Object(report), named, improved, ship_text, rejected, grid_t, z_base, explained })
+    Ok(Discovery {
+        report: Value::Object(report),
+        named,
+        improved,
+        ship_text,
+        overrides,
+        rejected,
+        grid_t,
+        z_base,
+        explained,
+    })
 }
 
 /// The interval rule (not in DISCOVERY.md): an effect in `kept` whose 95 % interval holds its

@@ -238,6 +238,50 @@ impl ShipFile {
     }
 }
 
+/// The ship-file text with each dotted `key = value` of `overrides` set in place, as `--set`
+/// would set it, everything else as written: the sources and `# assumption` comments a ship file
+/// must keep survive into a file that `discover --out` or `calibrate --out` writes (serialising
+/// the parsed file dropped them). A missing table is added as `[a.b]` at the end.
+pub fn edit_ship_text(text: &str, overrides: &[(String, String)]) -> Result<String, String> {
+    let mut doc: toml_edit::DocumentMut = text.parse().map_err(|e| format!("the ship file does not parse: {e}"))?;
+    for (key, value) in overrides {
+        let parts: Vec<&str> = key.split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            return Err(format!("{key}: empty key segment"));
+        }
+        let new_value: toml_edit::Value = value.parse().unwrap_or_else(|_| toml_edit::Value::from(value.as_str()));
+        let mut item = doc.as_item_mut();
+        for (depth, p) in parts[..parts.len() - 1].iter().enumerate() {
+            let table = item
+                .as_table_like_mut()
+                .ok_or_else(|| format!("{key}: `{}` is not a table", parts[..depth].join(".")))?;
+            if table.get(p).is_none() {
+                let mut t = toml_edit::Table::new();
+                // Only the innermost new table gets a header: `[effects.rudder_offset]`.
+                t.set_implicit(depth + 2 < parts.len());
+                table.insert(p, toml_edit::Item::Table(t));
+            }
+            item = table.get_mut(p).expect("just ensured");
+        }
+        let last = parts[parts.len() - 1];
+        let table = item
+            .as_table_like_mut()
+            .ok_or_else(|| format!("{key}: `{}` is not a table", parts[..parts.len() - 1].join(".")))?;
+        match table.get_mut(last).and_then(|i| i.as_value_mut()) {
+            // Keep the key's comment and spacing: replace the value, keep its decor.
+            Some(v) => {
+                let decor = v.decor().clone();
+                *v = new_value;
+                *v.decor_mut() = decor;
+            }
+            None => {
+                table.insert(last, toml_edit::Item::Value(new_value));
+            }
+        }
+    }
+    Ok(doc.to_string())
+}
+
 /// Sets a dotted key in a TOML table, creating tables on the way. The value is parsed as TOML
 /// (number, boolean, string, array); anything that does not parse is taken as a bare string.
 pub fn apply_override(table: &mut toml::Table, key: &str, value: &str) -> Result<(), String> {
@@ -1040,6 +1084,29 @@ fn effects(
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn edited_ship_text_keeps_the_comments_and_sets_the_values() {
+        let text = "# a ship\n[hull]\nlpp_m = 190.5   # L, [Z] Table 5\n\n[hull.corrections]\ny_vvv = -1.0   # the sign flip (MODEL.md §7)\n";
+        let overrides = [
+            ("hull.lpp_m".to_string(), "191".to_string()),
+            ("hull.corrections.n_v".to_string(), "1.2".to_string()),
+            ("effects.rudder_offset.deg".to_string(), "0.4".to_string()),
+            ("ship.name".to_string(), "bare words are strings".to_string()),
+        ];
+        let out = edit_ship_text(text, &overrides).expect("edits");
+        for kept in ["# a ship", "# L, [Z] Table 5", "# the sign flip (MODEL.md §7)", "[effects.rudder_offset]"] {
+            assert!(out.contains(kept), "{kept} missing from:\n{out}");
+        }
+        assert!(!out.contains("[effects]\n"), "the intermediate table stays implicit:\n{out}");
+        let t: toml::Table = toml::from_str(&out).expect("still TOML");
+        assert_eq!(t["hull"]["lpp_m"].as_integer(), Some(191));
+        assert_eq!(t["hull"]["corrections"]["n_v"].as_float(), Some(1.2));
+        assert_eq!(t["hull"]["corrections"]["y_vvv"].as_float(), Some(-1.0));
+        assert_eq!(t["effects"]["rudder_offset"]["deg"].as_float(), Some(0.4));
+        assert_eq!(t["ship"]["name"].as_str(), Some("bare words are strings"));
+        assert!(edit_ship_text(text, &[("hull.lpp_m.x".into(), "1".into())]).is_err(), "a value is not a table");
+    }
     use super::*;
 
     #[test]
