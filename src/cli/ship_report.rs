@@ -149,8 +149,14 @@ pub fn to_text(r: &ShipReport) -> String {
     let _ = writeln!(s, "form {:?}, scale 1:{}", r.form, r.scale);
     let _ = writeln!(
         s,
-        "L {:.2} m  B {:.2} m  d {:.3} m  trim {:+.2} m  ∇ {:.1} m³  m {:.1} t  C_B {:.4}",
-        r.lpp_m, r.beam_m, r.draft_m, r.trim_m, r.volume_m3, r.mass_t, r.c_b
+        "L {:.2} m  B {:.2} m  d {:.3} m  trim {:+.2} m  ∇ {} m³  m {} t  C_B {:.4}",
+        r.lpp_m,
+        r.beam_m,
+        r.draft_m,
+        r.trim_m,
+        significant(r.volume_m3, 5),
+        significant(r.mass_t, 5),
+        r.c_b
     );
     let _ = writeln!(
         s,
@@ -220,4 +226,14 @@ pub fn to_text(r: &ShipReport) -> String {
 
 fn opt(v: Option<f64>) -> String {
     v.map_or_else(|| "—".to_string(), |x| format!("{x:.2}"))
+}
+
+/// `x` with `digits` significant digits and no exponent (a 7 m model's 3.2700 m³, a PCTC's
+/// 31,095 m³ alike; one decimal was 3.3 m³ for the model).
+fn significant(x: f64, digits: usize) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let decimals = (digits as i32 - 1 - x.abs().log10().floor() as i32).max(0) as usize;
+    format!("{x:.decimals$}")
 }

@@ -72,7 +72,10 @@ pub fn solve_approach(ship: &Ship, speed_mps: Option<f64>) -> Result<Approach, A
     let spec = ship.approach;
     let u0 = speed_mps.unwrap_or(spec.speed_mps);
     if !(u0.is_finite() && u0 > 0.0) {
-        return Err(ApproachError(format!("the approach speed must be positive, got {u0} m/s")));
+        return Err(ApproachError(format!(
+            "the approach speed must be positive, got {:.2} kn ({u0} m/s)",
+            mps_to_kn(u0)
+        )));
     }
     let c_tp = thrust_factor(ship)?;
     let c_q = ship.torque_factor.unwrap_or(c_tp);

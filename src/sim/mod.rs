@@ -183,6 +183,12 @@ impl RunConfig {
     /// run: a zero step would never end, a tiny one would ask for terabytes of record, a NaN or
     /// huge one would integrate nonsense. The message names the setting and its limit.
     pub fn check_steps(&self, ship: &Ship, u0: f64) -> Result<(), String> {
+        if !(u0.is_finite() && u0 > 0.0) {
+            return Err(format!(
+                "the approach speed must be positive, got {:.2} kn ({u0} m/s)",
+                crate::units::mps_to_kn(u0)
+            ));
+        }
         let l_per_u = ship.l / u0;
         let dt = self.dt_s.or(ship.dt_s).unwrap_or_else(|| default_step_s(ship.l, u0));
         let control = self.control_dt_s.or(ship.control_dt_s).unwrap_or(dt).max(dt);
