@@ -36,6 +36,8 @@ pub const MEASURE_KEYS: &[&str] = &[
     "transfer_m",
     "residual_rate_degps",
     "residual_rates_degps",
+    "residual_rate_settled",
+    "residual_rates_settled",
     // zig-zag
     "check_angles_deg",
     "execute_times_s",
@@ -150,12 +152,14 @@ pub fn summary(rec: &Record) -> Map<String, Value> {
     if k == Kind::Turning {
         if let Some(p) = pulls.first() {
             out.insert("residual_rate_degps".into(), p.residual_rate_degps.into());
+            out.insert("residual_rate_settled".into(), p.settled.into());
         }
         if pulls.len() > 1 {
             out.insert(
                 "residual_rates_degps".into(),
                 pulls.iter().map(|p| p.residual_rate_degps).collect::<Vec<_>>().into(),
             );
+            out.insert("residual_rates_settled".into(), pulls.iter().map(|p| p.settled).collect::<Vec<_>>().into());
         }
     }
     finish(rec, k, out)

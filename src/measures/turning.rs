@@ -68,7 +68,21 @@ pub struct PulloutMeasures {
     /// The residual rate in the sense of the preceding turn [deg/s] (positive: still turning
     /// the same way).
     pub residual_rate_in_turn_sense_degps: f64,
+    /// The residual rate is settled: it is near zero (at most [`NEAR_ZERO_FRACTION`] of the rate
+    /// at the return), or it had stopped changing (the means over the segment's last 10 % and
+    /// the 10 % before differ by at most [`SETTLED_FRACTION`] of it). Not settled, the
+    /// "residual" rate is a decay still under way, not a sign of instability: the 7 m KVLCC2
+    /// model shows 0.17 °/s after the default 20 L/U0, falling to 0.001 °/s by 100 L/U0 (its
+    /// port pull-out, −1.0 °/s, is settled: the set is unstable to port). Hold it longer.
+    pub settled: bool,
 }
+
+/// A residual rate this small against the rate at the return counts as zero (a choice).
+pub const NEAR_ZERO_FRACTION: f64 = 0.02;
+/// The largest change of the residual between the last two tenths of a pull-out, as a fraction
+/// of itself, for it to count as settled (a choice; an exponential decay with the time constant
+/// of the KVLCC2's starboard pull-out changes by 13 % there).
+pub const SETTLED_FRACTION: f64 = 0.05;
 
 /// Index of the rudder execute (MODEL.md §11): the first sample whose order departs from the
 /// initial one, or sample 0 if the order at t = 0 is already non-zero (the KVLCC2 reference
@@ -233,6 +247,12 @@ pub fn pullouts(rec: &Record) -> Vec<PulloutMeasures> {
                 && seg.len() >= MIN_SAMPLES
                 && let Some(res) = mean(tail(seg, LAST_FRACTION).iter().map(|q| q.r))
             {
+                // The tenth before the last, for the settling check.
+                let n_tail = tail(seg, LAST_FRACTION).len();
+                let before_tail = &seg[..seg.len() - n_tail];
+                let previous = mean(tail(before_tail, LAST_FRACTION / (1.0 - LAST_FRACTION)).iter().map(|q| q.r));
+                let settled = res.abs() <= NEAR_ZERO_FRACTION * seg[0].r.abs()
+                    || previous.is_some_and(|p| (res - p).abs() <= SETTLED_FRACTION * res.abs());
                 out.push(PulloutMeasures {
                     side,
                     return_time_s: seg[0].t,
@@ -240,6 +260,7 @@ pub fn pullouts(rec: &Record) -> Vec<PulloutMeasures> {
                     rate_at_return_degps: seg[0].r.to_degrees(),
                     residual_rate_degps: res.to_degrees(),
                     residual_rate_in_turn_sense_degps: (side.sign() * res).to_degrees(),
+                    settled,
                 });
             }
             i = end;
@@ -411,6 +432,20 @@ mod tests {
         assert_eq!(unstable.side, Side::Port);
         assert!((unstable.residual_rate_degps - (-0.003f64).to_degrees()).abs() < 2e-3);
         assert!(unstable.residual_rate_in_turn_sense_degps > 0.15);
+    }
+
+    #[test]
+    fn a_residual_rate_still_decaying_is_not_settled() {
+        // Both records above have settled (9 τ into the pull-out; the first near zero, the second
+        // at its −0.003 rad/s). Cut after 1 τ, the stable one is still decaying from a rate far
+        // from zero: its "residual" is no residual.
+        assert!(pullout(&pullout_record(1.0, 0.0)).expect("a pull-out").settled);
+        assert!(pullout(&pullout_record(-1.0, -0.003)).expect("a pull-out").settled);
+        let mut early = pullout_record(1.0, 0.0);
+        early.samples.retain(|s| s.t <= 130.0);
+        let p = pullout(&early).expect("a pull-out");
+        assert!(!p.settled, "{p:?}");
+        assert!(p.residual_rate_degps > 0.1, "one τ in, about a third of 0.57 °/s is left: {p:?}");
     }
 
     #[test]

@@ -615,7 +615,8 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
         rows.extend(items.into_iter().take(keep).filter_map(|(k, v)| v.map(|v| (k.to_string(), v))));
     }
     if let Some(p) = m.pullouts.first() {
-        rows.push(("residual rate".into(), format!("{:.2}°/s", p.residual_rate_degps)));
+        let decaying = if p.settled { "" } else { " (still decaying)" };
+        rows.push(("residual rate".into(), format!("{:.2}°/s{decaying}", p.residual_rate_degps)));
     }
     if large || (m.zigzag.is_none() && m.turning.is_none()) {
         rows.push(("max heel".into(), format!("{:.1}°", m.max_heel_deg)));
