@@ -233,6 +233,7 @@ mod tests {
             initial_turning_m: Some(210.0),
             initial_turning_L: Some(1.1),
             time_to_10deg_s: Some(20.0),
+            first_inward_heel_deg: Some(0.5),
         };
         let c = CriteriaBuilder::new(190.5, 17.3 * KNOT, 1.0).zigzag10(&zz).zigzag20(&zz).build();
         let names: Vec<&str> = c.iter().map(|c| c.name).collect();

@@ -44,6 +44,11 @@ pub struct ZigzagMeasures {
     pub initial_turning_L: Option<f64>,
     /// Time from the 1st execute to 10° heading change \[s\].
     pub time_to_10deg_s: Option<f64>,
+    /// The first peak of inward heel (toward the first rudder side) after the first execute:
+    /// the largest heel of the first stretch heeled that way \[deg\], > 0. The rudder force heels
+    /// the ship inward before the turn heels it outward; the thesis' rapid rudder trials (DATA.md
+    /// §1, Aida) check the rudder force by this peak.
+    pub first_inward_heel_deg: Option<f64>,
 }
 
 /// Indices of the executes: the first sample with a non-zero order, then each sample where the
@@ -131,7 +136,15 @@ pub fn zigzag(rec: &Record) -> Option<ZigzagMeasures> {
         initial_turning_m,
         initial_turning_L: initial_turning_m.and_then(|m| per_l(m, rec)),
         time_to_10deg_s: c10.map(|c| c.t - e1.t),
+        first_inward_heel_deg: first_inward_lobe_peak(&s[first..], side).map(f64::to_degrees),
     })
+}
+
+/// The largest side·φ of the first stretch with side·φ > 0 \[rad\]; `None` if the ship never heels
+/// that way.
+fn first_inward_lobe_peak(s: &[Sample], side: f64) -> Option<f64> {
+    let start = s.iter().position(|p| side * p.phi > 0.0)?;
+    s[start..].iter().map(|p| side * p.phi).take_while(|h| *h > 0.0).reduce(f64::max)
 }
 
 /// The maximum of `value` over the window, refined by the parabola through the largest sample
@@ -245,6 +258,32 @@ mod tests {
             assert!(m.time_to_10deg_s.is_some_and(|t| (t - t2).abs() < 1e-3), "{:?}", m.time_to_10deg_s);
             assert!(m.initial_turning_m.is_some_and(|d| (d - U * t2).abs() < 0.01), "{:?}", m.initial_turning_m);
             assert!(m.initial_turning_L.is_some_and(|d| (d - U * t2 / L).abs() < 1e-4));
+        }
+    }
+
+    #[test]
+    fn the_first_inward_heel_is_the_peak_of_the_first_lobe() {
+        // Heel to the rudder side peaking at 0.5°, then outward 2°, then inward again at 3°:
+        // the first inward peak is the first lobe's 0.5°, not the later 3°.
+        let heel = |t: f64| {
+            let ph = (t - T1) / 20.0;
+            if ph <= 0.0 {
+                0.0
+            } else if ph < 1.0 {
+                0.5 * (PI * ph).sin()
+            } else if ph < 2.0 {
+                -2.0 * (PI * (ph - 1.0)).sin()
+            } else {
+                3.0 * (PI * (ph - 2.0)).sin()
+            }
+        };
+        for side in [1.0, -1.0] {
+            let mut rec = zigzag_record(side, 2.0 * PI);
+            for p in &mut rec.samples {
+                p.phi = side * heel(p.t).to_radians();
+            }
+            let m = zigzag(&rec).expect("a zig-zag");
+            assert!(m.first_inward_heel_deg.is_some_and(|h| (h - 0.5).abs() < 1e-3), "{:?}", m.first_inward_heel_deg);
         }
     }
 
