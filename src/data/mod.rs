@@ -544,6 +544,7 @@ impl Measured {
             control_dt_s: self.dt_s,
             samples,
             origin_x_m: 0.0,
+            max_rudder_rad: f64::INFINITY,
             marks: Vec::new(),
             logs: Vec::new(),
             orders: orders.changes(|t| interpolate(&tr.t, &tr.n, t)),

@@ -207,6 +207,7 @@ pub(crate) mod testing {
             control_dt_s: 0.1,
             samples,
             origin_x_m: 0.0,
+            max_rudder_rad: f64::INFINITY,
             marks: Vec::new(),
             logs: Vec::new(),
             orders: Vec::new(),

@@ -61,9 +61,28 @@ pub fn spiral_points(rec: &Record) -> Vec<SpiralPoint> {
     out
 }
 
+/// The rudder within this of its largest angle through a reverse-spiral point's steady tail is
+/// at its stop \[deg\]: the commanded rate was beyond the ship (a choice, well inside the
+/// steering gear's resolution).
+pub const AT_RUDDER_STOP_DEG: f64 = 0.05;
+
 /// Reverse spiral points: for each interval from one mark to the next (the last to the end of
 /// the record), the mean actual rudder angle and the mean rate of turn over its last 20 %.
+/// An interval whose rudder sat at its stop is left out ([`reverse_points_at_rudder_stop`]): the
+/// ship could not turn at the commanded rate, and what it did instead is no steady point (the
+/// Otello asked for 0.9 and 0.8 °/s gave 0.64 and 0.636 °/s, both at 35°).
 pub fn spiral_points_between_marks(rec: &Record) -> Vec<SpiralPoint> {
+    reverse_points(rec).into_iter().filter(|(_, at_stop)| !at_stop).map(|(p, _)| p).collect()
+}
+
+/// How many reverse-spiral intervals had the rudder at its stop (left out of the points).
+pub fn reverse_points_at_rudder_stop(rec: &Record) -> usize {
+    reverse_points(rec).iter().filter(|(_, at_stop)| *at_stop).count()
+}
+
+/// Every reverse-spiral interval's point, and whether its rudder sat at its stop.
+fn reverse_points(rec: &Record) -> Vec<(SpiralPoint, bool)> {
+    let limit = rec.max_rudder_rad - AT_RUDDER_STOP_DEG.to_radians();
     let s = rec.samples.as_slice();
     let starts: Vec<usize> = rec.marks.iter().map(|m| s.iter().position(|p| p.t >= m.t_s).unwrap_or(s.len())).collect();
     starts
@@ -72,9 +91,10 @@ pub fn spiral_points_between_marks(rec: &Record) -> Vec<SpiralPoint> {
         .filter_map(|(k, &a)| {
             let b = starts.get(k + 1).copied().unwrap_or(s.len()).max(a);
             let seg = &s[a..b];
-            point(seg, |steady| mean(steady.iter().map(|p| p.delta)).unwrap_or(f64::NAN))
+            let at_stop = tail(seg, STEADY_FRACTION).iter().all(|p| p.delta.abs() >= limit);
+            point(seg, |steady| mean(steady.iter().map(|p| p.delta)).unwrap_or(f64::NAN)).map(|p| (p, at_stop))
         })
-        .filter(|p| p.rudder_deg.is_finite())
+        .filter(|(p, _)| p.rudder_deg.is_finite())
         .collect()
 }
 
@@ -216,5 +236,33 @@ mod tests {
         assert!((pts[0].rudder_deg - 3.0).abs() < 1e-9 && (pts[0].rate_degps - 0.4).abs() < 1e-9);
         assert!((pts[1].rudder_deg + 1.0).abs() < 1e-9 && (pts[1].rate_degps + 0.2).abs() < 1e-9);
         assert!(spiral_points(&record(Vec::new(), 100.0, 5.0)).is_empty());
+    }
+
+    #[test]
+    fn reverse_points_with_the_rudder_at_its_stop_are_left_out() {
+        // Three intervals: the rudder at its 35° stop through the first's tail (the commanded
+        // rate was beyond the ship), moving in the second, held at 20° in the third.
+        let mut samples = Vec::new();
+        for i in 0..600 {
+            let t = i as f64;
+            let d = if t < 200.0 {
+                35.0
+            } else if t < 400.0 {
+                20.0 + (t * 0.3).sin()
+            } else {
+                20.0
+            };
+            let mut s = sample(t, 0.0, 0.0, 0.0, 5.0, 0.01, 0.0);
+            s.delta = d.to_radians();
+            samples.push(s);
+        }
+        let mut rec = record(samples, 100.0, 5.0);
+        rec.marks = [0.0, 200.0, 400.0].iter().map(|&t| Event { t_s: t, label: "rate".into() }).collect();
+        assert_eq!(spiral_points_between_marks(&rec).len(), 3, "the stop is unknown: every point stays");
+        rec.max_rudder_rad = 35f64.to_radians();
+        let pts = spiral_points_between_marks(&rec);
+        assert_eq!(pts.len(), 2, "{pts:?}");
+        assert!(pts.iter().all(|p| p.rudder_deg < 25.0));
+        assert_eq!(reverse_points_at_rudder_stop(&rec), 1);
     }
 }

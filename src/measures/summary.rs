@@ -7,6 +7,7 @@
 //! midship) a turn; three or more different held orders a spiral. Only that kind's measures are
 //! reported, so a spiral does not show a meaningless "overshoot".
 
+use super::spiral::reverse_points_at_rudder_stop;
 use super::{pullouts, spiral_loop, spiral_points, spiral_points_between_marks, turning, zigzag};
 use crate::sim::Record;
 use serde_json::{Map, Value};
@@ -54,6 +55,7 @@ pub const MEASURE_KEYS: &[&str] = &[
     "spiral_rudder_deg",
     "spiral_rate_degps",
     "spiral_loop_width_deg",
+    "spiral_points_at_rudder_stop",
     "spiral_loop_height_degps",
     // every record
     "max_heel_deg",
@@ -137,6 +139,10 @@ pub fn summary(rec: &Record) -> Map<String, Value> {
         Kind::Spiral | Kind::Other => {
             // A reverse spiral holds commanded rates between marks; a direct one holds orders.
             let points = if k == Kind::Spiral { spiral_points(rec) } else { spiral_points_between_marks(rec) };
+            let at_stop = if k == Kind::Spiral { 0 } else { reverse_points_at_rudder_stop(rec) };
+            if at_stop > 0 {
+                out.insert("spiral_points_at_rudder_stop".into(), at_stop.into());
+            }
             if points.len() < 3 {
                 return finish(rec, k, out);
             }

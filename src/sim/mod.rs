@@ -306,6 +306,7 @@ impl<'a> Simulation<'a> {
             // Room for the whole run up to a cap: the duration is often only a backstop.
             samples: Vec::with_capacity(((cfg.duration_s / control_dt).min(1.0e5) as usize) + 2),
             origin_x_m: origin_offset,
+            max_rudder_rad: ship.rudder.max_rad,
             marks: Vec::new(),
             logs: Vec::new(),
             orders: Vec::new(),

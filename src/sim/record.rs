@@ -122,6 +122,8 @@ pub struct Record {
     /// The body origin the samples' velocities are of, forward of midship [m]: x_G in the
     /// thesis form (MODEL.md §3), 0 in the MMG form and for measured records (midship).
     pub origin_x_m: f64,
+    /// The ship's largest rudder angle [rad]; infinite when unknown (a measured record).
+    pub max_rudder_rad: f64,
     pub marks: Vec<Event>,
     pub logs: Vec<Event>,
     /// Every change of the orders, at its exact time.
