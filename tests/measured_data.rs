@@ -517,3 +517,26 @@ fn noisy_positions_give_a_sane_initial_state_and_smooth_velocities() {
     assert!(rms(Quantity::Speed) < 0.6, "speed RMS {} kn", rms(Quantity::Speed));
     assert!(rms(Quantity::Drift) < 1.5, "drift RMS {}°", rms(Quantity::Drift));
 }
+
+#[test]
+fn a_record_that_starts_with_the_rudder_moving_has_no_held_rudder_before_the_order() {
+    // A noise-free synthetic zig-zag starts at the execute: the rudder ramps from 0° at t = 0.
+    // The median of that ramp's first stretch read as "the rudder holds +1.05° before the first
+    // order"; the rudder before the order is the first sample's, 0°.
+    let dir = temp_dir("ramp-start");
+    let path = dir.join("zz.csv");
+    let out = Command::new(env!("CARGO_BIN_EXE_helmsman"))
+        .args(["synth", "--ship", "ships/otello_ballast.toml", "--script", "zigzag.rhai", "--noise", "none"])
+        .args(["--out", path.to_str().expect("UTF-8"), "--force"])
+        .current_dir(crate_dir())
+        .output()
+        .expect("synth");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let m = import(&path, &Format::builtin("csv").expect("csv"), &ShipLimits::of(&ship("ships/otello_ballast.toml")))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let orders = m.orders();
+    assert_eq!(orders.initial_deg, 0.0);
+    assert!(!orders.notes.iter().any(|n| n.contains("holds")), "{:?}", orders.notes);
+    assert!(orders.orders.first().is_some_and(|o| o.t_s <= 0.1 + 1e-9 && o.rudder_deg == 10.0), "{:?}", orders.orders);
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -312,7 +312,11 @@ impl Measured {
         let tol = (MOVE_FRACTION * (hi - lo)).max(MIN_MOVE_DEG.to_radians());
         let settle = SETTLE_FRACTION * tol;
         let first_window = window_end(t, 0);
-        let mut reference = median(&d[..=first_window]);
+        // The rudder before the first order: the first window's median when it holds there; the
+        // first sample when it is already moving (a record that starts at the execute: the median
+        // of a ramp from 0° reads as a rudder held at 1°).
+        let held = median(&d[..=first_window]);
+        let mut reference = if d[..=first_window].iter().all(|&x| (x - held).abs() <= settle) { held } else { d[0] };
         let initial = reference;
         let mut moves = Vec::new();
         let mut cur = 0;
