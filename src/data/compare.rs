@@ -346,8 +346,8 @@ impl DriftAgainstRate {
     }
 }
 
-/// The run turns too little for the slope when r L/U spreads by less than this (a choice: a
-/// turning diameter of 100 L; straight runs leave the slope to noise).
+/// The run turns too little for the slope when r L/U spreads by less than this (a choice: r' =
+/// L/R, so a turning radius of 100 L; straight runs leave the slope to noise).
 const MIN_RATE_SPREAD_R_PRIME: f64 = 0.01;
 
 /// [`DriftAgainstRate`] of an alignment, or `None` for a run without enough turning.
