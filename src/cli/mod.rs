@@ -167,25 +167,28 @@ pub const DEFAULT_SCRIPT: &str = "zigzag.rhai";
 /// compiled into the binary of that file name.
 pub fn load_ship(path: &Path, args: &ShipArgs) -> Result<Ship> {
     let overrides = parse_pairs("--set", &args.set)?;
-    if !path.exists() {
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        if let Some((n, text)) = STANDARD_SHIPS.iter().find(|(n, _)| *n == name) {
-            return Ship::from_toml(n, text, &overrides).map_err(|e| anyhow!(e));
-        }
+    if let Some((n, text)) = embedded_ship(path) {
+        return Ship::from_toml(n, text, &overrides).map_err(|e| anyhow!(e));
     }
     Ship::load(path, &overrides).map_err(|e| anyhow!(e))
+}
+
+/// The embedded standard ship (name, text) that `path` names when no such file exists.
+fn embedded_ship(path: &Path) -> Option<(&'static str, &'static str)> {
+    if path.exists() {
+        return None;
+    }
+    let name = path.file_name()?.to_string_lossy();
+    STANDARD_SHIPS.iter().find(|(n, _)| *n == name).copied()
 }
 
 /// The text of the ship file `path` names (the file, or the embedded standard ship of that
 /// name), for writing a changed copy that keeps its comments.
 pub fn ship_source_text(path: &Path) -> Result<String> {
-    if !path.exists() {
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        if let Some((_, text)) = STANDARD_SHIPS.iter().find(|(n, _)| *n == name) {
-            return Ok(text.to_string());
-        }
+    match embedded_ship(path) {
+        Some((_, text)) => Ok(text.to_string()),
+        None => std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display())),
     }
-    std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
 }
 
 /// The ship file `path` with the command's `--set` overrides and then `changes` written into its

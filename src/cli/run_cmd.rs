@@ -262,29 +262,12 @@ pub fn imo_main(a: ImoArgs) -> Result<ExitCode> {
         println!("{} — IMO MSC.137(76), L/V = {:.1} s at full scale", ship.name, l_over_v.unwrap_or(f64::NAN));
         println!("{:<22} {:<28} {:>9} {:>9}  ", "manoeuvre", "criterion", "value", "limit");
         for (m, c, end) in &criteria {
-            if c.value.is_finite() {
-                println!(
-                    "{:<22} {:<28} {:>7.2} {:<2}{:>6.2} {:<2} {}",
-                    m,
-                    c.name,
-                    c.value,
-                    c.unit,
-                    c.limit,
-                    c.unit,
-                    if c.pass { "pass" } else { "FAIL" }
-                );
+            let (value, verdict) = if c.value.is_finite() {
+                (format!("{:.2}", c.value), if c.pass { "pass".to_string() } else { "FAIL".to_string() })
             } else {
-                println!(
-                    "{:<22} {:<28} {:>7} {:<2}{:>6.2} {:<2} FAIL: not measured, {}",
-                    m,
-                    c.name,
-                    "—",
-                    c.unit,
-                    c.limit,
-                    c.unit,
-                    not_measured(*end)
-                );
-            }
+                ("—".to_string(), format!("FAIL: not measured, {}", not_measured(*end)))
+            };
+            println!("{:<22} {:<28} {:>7} {:<2}{:>6.2} {:<2} {verdict}", m, c.name, value, c.unit, c.limit, c.unit);
         }
         println!("{}", if all_pass { "all criteria met" } else { "some criteria are NOT met" });
     }

@@ -113,11 +113,9 @@ pub struct Discovery {
     pub report: Value,
     pub named: Vec<Named>,
     pub improved: Ship,
-    /// The improved ship as ship-file text (named effects added), serialised from the parsed
-    /// file: comments are lost. A caller with the ship file's own text writes it edited with
-    /// [`Discovery::overrides`] instead ([`crate::model::ship::edit_ship_text`]).
-    pub ship_text: String,
-    /// The named effects as ship-file settings (dotted key, value).
+    /// The named effects as ship-file settings (dotted key, value): a caller writes the ship
+    /// file's own text with them set ([`crate::model::ship::edit_ship_text`]), keeping its
+    /// comments.
     pub overrides: Vec<(String, String)>,
     /// The candidates that passed ΔBIC in the full data but not the stability selection.
     pub rejected: Vec<(String, f64)>,
@@ -645,7 +643,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                     let first: usize = set[..k].iter().map(|c| c.params.len()).sum();
                     (0..cands[i].params.len()).any(|j| {
                         let w = r.covariance.as_ref().map_or(0.0, |c| 1.96 * c[(first + j, first + j)].max(0.0).sqrt());
-                        (r.values[k][j] - base_vals[i][j]).abs() > w
+                        baseline_clearance(r.values[k][j], base_vals[i][j], -w, w) > 1.0
                     })
                 };
                 let all_clear = kept.iter().enumerate().all(|(k, &i)| clear_of_baseline(k, i));
@@ -970,10 +968,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         overrides.extend(c.overrides(&n.values));
     }
     let base_text = toml::to_string(&base.file).map_err(|e| format!("cannot serialise the ship: {e}"))?;
-    let improved_file = Ship::from_toml(&base.name, &base_text, &overrides)
+    Ship::from_toml(&base.name, &base_text, &overrides)
         .map_err(|e| format!("the improved ship does not validate: {e}"))?;
-    let ship_text =
-        toml::to_string(&improved_file.file).map_err(|e| format!("cannot serialise the improved ship: {e}"))?;
     // The improved ship for the re-simulation: the fitted values exactly (the file round-trip
     // may clamp, e.g. a steering delay at 0).
     let improved = ship_cur.clone();
@@ -1104,17 +1100,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         })
         .collect();
     let grid_t = ests.iter().map(|e| e.t.clone()).collect();
-    Ok(Discovery {
-        report: Value::Object(report),
-        named,
-        improved,
-        ship_text,
-        overrides,
-        rejected,
-        grid_t,
-        z_base,
-        explained,
-    })
+    Ok(Discovery { report: Value::Object(report), named, improved, overrides, rejected, grid_t, z_base, explained })
 }
 
 /// The interval rule (not in DISCOVERY.md): an effect in `kept` whose 95 % interval holds its

@@ -12,8 +12,9 @@ use super::{pullouts, spiral_loop, spiral_points, spiral_points_between_marks, t
 use crate::sim::Record;
 use serde_json::{Map, Value};
 
-/// Every key [`summary`] can give (a target file or a script names measures by these; the
-/// unit test `every_summary_key_is_listed` keeps the list complete).
+/// Every key [`summary`] can give (a targets file names measures by these; the snapshot test
+/// `every_standard_script_on_two_ships_matches_its_snapshot` checks that every key a standard
+/// script's run gives is listed).
 pub const MEASURE_KEYS: &[&str] = &[
     // turning
     "advance_L",

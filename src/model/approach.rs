@@ -67,16 +67,23 @@ pub fn thrust_factor(ship: &Ship) -> Result<f64, ApproachError> {
     }
 }
 
+/// An approach speed must be positive and finite; the message gives it in knots, as it is set.
+pub fn check_approach_speed(u0_mps: f64) -> Result<(), ApproachError> {
+    if u0_mps.is_finite() && u0_mps > 0.0 {
+        Ok(())
+    } else {
+        Err(ApproachError(format!(
+            "the approach speed must be positive, got {:.2} kn ({u0_mps} m/s)",
+            mps_to_kn(u0_mps)
+        )))
+    }
+}
+
 /// The approach condition at `speed_mps` (default: the ship file's approach speed).
 pub fn solve_approach(ship: &Ship, speed_mps: Option<f64>) -> Result<Approach, ApproachError> {
     let spec = ship.approach;
     let u0 = speed_mps.unwrap_or(spec.speed_mps);
-    if !(u0.is_finite() && u0 > 0.0) {
-        return Err(ApproachError(format!(
-            "the approach speed must be positive, got {:.2} kn ({u0} m/s)",
-            mps_to_kn(u0)
-        )));
-    }
+    check_approach_speed(u0)?;
     let c_tp = thrust_factor(ship)?;
     let c_q = ship.torque_factor.unwrap_or(c_tp);
     let same_speed = (u0 - spec.speed_mps).abs() <= 1e-9 * spec.speed_mps;

@@ -84,12 +84,14 @@ pub type Cubic = [f64; 4];
 pub struct Tail {
     /// J_0, where the curve first falls through zero; infinite when it does not in (0, 3].
     pub j0: f64,
+    /// The curve's value at J_0 (zero to the bisection's precision).
+    pub value: f64,
     /// The curve's slope dK/dJ at J_0.
     pub slope: f64,
 }
 
 impl Tail {
-    const NONE: Tail = Tail { j0: f64::INFINITY, slope: 0.0 };
+    const NONE: Tail = Tail { j0: f64::INFINITY, value: 0.0, slope: 0.0 };
     /// Advance ratios searched for the zero, and the step of the scan before bisection.
     const J_SEARCH_MAX: f64 = 3.0;
     const J_SCAN_STEP: f64 = 0.01;
@@ -109,13 +111,13 @@ impl Tail {
             if horner(c, mid) > 0.0 { lo = mid } else { hi = mid }
         }
         let j0 = 0.5 * (lo + hi);
-        Tail { j0, slope: (3.0 * c[3] * j0 + 2.0 * c[2]) * j0 + c[1] }
+        Tail { j0, value: horner(c, j0), slope: (3.0 * c[3] * j0 + 2.0 * c[2]) * j0 + c[1] }
     }
 
     /// The curve `c` at J, or its tangent beyond J_0.
     #[inline]
     fn or_curve(&self, c: &Cubic, j: f64) -> f64 {
-        if j > self.j0 { horner(c, self.j0) + self.slope * (j - self.j0) } else { horner(c, j) }
+        if j > self.j0 { self.value + self.slope * (j - self.j0) } else { horner(c, j) }
     }
 }
 

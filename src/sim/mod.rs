@@ -5,7 +5,7 @@
 pub mod actuator;
 pub mod record;
 
-use crate::model::approach::{Approach, ApproachError, solve_approach};
+use crate::model::approach::{Approach, ApproachError, check_approach_speed, solve_approach};
 use crate::model::dynamics::{Controls, ForceBreakdown, Inputs, MassMatrix, State, evaluate, forces};
 use crate::model::effects::hydrodynamic_rudder;
 use crate::model::file::Formulation;
@@ -179,19 +179,21 @@ pub const MAX_CONTROL_STEP_L_PER_U: f64 = 0.25;
 pub const MAX_SAMPLES: f64 = 2.0e6;
 
 impl RunConfig {
+    /// The integration step asked for and the control step [s]: this config's, else the ship
+    /// file's, else MODEL.md §12's default at approach speed `u0`; the control step at least the
+    /// integration step.
+    fn steps(&self, ship: &Ship, u0: f64) -> (f64, f64) {
+        let dt = self.dt_s.or(ship.dt_s).unwrap_or_else(|| default_step_s(ship.l, u0));
+        (dt, self.control_dt_s.or(ship.control_dt_s).unwrap_or(dt).max(dt))
+    }
+
     /// Checks the duration and the steps against the ship at approach speed `u0` [m/s] before a
     /// run: a zero step would never end, a tiny one would ask for terabytes of record, a NaN or
     /// huge one would integrate nonsense. The message names the setting and its limit.
     pub fn check_steps(&self, ship: &Ship, u0: f64) -> Result<(), String> {
-        if !(u0.is_finite() && u0 > 0.0) {
-            return Err(format!(
-                "the approach speed must be positive, got {:.2} kn ({u0} m/s)",
-                crate::units::mps_to_kn(u0)
-            ));
-        }
+        check_approach_speed(u0).map_err(|e| e.to_string())?;
         let l_per_u = ship.l / u0;
-        let dt = self.dt_s.or(ship.dt_s).unwrap_or_else(|| default_step_s(ship.l, u0));
-        let control = self.control_dt_s.or(ship.control_dt_s).unwrap_or(dt).max(dt);
+        let (dt, control) = self.steps(ship, u0);
         let finite_positive = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
@@ -269,9 +271,7 @@ pub struct Simulation<'a> {
 
 impl<'a> Simulation<'a> {
     pub fn new(ship: &'a Ship, approach: Approach, cfg: &RunConfig) -> Self {
-        let default_dt = default_step_s(ship.l, approach.speed_mps);
-        let dt_req = cfg.dt_s.or(ship.dt_s).unwrap_or(default_dt);
-        let control_dt = cfg.control_dt_s.or(ship.control_dt_s).unwrap_or(dt_req).max(dt_req);
+        let (dt_req, control_dt) = cfg.steps(ship, approach.speed_mps);
         let substeps = ((control_dt / dt_req).round() as usize).max(1);
         let dt = control_dt / substeps as f64;
         let init = cfg.initial.unwrap_or(InitialState { u: approach.speed_mps, ..Default::default() });
