@@ -535,6 +535,16 @@ fn bad_input_different_ships_mixed() {
     assert!(!ok && err.contains("different ships"), "{err}");
 }
 
+/// A full-scale record with the model-scale ship file: refused before any estimation (it used
+/// to be "explained" by hull corrections that were the scale factor).
+#[test]
+fn bad_input_record_at_another_scale() {
+    let zz10 = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/kvlcc2-marin/MARIN_FREE_KVLCC2_zz_10_m.dat");
+    let kv = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    let (ok, err) = helmsman(&["discover", "--ship", kv, "--measured", zz10.to_str().unwrap()]);
+    assert!(!ok && err.contains("MARIN_FREE_KVLCC2_zz_10_m.dat") && err.contains("full scale"), "{err}");
+}
+
 #[test]
 fn discover_never_overwrites_the_input_ship() {
     let a = tmp("zz_out.csv");

@@ -540,3 +540,25 @@ fn a_record_that_starts_with_the_rudder_moving_has_no_held_rudder_before_the_ord
     assert!(orders.orders.first().is_some_and(|o| o.t_s <= 0.1 + 1e-9 && o.rudder_deg == 10.0), "{:?}", orders.orders);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A record at another scale than the ship file is refused with the scale named: the MARIN
+/// records are full scale, and replayed with the 7 m model's file they used to run for 31 s,
+/// end on `low_speed`, and let discovery "name" Y'_vvv × −0.07 and N'_v × 0.16 — the scale
+/// factor. The same record with the full-scale file is accepted; the model's own run replayed
+/// with the full-scale file is refused the other way, with the model scale it implies.
+#[test]
+fn a_record_at_another_scale_is_refused_with_the_scale_named() {
+    let zz = import_marin("zz_10");
+    let model = ship("ships/kvlcc2_model.toml");
+    let Err(e) = compare(&model, &zz) else { panic!("a full-scale record replayed with the model-scale ship") };
+    assert!(e.contains("6.77 × the approach speed") && e.contains("λ = 45.714") && e.contains("full scale"), "{e}");
+    let full = ship("ships/kvlcc2_marin.toml");
+    assert!(helmsman::data::compare::check_run_speed(&full, &zz).is_ok());
+
+    let dir = temp_dir("scale");
+    let (_, _, model_run) = zigzag_written_and_read("ships/kvlcc2_model.toml", &dir);
+    let Err(e) = compare(&full, &model_run) else { panic!("a model-scale record replayed with the full-scale ship") };
+    // U 1.179 against 7.974 m/s: λ ≈ (7.974/1.179)² = 45.7.
+    assert!(e.contains("0.15 × the approach speed") && e.contains("λ = 45."), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}

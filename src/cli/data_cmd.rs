@@ -266,6 +266,7 @@ pub fn compare_main(args: CompareArgs) -> Result<ExitCode> {
     let format = resolve_format(&spec, &args.map)?;
     let m = import(&args.measured, &format, &ShipLimits::of(&ship)).map_err(|e| anyhow!(e))?;
     super::discover_cmd::ship_of_run(&ship, &args.measured, &m)?;
+    crate::data::compare::check_run_speed(&ship, &m).map_err(|e| anyhow!("{}: {e}", args.measured.display()))?;
     let c = compare(&ship, &m).map_err(|e| anyhow!("{}: {e}", args.ship.display()))?;
     let written = match &args.out {
         Some(dir) => write_out(dir, &out_files(&c)?, args.force)?,

@@ -162,6 +162,7 @@ pub fn import_runs(
             }
             named.push((w, f.display().to_string()));
         }
+        crate::data::compare::check_run_speed(ship, &m).map_err(|e| anyhow!("{}: {e}", f.display()))?;
         out.push(m);
     }
     Ok(out)

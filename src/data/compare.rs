@@ -217,6 +217,54 @@ pub fn initial_velocity(ship: &Ship, m: &Measured) -> (f64, f64) {
     (vx * c + vy * s, -vx * s + vy * c)
 }
 
+/// How far a run's speed at its start may lie from the ship's approach speed U0 before the run
+/// is taken to be of another ship or at another scale (a choice). A trial at half its service
+/// speed is ordinary; one at 2.5 U0 is not the ship's, and below 0.25 U0 the forward-speed
+/// model's own limit (0.2 U0, MODEL.md §12) is a few per cent of speed loss away. Froude-scaled
+/// model tests differ by √λ, 4.5 to 10 for λ = 20 to 100, well outside these bounds.
+pub const RUN_SPEED_RATIO_RANGE: (f64, f64) = (0.25, 2.5);
+
+/// Refuses a run whose speed at the start is not a speed of this ship: a record at full scale
+/// replayed with a model-scale ship file (or the reverse) otherwise runs, ends at once on
+/// `low_speed`, and gives discovery "effects" that are the scale factor. The message names
+/// the ratio and, when it is near √λ of the ship file's scale, the scale mix-up.
+pub fn check_run_speed(ship: &Ship, m: &Measured) -> Result<(), String> {
+    let (u, v) = initial_velocity(ship, m);
+    let (speed, u0) = (u.hypot(v), ship.approach.speed_mps);
+    let ratio = speed / u0;
+    let (low, high) = RUN_SPEED_RATIO_RANGE;
+    if !ratio.is_finite() || (low..=high).contains(&ratio) {
+        return Ok(());
+    }
+    let kn = crate::units::mps_to_kn;
+    let mut msg = format!(
+        "the run starts at {speed:.3} m/s ({:.1} kn), {ratio:.2} × the approach speed of {} ({u0:.3} m/s, {:.1} kn); \
+         a run of this ship starts between {low} and {high} × it",
+        kn(speed),
+        ship.name,
+        kn(u0)
+    );
+    let root_scale = ship.scale.sqrt();
+    if ship.scale > 1.0 && (ratio / root_scale - 1.0).abs() < 0.1 {
+        msg += &format!(
+            ". It is √λ = {root_scale:.2} of the ship file's scale λ = {}: the record is at full scale and the \
+             ship file at model scale — use a full-scale ship file (Froude scaling keeps the non-dimensional model)",
+            ship.scale
+        );
+        return Err(msg);
+    } else if ratio < low {
+        msg += &format!(
+            ". If the record is a Froude-scaled model test of this ship, its scale is about λ = {:.1} (1/ratio²): \
+             use a ship file at the record's scale",
+            1.0 / (ratio * ratio)
+        );
+    } else {
+        msg += ". The record is of a faster ship, or at another scale";
+    }
+    msg += "; if the trial really was at this speed, set it with --set approach.speed_kn=…";
+    Err(msg)
+}
+
 /// The measured initial state in the ship's body origin (at G in the thesis form: v_G = v + x_G r).
 pub fn initial_state(ship: &Ship, m: &Measured) -> InitialState {
     let tr = &m.traces;
@@ -237,6 +285,7 @@ pub fn replay_config(ship: &Ship, m: &Measured) -> Result<RunConfig, String> {
     if tr.len() < 2 {
         return Err("a replay needs at least two samples".into());
     }
+    check_run_speed(ship, m)?;
     let rudder = Series::new(tr.t.clone(), tr.delta.clone())?;
     let rps = Series::new(tr.t.clone(), tr.n.clone())?;
     let (u, v) = initial_velocity(ship, m);
