@@ -181,8 +181,9 @@ fn script_error_screen_keeps_the_workbench_running() {
     finish(&mut a);
     let r = a.run.as_ref().unwrap();
     assert_eq!(r.record.end.reason, EndReason::ScriptError);
-    let (title, text) = a.error_text().expect("an error to show");
+    let (title, text, hint) = a.error_text().expect("an error to show");
     assert_eq!(title, "Script error");
+    assert!(hint.contains("fix the script and save"), "{hint}");
     assert!(text.starts_with("broken.rhai:5:"), "{text}");
     assert!(text.contains("return s.rudder_angle;") && text.contains('^'), "source line and caret: {text}");
     assert!(!a.quit);
@@ -303,7 +304,7 @@ fn change_a_parameter_in_place() {
 fn a_bad_parameter_value_is_an_error_not_a_crash() {
     let mut a = app();
     run(&mut a, vec![started(), keys("p enter C-u - 5 enter"), Input::Idle]);
-    let (_, text) = a.error_text().expect("an error");
+    let (_, text, _) = a.error_text().expect("an error");
     assert!(text.contains("rudder must be a positive angle"), "{text}");
     assert!(!a.quit);
 }

@@ -240,6 +240,25 @@ fn a_bad_measured_file_is_an_error_view_not_a_crash() {
     assert!(text.contains("Measured data error"), "{text}");
 }
 
+/// The full-scale MARIN record with the 7 m model's ship: the scale mix-up is named in the error
+/// view, with what to do about it, and the workbench keeps running.
+#[test]
+fn a_record_at_another_scale_is_an_error_view_naming_the_scale() {
+    let catalog = Catalog::embedded();
+    let mut cfg = AppConfig::default_for(&catalog);
+    cfg.ship = catalog.embedded_ship("kvlcc2_model.toml").expect("built-in model-scale KVLCC2");
+    cfg.measured = Some(MeasuredSource::detect(zz10()));
+    let mut app = App::new(catalog, cfg);
+    run(&mut app, vec![Input::Idle]);
+    match &app.failure {
+        Some(RunError::Measured(m)) => assert!(m.contains("full scale") && m.contains("45.714"), "{m}"),
+        other => panic!("expected a measured-data error, got {other:?}"),
+    }
+    assert!(!app.quit);
+    let text = terminal(&app, 120, 36).backend().to_string();
+    assert!(text.contains("Measured data error") && text.contains("pick a ship that matches the record"), "{text}");
+}
+
 #[test]
 fn saving_a_replay_writes_the_overlay_into_the_svg() {
     let mut app = replay_app(zz10());

@@ -443,11 +443,13 @@ impl App {
     }
 
     /// The error the view shows: a failed start or a script error that ended the run.
-    pub fn error_text(&self) -> Option<(String, String)> {
+    /// The error to show: its title, text and what the user can do about it.
+    pub fn error_text(&self) -> Option<(String, String, &'static str)> {
         if let Some(e) = &self.failure {
-            return Some((e.title().to_string(), e.to_string()));
+            return Some((e.title().to_string(), e.to_string(), e.hint()));
         }
-        self.run.as_ref().and_then(|r| r.script_error()).map(|m| ("Script error".to_string(), m.to_string()))
+        let script_error = self.run.as_ref().and_then(|r| r.script_error());
+        script_error.map(|m| ("Script error".to_string(), m.to_string(), super::sim_thread::SCRIPT_ERROR_HINT))
     }
 
     pub fn shows_error(&self) -> bool {

@@ -183,7 +183,25 @@ impl RunError {
             RunError::Other(_) => "Cannot run",
         }
     }
+
+    /// What the user can do about it without leaving the workbench (the script file is
+    /// watched; ship and measured files are not).
+    pub fn hint(&self) -> &'static str {
+        match self {
+            RunError::Script(_) => SCRIPT_ERROR_HINT,
+            RunError::Ship(_) => "The workbench keeps running: pick another ship (s), or fix the file and restart (r).",
+            RunError::Measured(_) => {
+                "The workbench keeps running: pick a ship that matches the record (s), or quit (q) and give another file."
+            }
+            RunError::Other(_) => {
+                "The workbench keeps running: change the ship (s) or the parameters (p), and restart (r)."
+            }
+        }
+    }
 }
+
+/// What to do about a script error (the script file is watched and re-run when saved).
+pub const SCRIPT_ERROR_HINT: &str = "The workbench keeps running: fix the script and save, or pick another (o).";
 
 impl std::fmt::Display for RunError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

@@ -390,7 +390,7 @@ fn log_pane(app: &App, f: &mut Frame, area: Rect) {
 
 fn error_pane(app: &App, f: &mut Frame, area: Rect) {
     let t = app.theme;
-    let Some((title, text)) = app.error_text() else { return };
+    let Some((title, text, hint)) = app.error_text() else { return };
     let block = Block::bordered()
         .border_style(t.error())
         .title(Line::styled(format!(" {title} "), t.error()))
@@ -409,7 +409,7 @@ fn error_pane(app: &App, f: &mut Frame, area: Rect) {
         lines.push(if i == 1 { Line::styled(l, t.warn()) } else { Line::raw(l) });
     }
     lines.push(Line::raw(""));
-    for l in wrap("The workbench keeps running: fix the script and save, or pick another.", width) {
+    for l in wrap(hint, width) {
         lines.push(Line::styled(l, t.dim()));
     }
     f.render_widget(Paragraph::new(lines).block(block), area);
