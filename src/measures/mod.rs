@@ -12,12 +12,14 @@
 //! Functions return `None` (or an empty list) for empty or short records instead of panicking.
 
 pub mod imo;
+pub mod rapid;
 pub mod spiral;
 pub mod summary;
 pub mod turning;
 pub mod zigzag;
 
 pub use imo::{CriteriaBuilder, Criterion, length_over_speed_full_scale_s};
+pub use rapid::{RapidRudderMeasures, rapid_rudder};
 pub use spiral::{Loop, SpiralPoint, spiral_loop, spiral_points, spiral_points_between_marks};
 pub use turning::{PulloutMeasures, TurningMeasures, pullout, pullouts, turning};
 pub use zigzag::{ZigzagMeasures, zigzag};

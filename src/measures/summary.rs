@@ -2,13 +2,15 @@
 //! with units (`advance_m`, `advance_L`, `overshoots_deg`, `residual_rate_degps`, ...): what
 //! `helmsman run --json` prints and what the snapshots keep.
 //!
-//! The kind of manoeuvre is read from the rudder orders, not from the script: orders of one
-//! magnitude alternating in sign make a zig-zag; one order held (and perhaps returned to
-//! midship) a turn; three or more different held orders a spiral. Only that kind's measures are
-//! reported, so a spiral does not show a meaningless "overshoot".
+//! The kind of manoeuvre is read from the rudder orders, not from the script: an order reversed
+//! or returned to midship before the ship has turned is a rapid rudder action (the heel test);
+//! orders of one magnitude alternating in sign make a zig-zag; one order held (and perhaps
+//! returned to midship) a turn; three or more different held orders a spiral. Only that kind's
+//! measures are reported, so a spiral does not show a meaningless "overshoot".
 
+use super::rapid::is_rapid_action;
 use super::spiral::reverse_points_at_rudder_stop;
-use super::{pullouts, spiral_loop, spiral_points, spiral_points_between_marks, turning, zigzag};
+use super::{pullouts, rapid_rudder, spiral_loop, spiral_points, spiral_points_between_marks, turning, zigzag};
 use crate::sim::Record;
 use serde_json::{Map, Value};
 
@@ -52,6 +54,10 @@ pub const MEASURE_KEYS: &[&str] = &[
     "period_s",
     "time_to_10deg_s",
     "time_to_second_execute_s",
+    // rapid rudder action
+    "order_times_s",
+    "max_outward_heel_deg",
+    "max_heading_change_deg",
     // spiral
     "spiral_rudder_deg",
     "spiral_rate_degps",
@@ -66,6 +72,7 @@ pub const MEASURE_KEYS: &[&str] = &[
 /// The kind of manoeuvre a record's rudder orders describe.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
+    RapidRudder,
     Zigzag,
     Turning,
     Spiral,
@@ -75,6 +82,7 @@ pub enum Kind {
 impl Kind {
     pub fn as_str(self) -> &'static str {
         match self {
+            Kind::RapidRudder => "rapid_rudder",
             Kind::Zigzag => "zigzag",
             Kind::Turning => "turning",
             Kind::Spiral => "spiral",
@@ -99,6 +107,10 @@ pub fn kind(rec: &Record) -> Kind {
     // A control law that changes its order at almost every step is neither test.
     if seq.len() > 60 {
         return Kind::Other;
+    }
+    // Reversed or returned to midship before the ship turned: the heel test, whatever follows.
+    if seq.len() >= 2 && (is_zero(&seq[1]) || seq[0].signum() == -seq[1].signum()) && is_rapid_action(rec) {
+        return Kind::RapidRudder;
     }
     let same_size = |a: f64, b: f64| (a.abs() - b.abs()).abs() <= tol;
     let body = if seq.len() > 1 && is_zero(&seq[seq.len() - 1]) { &seq[..seq.len() - 1] } else { seq };
@@ -127,6 +139,11 @@ pub fn summary(rec: &Record) -> Map<String, Value> {
     let mut out = Map::new();
     let k = kind(rec);
     match k {
+        Kind::RapidRudder => {
+            if let Some(m) = rapid_rudder(rec) {
+                merge(&mut out, serde_json::to_value(m).unwrap_or(Value::Null));
+            }
+        }
         Kind::Zigzag => {
             if let Some(z) = zigzag(rec) {
                 merge(&mut out, serde_json::to_value(z).unwrap_or(Value::Null));

@@ -142,7 +142,7 @@ pub fn zigzag(rec: &Record) -> Option<ZigzagMeasures> {
 
 /// The largest side·φ of the first stretch with side·φ > 0 \[rad\]; `None` if the ship never heels
 /// that way.
-fn first_inward_lobe_peak(s: &[Sample], side: f64) -> Option<f64> {
+pub(crate) fn first_inward_lobe_peak(s: &[Sample], side: f64) -> Option<f64> {
     let start = s.iter().position(|p| side * p.phi > 0.0)?;
     s[start..].iter().map(|p| side * p.phi).take_while(|h| *h > 0.0).reduce(f64::max)
 }
