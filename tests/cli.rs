@@ -37,6 +37,26 @@ fn steps_the_integrator_cannot_take_are_refused_with_the_limit() {
 }
 
 #[test]
+fn steps_and_rpm_the_roll_or_the_model_cannot_take_are_refused() {
+    // 5 s is within 0.05 L/U0 at 1 kn but more than a tenth of the Otello's 17.5 s roll period;
+    // NaN, infinite and astern rpm orders are refused as a script's are.
+    let cases: [(&[&str], &str); 4] = [
+        (&["--speed", "1", "--dt", "5"], "a 10th of the natural roll period T_φ = 17.4"),
+        (&["--rpm", "nan"], "the rpm order must be a finite, non-negative number, not NaN"),
+        (&["--rpm", "inf"], "not inf"),
+        (&["--rpm", "-5"], "not -5"),
+    ];
+    for (extra, want) in cases {
+        let mut args = vec!["run", "--ship", OTELLO, "--script", "zigzag.rhai"];
+        args.extend_from_slice(extra);
+        let o = helmsman(&args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {e}");
+        assert!(e.contains(want) && !e.contains("panicked"), "{extra:?}: {e}");
+    }
+}
+
+#[test]
 fn imo_does_not_pass_a_ship_whose_turns_run_away() {
     // With Y'_vvv not flipped the PCTC's 35° turns end `drift_out_of_range` before 90°: their
     // criteria are failed as not measured, not left out of an "all criteria met".

@@ -156,8 +156,11 @@ impl Helmsman for ZigZag {
 /// zero-thrust advance ratio had pushed the Otello to 97 kn).
 #[test]
 fn a_propeller_ordered_to_stop_slows_the_ship() {
-    // Ships with an engine (the governor follows the order; without one the rpm is constant).
-    for file in ["ships/otello_ballast.toml", "ships/aida_loaded.toml"] {
+    // Ships with an engine (the governor follows the order) and without one (the propeller
+    // takes the order at once; it used to keep the approach rpm, ignoring `--rpm`).
+    for file in
+        ["ships/otello_ballast.toml", "ships/aida_loaded.toml", "ships/esso_osaka.toml", "ships/kvlcc2_model.toml"]
+    {
         let s = ship(file, &[]);
         let cfg = RunConfig { duration_s: 200.0 * s.l / s.approach.speed_mps, rps: Some(0.0), ..Default::default() };
         let rec = run(&s, &mut FixedRudder(0.0), &cfg).expect("approach");
@@ -175,6 +178,20 @@ fn a_propeller_ordered_to_stop_slows_the_ship() {
         let last = rec.last().expect("samples");
         assert!(last.speed < 0.5 * first.speed, "{file}: {} of {} m/s left", last.speed, first.speed);
     }
+}
+
+/// At 0.2 kn the Otello's 0.005 L/U0 is 9.3 s, past RK4's stability on its 17.5 s roll period:
+/// a 10° turn "capsized" at 75° of heel after 162 s. The default step now resolves the roll too,
+/// and the heel of so slow a turn is nothing.
+#[test]
+fn a_very_slow_turn_neither_capsizes_nor_heels() {
+    let s = ship("ships/otello_ballast.toml", &[]);
+    let cfg = RunConfig { duration_s: 3000.0, speed_mps: Some(0.2 * 1852.0 / 3600.0), ..Default::default() };
+    let rec = run(&s, &mut FixedRudder(10f64.to_radians()), &cfg).expect("approach");
+    assert_eq!(rec.end.reason, EndReason::Duration, "{:?}", rec.end);
+    let max_heel = rec.samples.iter().map(|p| p.phi.abs()).fold(0.0, f64::max).to_degrees();
+    assert!(max_heel < 0.01, "max heel {max_heel}° at 0.2 kn");
+    assert!(rec.dt_s <= s.roll.unwrap().natural_period_s() / 50.0 + 1e-12, "dt {}", rec.dt_s);
 }
 
 fn zigzag_measures(s: &Ship, dt: f64, control_dt: f64) -> (TurningMeasures, Vec<f64>) {
@@ -219,6 +236,30 @@ impl Helmsman for StopEngine {
     fn step(&mut self, _c: &Context, _o: &Observation, _e: &mut Events) -> Result<Orders, HelmError> {
         Ok(Orders { rudder_rad: 35f64.to_radians(), n_rps: Some(0.0), ..Default::default() })
     }
+}
+
+/// Orders a fixed rpm straight ahead.
+struct OrderRpm(f64);
+
+impl Helmsman for OrderRpm {
+    fn step(&mut self, _c: &Context, _o: &Observation, _e: &mut Events) -> Result<Orders, HelmError> {
+        Ok(Orders { rudder_rad: 0.0, n_rps: Some(self.0), ..Default::default() })
+    }
+}
+
+/// A ship file without `[engine]` has no rpm limit of its own: an order beyond 3 × the approach
+/// rpm ends the run as a script error naming the limit (10⁵ rpm drove the Esso Osaka to
+/// 19,590 kn), while 2 × is followed at once.
+#[test]
+fn an_rpm_order_far_beyond_the_approach_is_refused_without_an_engine() {
+    let esso = ship("ships/esso_osaka.toml", &[]);
+    let n0 = 51.0 / 60.0;
+    let rec = run(&esso, &mut OrderRpm(1e5 / 60.0), &RunConfig { duration_s: 100.0, ..Default::default() }).unwrap();
+    assert_eq!(rec.end.reason, EndReason::ScriptError, "{:?}", rec.end);
+    assert!(rec.end.message.contains("3 × the approach rpm 51.0"), "{}", rec.end.message);
+    let rec = run(&esso, &mut OrderRpm(2.0 * n0), &RunConfig { duration_s: 100.0, ..Default::default() }).unwrap();
+    assert_eq!(rec.end.reason, EndReason::Duration, "{:?}", rec.end);
+    assert!((rec.last().unwrap().n - 2.0 * n0).abs() < 1e-12 && rec.last().unwrap().speed > rec.samples[0].speed);
 }
 
 #[test]

@@ -17,6 +17,14 @@ pub struct Roll {
     pub capsize_rad: f64,
 }
 
+impl Roll {
+    /// Undamped natural roll period T_φ = 2π √((I_44 + a_44)/c_44) [s] (MODEL.md §6b): the
+    /// time scale the integration step must resolve besides L/U0.
+    pub fn natural_period_s(&self) -> f64 {
+        std::f64::consts::TAU * (self.inertia / self.c44).sqrt()
+    }
+}
+
 /// Heeling moment of a lateral force Y acting z_H below G: K = −z_H Y (thesis eq. 50–51).
 /// A force to port (Y < 0) below G heels the ship to starboard (K > 0).
 #[inline]
@@ -33,6 +41,12 @@ pub fn restoring_moment(roll: &Roll, damping_scale: f64, p: f64, phi: f64) -> Fo
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn natural_period_of_a_unit_oscillator() {
+        let r = Roll { z_h_m: 0.0, c44: 4.0, b44: 0.0, inertia: 1.0, capsize_rad: 1.0 };
+        assert!((r.natural_period_s() - std::f64::consts::PI).abs() < 1e-12);
+    }
 
     #[test]
     fn rudder_force_to_port_heels_to_starboard() {

@@ -991,6 +991,16 @@ fn rudder(f: &ShipFile, c_b: f64, b_over_l: f64, prop: &Propeller, at: &Locator)
     })
 }
 
+/// Largest |y_φ|, |n_φ| of the roll coupling [per rad] (a choice: 50 times the discovery
+/// protocol's large size 0.02; the Otello's N'_r is about 0.05).
+pub const MAX_ROLL_COUPLING_PER_RAD: f64 = 1.0;
+/// Largest |n0| of the constant yaw moment N' (a choice: 25 times the protocol's large size
+/// 0.002, about the whole yaw damping moment N'_r r' of a turn at r' = 1; 10³⁰ used to be
+/// accepted and blew the run up in its first step).
+pub const MAX_YAW_MOMENT_N0: f64 = 0.05;
+/// Largest |n_p| of the test-only roll-rate yaw moment (a choice: 100 times the protocol's 0.1).
+pub const MAX_TEST_ROLL_RATE_YAW: f64 = 10.0;
+
 fn effects(
     f: &ShipFile,
     has_windage: bool,
@@ -1000,6 +1010,13 @@ fn effects(
 ) -> Result<Effects, ShipError> {
     let e = &f.effects;
     let mut out = Effects::none();
+    let coefficient = |field: &str, v: f64, limit: f64| -> Result<f64, ShipError> {
+        if v.abs() <= limit {
+            Ok(v)
+        } else {
+            Err(at.at(field, format!("a non-dimensional coefficient here must lie within ±{limit}, got {v}")))
+        }
+    };
     if let Some(w) = &e.wind {
         if !has_windage {
             return Err(at.at("effects.wind", "the wind effect needs the ship's [windage] data"));
@@ -1022,7 +1039,9 @@ fn effects(
         if !has_roll {
             return Err(at.at("effects.roll_coupling", "needs the [roll] section (KG, GM)"));
         }
-        out.roll_coupling = Some((c.y_phi, c.n_phi));
+        let y_phi = coefficient("effects.roll_coupling.y_phi", c.y_phi, MAX_ROLL_COUPLING_PER_RAD)?;
+        let n_phi = coefficient("effects.roll_coupling.n_phi", c.n_phi, MAX_ROLL_COUPLING_PER_RAD)?;
+        out.roll_coupling = Some((y_phi, n_phi));
         out.active.push("roll_coupling");
     }
     let scale = |field: &str, v: f64| -> Result<f64, ShipError> {
@@ -1051,10 +1070,7 @@ fn effects(
         out.active.push("steering_delay");
     }
     if let Some(y) = &e.yaw_moment {
-        if !y.n0.is_finite() {
-            return Err(at.at("effects.yaw_moment.n0", "must be finite"));
-        }
-        out.yaw_moment_n0 = y.n0;
+        out.yaw_moment_n0 = coefficient("effects.yaw_moment.n0", y.n0, MAX_YAW_MOMENT_N0)?;
         out.active.push("yaw_moment");
     }
     if let Some(s) = &e.roll_lever {
@@ -1076,7 +1092,7 @@ fn effects(
         if !has_roll {
             return Err(at.at("effects.test_roll_rate_yaw", "needs the [roll] section"));
         }
-        out.test_roll_rate_yaw_np = t.n_p;
+        out.test_roll_rate_yaw_np = coefficient("effects.test_roll_rate_yaw.n_p", t.n_p, MAX_TEST_ROLL_RATE_YAW)?;
         out.active.push("test_roll_rate_yaw");
     }
     Ok(out)

@@ -156,7 +156,29 @@ pub struct InitialState {
 /// Default integration step ≈ 0.005 L/U0 rounded to one significant digit (MODEL.md §12):
 /// 0.1 s for the Otello at 17 kn, 0.03 s for the 7 m KVLCC2 model.
 pub fn default_step_s(l: f64, u0: f64) -> f64 {
-    let raw = 0.005 * l / u0;
+    round_step(0.005 * l / u0)
+}
+
+/// Default integration steps per natural roll period: the roll, not L/U0, limits the step when
+/// the ship goes slowly (a choice; at approach speed every ship here has 0.005 L/U0 shorter:
+/// the Otello's 0.1 s against T_φ/50 = 0.35 s, the KVLCC2 model's 0.03 s against 0.058 s).
+pub const DEFAULT_STEPS_PER_ROLL_PERIOD: f64 = 50.0;
+/// Fewest integration steps per natural roll period a run may take: RK4 on the roll oscillator
+/// is stable up to ω Δt ≈ 2.8, i.e. 2.2 steps a period, and accurate to a fraction of a per cent
+/// of amplitude per period at 10 (a choice; at 0.2 kn the Otello's 0.005 L/U0 is 9.3 s against
+/// its 17.5 s roll period, and a zig-zag "capsized" at 75° of heel).
+pub const MIN_STEPS_PER_ROLL_PERIOD: f64 = 10.0;
+
+/// The default integration step of `ship` at approach speed `u0` [m/s]: [`default_step_s`],
+/// or a fiftieth of the natural roll period when that is shorter, rounded the same way.
+pub fn default_step_for(ship: &Ship, u0: f64) -> f64 {
+    let roll = ship.roll.map_or(f64::INFINITY, |r| r.natural_period_s() / DEFAULT_STEPS_PER_ROLL_PERIOD);
+    let l_per_u = 0.005 * ship.l / u0;
+    if roll < l_per_u { round_step(roll) } else { default_step_s(ship.l, u0) }
+}
+
+/// A step rounded to one significant digit (at least 0.1 ms).
+fn round_step(raw: f64) -> f64 {
     // Work in powers of ten by division so that 0.3 comes out as 0.3, not 0.30000000000000004.
     let k = raw.log10().floor();
     let step = if k < 0.0 {
@@ -175,6 +197,11 @@ pub const MAX_STEP_L_PER_U: f64 = 0.05;
 /// Longest control step, as a fraction of L/U0 (a choice: the helmsman acts at least four times
 /// while the ship runs its length).
 pub const MAX_CONTROL_STEP_L_PER_U: f64 = 0.25;
+/// Highest rpm order for a ship file without an `[engine]` (which would give the limit), as a
+/// multiple of the approach rpm (a choice: speed goes roughly with rpm, and at three times the
+/// approach speed the hull derivatives, fitted near it, mean nothing; 10⁵ rpm drove the Esso
+/// Osaka to 19,590 kn).
+pub const MAX_RPM_WITHOUT_ENGINE: f64 = 3.0;
 /// Most samples a run may record (a choice: about 1 GB of record at 472 bytes a sample).
 pub const MAX_SAMPLES: f64 = 2.0e6;
 
@@ -183,13 +210,15 @@ impl RunConfig {
     /// file's, else MODEL.md §12's default at approach speed `u0`; the control step at least the
     /// integration step.
     fn steps(&self, ship: &Ship, u0: f64) -> (f64, f64) {
-        let dt = self.dt_s.or(ship.dt_s).unwrap_or_else(|| default_step_s(ship.l, u0));
+        let dt = self.dt_s.or(ship.dt_s).unwrap_or_else(|| default_step_for(ship, u0));
         (dt, self.control_dt_s.or(ship.control_dt_s).unwrap_or(dt).max(dt))
     }
 
-    /// Checks the duration and the steps against the ship at approach speed `u0` [m/s] before a
-    /// run: a zero step would never end, a tiny one would ask for terabytes of record, a NaN or
-    /// huge one would integrate nonsense. The message names the setting and its limit.
+    /// Checks the duration, the steps and the initial rpm order against the ship at approach
+    /// speed `u0` [m/s] before a run: a zero step would never end, a tiny one would ask for
+    /// terabytes of record, a NaN or huge one would integrate nonsense, and so would a NaN or
+    /// astern rpm (the model is a forward-speed model). The message names the setting and its
+    /// limit.
     pub fn check_steps(&self, ship: &Ship, u0: f64) -> Result<(), String> {
         check_approach_speed(u0).map_err(|e| e.to_string())?;
         let l_per_u = ship.l / u0;
@@ -208,8 +237,23 @@ impl RunConfig {
         if dt > max_dt {
             return Err(format!(
                 "the integration step (dt) {dt} s is longer than {MAX_STEP_L_PER_U} L/U0 = {max_dt:.3} s for this ship at this speed: RK4 would not follow the yaw response (the default is {} s)",
-                default_step_s(ship.l, u0)
+                default_step_for(ship, u0)
             ));
+        }
+        if let Some(roll) = &ship.roll {
+            let period = roll.natural_period_s();
+            let max_dt = period / MIN_STEPS_PER_ROLL_PERIOD;
+            if dt > max_dt {
+                return Err(format!(
+                    "the integration step (dt) {dt} s is longer than a {MIN_STEPS_PER_ROLL_PERIOD}th of the natural roll period T_φ = {period:.3} s: RK4 would not follow the roll (the default is {} s)",
+                    default_step_for(ship, u0)
+                ));
+            }
+        }
+        if let Some(rps) = self.rps
+            && !(rps.is_finite() && rps >= 0.0)
+        {
+            return Err(format!("the rpm order must be a finite, non-negative number, not {}", rps * 60.0));
         }
         let max_control = MAX_CONTROL_STEP_L_PER_U * l_per_u;
         if control > max_control {
@@ -290,11 +334,16 @@ impl<'a> Simulation<'a> {
             y0: origin_offset * init.psi.sin(),
         };
         let rudder = Actuator::new(init.delta, ship.rudder.time_constant_s, ship.rudder.rate_radps);
+        let n_c = cfg.rps.unwrap_or(approach.n_rps);
         let rpm = match &ship.engine {
             Some(e) => Actuator::new(approach.n_rps, e.governor_time_s, e.max_rate_rps2),
-            None => Actuator::new(approach.n_rps, 0.0, f64::INFINITY),
+            // Without an engine the propeller takes its order at once, the initial one too.
+            None => {
+                let mut a = Actuator::new(approach.n_rps, 0.0, f64::INFINITY);
+                a.order(0.0, n_c);
+                a
+            }
         };
-        let n_c = cfg.rps.unwrap_or(approach.n_rps);
         let record = Record {
             ship: ship.name.clone(),
             lpp_m: ship.l,
@@ -422,6 +471,20 @@ impl<'a> Simulation<'a> {
             self.end(
                 EndReason::ScriptError,
                 format!("the rpm order must be a finite, non-negative number ({})", n * 60.0),
+            );
+            return false;
+        }
+        if let Some(n) = orders.n_rps
+            && self.ship.engine.is_none()
+            && n > MAX_RPM_WITHOUT_ENGINE * self.approach.n_rps
+        {
+            self.end(
+                EndReason::ScriptError,
+                format!(
+                    "the rpm order {:.1} is more than {MAX_RPM_WITHOUT_ENGINE} × the approach rpm {:.1}: this ship file has no [engine] to limit it, and the model does not hold so far from its approach condition",
+                    n * 60.0,
+                    self.approach.n_rps * 60.0
+                ),
             );
             return false;
         }
@@ -757,5 +820,17 @@ mod tests {
         assert_eq!(default_step_s(190.5, 17.3 * 1852.0 / 3600.0), 0.1);
         assert_eq!(default_step_s(7.0, 1.179), 0.03);
         assert_eq!(default_step_s(325.0, 10.0 * 1852.0 / 3600.0), 0.3);
+    }
+
+    #[test]
+    fn the_default_step_resolves_the_roll_when_the_ship_goes_slowly() {
+        let otello = Ship::load(std::path::Path::new("ships/otello_ballast.toml"), &[]).unwrap();
+        let kn = 1852.0 / 3600.0;
+        // At approach speed 0.005 L/U0 is the shorter: unchanged.
+        assert_eq!(default_step_for(&otello, 17.3 * kn), 0.1);
+        // At 0.2 kn T_φ/50 = 17.46/50 = 0.35 s against 9.3 s.
+        assert_eq!(default_step_for(&otello, 0.2 * kn), 0.3);
+        let kvlcc2 = Ship::load(std::path::Path::new("ships/kvlcc2_model.toml"), &[]).unwrap();
+        assert_eq!(default_step_for(&kvlcc2, 1.179), 0.03);
     }
 }
