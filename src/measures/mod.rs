@@ -56,6 +56,14 @@ impl Side {
     }
 }
 
+/// Whether the run blew up (end reason `non_finite`, MODEL.md §12): its last samples are the
+/// divergence, not the ship's motion (the Otello with a yaw moment of 10³⁰ "turned" with an
+/// advance of −0.00 L and a heel of 10¹⁶⁷ degrees, which `imo` passed), so no measure is taken
+/// from it.
+pub(crate) fn diverged(rec: &Record) -> bool {
+    rec.end.reason == crate::sim::EndReason::NonFinite
+}
+
 /// Smallest rudder order \[rad\] that counts as "non-zero" or as a change of order.
 ///
 /// Scripted orders are exact steps, so any small tolerance separates them; a replayed record may

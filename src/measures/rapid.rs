@@ -75,6 +75,9 @@ pub fn is_rapid_action(rec: &Record) -> bool {
 
 /// The rapid rudder measures of a record; `None` when it has no rudder order.
 pub fn rapid_rudder(rec: &Record) -> Option<RapidRudderMeasures> {
+    if super::diverged(rec) {
+        return None;
+    }
     let s = &rec.samples;
     let changes = order_changes(s);
     let &first = changes.first()?;

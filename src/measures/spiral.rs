@@ -46,6 +46,9 @@ pub struct Loop {
 /// of turn over the last 20 % of the segment's samples. The approach (a first segment at zero
 /// order from the start of the record) is not a spiral point and is left out.
 pub fn spiral_points(rec: &Record) -> Vec<SpiralPoint> {
+    if super::diverged(rec) {
+        return Vec::new();
+    }
     let s = rec.samples.as_slice();
     let mut out = Vec::new();
     let mut start = 0;
@@ -72,6 +75,9 @@ pub const AT_RUDDER_STOP_DEG: f64 = 0.05;
 /// ship could not turn at the commanded rate, and what it did instead is no steady point (the
 /// Otello asked for 0.9 and 0.8 °/s gave 0.64 and 0.636 °/s, both at 35°).
 pub fn spiral_points_between_marks(rec: &Record) -> Vec<SpiralPoint> {
+    if super::diverged(rec) {
+        return Vec::new();
+    }
     reverse_points(rec).into_iter().filter(|(_, at_stop)| !at_stop).map(|(p, _)| p).collect()
 }
 

@@ -189,10 +189,13 @@ pub fn summary(rec: &Record) -> Map<String, Value> {
     finish(rec, k, out)
 }
 
-/// Adds what every record has: the largest heel and the kind of manoeuvre.
+/// Adds what every record has: the largest heel (not of a run that blew up) and the kind of
+/// manoeuvre.
 fn finish(rec: &Record, k: Kind, mut out: Map<String, Value>) -> Map<String, Value> {
-    let max_heel = rec.samples.iter().map(|s| s.phi.abs()).fold(0.0, f64::max).to_degrees();
-    out.insert("max_heel_deg".into(), max_heel.into());
+    if !super::diverged(rec) {
+        let max_heel = rec.samples.iter().map(|s| s.phi.abs()).fold(0.0, f64::max).to_degrees();
+        out.insert("max_heel_deg".into(), max_heel.into());
+    }
     out.insert("manoeuvre".into(), k.as_str().into());
     out
 }

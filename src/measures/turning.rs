@@ -70,7 +70,8 @@ pub struct PulloutMeasures {
     pub residual_rate_in_turn_sense_degps: f64,
     /// The residual rate is settled: it is near zero (at most [`NEAR_ZERO_FRACTION`] of the rate
     /// at the return), or it had stopped changing (the means over the segment's last 10 % and
-    /// the 10 % before differ by at most [`SETTLED_FRACTION`] of it). Not settled, the
+    /// over as long a window a tenth or [`SETTLE_CHECK_L_PER_U`] earlier, whichever is longer,
+    /// differ by at most [`SETTLED_FRACTION`] of it). Not settled, the
     /// "residual" rate is a decay still under way, not a sign of instability: the 7 m KVLCC2
     /// model shows 0.17 °/s after the default 20 L/U0, falling to 0.001 °/s by 100 L/U0 (its
     /// port pull-out, −1.0 °/s, is settled: the set is unstable to port). Hold it longer.
@@ -83,6 +84,11 @@ pub const NEAR_ZERO_FRACTION: f64 = 0.02;
 /// of itself, for it to count as settled (a choice; an exponential decay with the time constant
 /// of the KVLCC2's starboard pull-out changes by 13 % there).
 pub const SETTLED_FRACTION: f64 = 0.05;
+/// The settling check compares the residual with the rate at least this many L/U0 before it (a
+/// choice: the tenth before the last of the default 20 L/U0 hold). A shorter hold cannot show a
+/// settled rate: after a 5 s hold the Otello's 0.57 °/s, still decaying to 0.0006 °/s, read as
+/// settled because its last two half-seconds agreed.
+pub const SETTLE_CHECK_L_PER_U: f64 = 2.0;
 
 /// Index of the rudder execute (MODEL.md §11): the first sample whose order departs from the
 /// initial one, or sample 0 if the order at t = 0 is already non-zero (the KVLCC2 reference
@@ -109,6 +115,9 @@ fn hold_end(samples: &[Sample], exec: usize, side: Side, tol: f64) -> usize {
 /// hold after 360° heading change, or the last 180° of the hold if it turns less than 360°; with
 /// less than 180° the steady values are `None`.
 pub fn turning(rec: &Record) -> Option<TurningMeasures> {
+    if super::diverged(rec) {
+        return None;
+    }
     let s = rec.samples.as_slice();
     let exec = execute_index(s)?;
     let e = &s[exec];
@@ -232,6 +241,9 @@ fn first_inward_heel(window: &[Sample], sign: f64) -> Option<f64> {
 /// Every pull-out in the record (MODEL.md §11, "each side"): each segment where the rudder order
 /// is at midship after having been held to one side, up to the next order or the end.
 pub fn pullouts(rec: &Record) -> Vec<PulloutMeasures> {
+    if super::diverged(rec) {
+        return Vec::new();
+    }
     const LAST_FRACTION: f64 = 0.1;
     const MIN_SAMPLES: usize = 2;
     let s = rec.samples.as_slice();
@@ -247,10 +259,15 @@ pub fn pullouts(rec: &Record) -> Vec<PulloutMeasures> {
                 && seg.len() >= MIN_SAMPLES
                 && let Some(res) = mean(tail(seg, LAST_FRACTION).iter().map(|q| q.r))
             {
-                // The tenth before the last, for the settling check.
-                let n_tail = tail(seg, LAST_FRACTION).len();
-                let before_tail = &seg[..seg.len() - n_tail];
-                let previous = mean(tail(before_tail, LAST_FRACTION / (1.0 - LAST_FRACTION)).iter().map(|q| q.r));
+                // The rate as long before as the ship needs to show a change, for the settling
+                // check: the tenth before the last, or SETTLE_CHECK_L_PER_U earlier if that is
+                // longer; none when the hold is too short to tell.
+                let last = tail(seg, LAST_FRACTION);
+                let (t_end, t_last) = (seg[seg.len() - 1].t, last[0].t);
+                let gap = (t_end - t_last).max(SETTLE_CHECK_L_PER_U * rec.lpp_m / rec.approach_speed_mps);
+                let previous = (t_last - gap >= seg[0].t)
+                    .then(|| mean(seg.iter().filter(|q| q.t >= t_last - gap && q.t <= t_end - gap).map(|q| q.r)))
+                    .flatten();
                 let settled = res.abs() <= NEAR_ZERO_FRACTION * seg[0].r.abs()
                     || previous.is_some_and(|p| (res - p).abs() <= SETTLED_FRACTION * res.abs());
                 out.push(PulloutMeasures {
@@ -446,6 +463,12 @@ mod tests {
         let p = pullout(&early).expect("a pull-out");
         assert!(!p.settled, "{p:?}");
         assert!(p.residual_rate_degps > 0.1, "one τ in, about a third of 0.57 °/s is left: {p:?}");
+        // Cut 5 s (a sixth of τ, a quarter of L/U) in, the last two tenths of the hold agree to
+        // 2 %, but the hold is too short to show a settled rate.
+        let mut short = pullout_record(-1.0, -0.003);
+        short.samples.retain(|s| s.t <= 105.0);
+        let p = pullout(&short).expect("a pull-out");
+        assert!(!p.settled, "{p:?}");
     }
 
     #[test]

@@ -69,6 +69,9 @@ pub fn execute_indices(samples: &[Sample]) -> Vec<usize> {
 
 /// The zig-zag measures of a record (MODEL.md §11). `None` if the record has no rudder order.
 pub fn zigzag(rec: &Record) -> Option<ZigzagMeasures> {
+    if super::diverged(rec) {
+        return None;
+    }
     let s = rec.samples.as_slice();
     let ex = execute_indices(s);
     let first = *ex.first()?;
