@@ -310,6 +310,90 @@ fn limits_on_data_sizes() {
     assert!(m.contains("sandbox limit") || m.contains("operations"), "{m}");
 }
 
+#[test]
+fn too_many_log_lines_are_an_error() {
+    // 100 lines a step: the limit is reached after 100 steps, well inside the run.
+    let src = "fn step(s) {\n  for i in 0..100 {\n    log(\"line\", i);\n  }\n  0.0\n}";
+    let rec = run_src(src, &[], 1000.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:3:5: more than 10000 log lines in one run"), "{m}");
+    assert!(m.contains("sandbox limit") && m.ends_with("    log(\"line\", i);\n    ^"), "{m}");
+    // The record keeps the lines up to the limit, and ends where the step failed.
+    assert_eq!(rec.logs.len(), 10_000);
+    assert_eq!(rec.logs.last().unwrap().label, "line 99");
+    assert!(rec.end.t_s < 1000.0, "{:?}", rec.end);
+    // `print` and `debug` count too, and are stopped at the call, also inside a helper; the
+    // top level's lines count for the run.
+    let src = "print(\"top\");\nfn say(i) {\n  print(i)\n}\nfn step(s) { for i in 0..100 { say(i); } 0.0 }";
+    let rec = run_src(src, &[], 1000.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:3:3: more than 10000 log lines") && m.contains("(in fn say)"), "{m}");
+    assert_eq!(rec.logs.len(), 10_000);
+    assert_eq!((rec.logs[0].label.as_str(), rec.logs[9_999].label.as_str()), ("top", "98"));
+    let rec = run_src("fn step(s) {\n  for i in 0..100 { debug(i); }\n  0.0\n}", &[], 1000.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:2:21: more than 10000 log lines"), "{m}");
+    // At the top level, from compile.
+    let e = compile("for i in 0..10001 {\n  log(i);\n}\nfn step(s) { 0.0 }").unwrap_err();
+    assert!(e.to_string().starts_with("t.rhai:2:3: more than 10000 log lines"), "{e}");
+}
+
+#[test]
+fn too_many_marks_are_an_error() {
+    let src = "fn step(s) {\n  for i in 0..100 {\n    mark(`m ${i}`, s.t);\n  }\n  0.0\n}";
+    let rec = run_src(src, &[], 1000.0);
+    let m = script_error(&rec);
+    assert!(m.starts_with("t.rhai:3:5: more than 10000 marks in one run"), "{m}");
+    assert!(m.contains("sandbox limit"), "{m}");
+    assert_eq!(rec.marks.len(), 10_000);
+    // `mark(label)` alike.
+    let src = "fn step(s) {\n  for i in 0..100 { mark(\"x\"); }\n  0.0\n}";
+    let m = script_error(&run_src(src, &[], 1000.0)).to_string();
+    assert!(m.starts_with("t.rhai:2:21: more than 10000 marks"), "{m}");
+    // A run keeps no count from the last: each `init` starts again. (Some 5 400 of each a run.)
+    let src = "fn step(s) { for i in 0..160 { mark(\"x\"); log(i); } 0.0 }";
+    let mut h = compile(src).unwrap();
+    for _ in 0..2 {
+        let rec = run(&kvlcc2(), &mut h, &long(1.0)).unwrap();
+        assert_eq!(rec.end.reason, EndReason::Duration, "{:?}", rec.end);
+        assert!(rec.marks.len() > 5_000 && rec.logs.len() == rec.marks.len(), "{}", rec.marks.len());
+    }
+}
+
+#[test]
+fn an_over_long_label_or_log_line_is_an_error() {
+    let top = "let long = \"\";\nfor i in 0..1001 { long += \"é\"; }\n";
+    let rec = run_src(&format!("{top}fn step(s) {{\n  mark(long);\n  0.0\n}}"), &[], 10.0);
+    let m = script_error(&rec);
+    assert!(
+        m.starts_with("t.rhai:4:3: a mark label of 1001 characters exceeds the sandbox limit of 1000 characters"),
+        "{m}"
+    );
+    assert!(rec.marks.is_empty());
+    // A log line is limited once joined; one of 1000 characters is fine.
+    let rec = run_src(&format!("{top}fn step(s) {{\n  log(long.sub_string(1), \"\");\n  0.0\n}}"), &[], 10.0);
+    assert!(script_error(&rec).starts_with("t.rhai:4:3: a log line of 1001 characters exceeds"), "{:?}", rec.end);
+    let rec = run_src(&format!("{top}fn step(s) {{\n  print(long);\n  0.0\n}}"), &[], 10.0);
+    assert!(script_error(&rec).starts_with("t.rhai:4:3: a log line of 1001 characters"), "{:?}", rec.end);
+    let rec = run_src(&format!("{top}fn step(s) {{ if s.t == 0.0 {{ log(long.sub_string(1)); }} 0.0 }}"), &[], 10.0);
+    assert_eq!(rec.end.reason, EndReason::Duration, "{:?}", rec.end);
+    assert_eq!(rec.logs[0].label.chars().count(), 1000);
+}
+
+#[test]
+fn the_standard_scripts_stay_far_below_the_record_limits() {
+    for (name, _) in standard_scripts() {
+        if *name == "sequence.rhai" {
+            continue; // it needs recorded inputs
+        }
+        let rec = run_std(name, &[], long(3000.0));
+        assert!(rec.end.reason != EndReason::ScriptError, "{name}: {:?}", rec.end);
+        assert!(rec.logs.len() < 100 && rec.marks.len() < 100, "{name}: {} {}", rec.logs.len(), rec.marks.len());
+        let longest = rec.logs.iter().chain(&rec.marks).map(|e| e.label.chars().count()).max().unwrap_or(0);
+        assert!(longest < 200, "{name}: {longest}");
+    }
+}
+
 // ---- host functions -----------------------------------------------------------------------
 
 #[test]

@@ -21,7 +21,10 @@ use rhai::packages::{
     ArithmeticPackage, BasicArrayPackage, BasicFnPackage, BasicIteratorPackage, BasicMapPackage, BasicMathPackage,
     BasicStringPackage, BitFieldPackage, LogicPackage, MoreStringPackage, Package,
 };
-use rhai::{ASTNode, Dynamic, Engine, EvalAltResult, FLOAT, INT, ImmutableString, OptimizationLevel, Position, Shared};
+use rhai::{
+    ASTNode, Array, Dynamic, Engine, EvalAltResult, FLOAT, FnPtr, INT, ImmutableString, Map, NativeCallContext,
+    OptimizationLevel, Position, Shared,
+};
 use std::cell::RefCell;
 use std::rc::Rc;
 
@@ -41,6 +44,13 @@ pub(crate) struct Host {
     pub overrides: Vec<(String, String)>,
     pub used: Vec<(String, String)>,
     pub inputs: Option<RecordedInputs>,
+    /// Log lines and marks made in this run (for [`MAX_LOG_LINES`] and [`MAX_MARKS`]).
+    pub logged: usize,
+    pub marked: usize,
+    /// A line `print` or `debug` could not add, which the call's caller turns into an error
+    /// (their callbacks cannot fail; the functions of [`register_print`] check first, so this
+    /// is only a safeguard).
+    pub refused: Option<String>,
 }
 
 impl Host {
@@ -59,10 +69,62 @@ impl Host {
         self.now.map_or(0.0, |s| s.t)
     }
 
-    fn log(&mut self, line: String) {
+    /// Starts counting the run's log lines and marks, from those made before it (by the top
+    /// level) and not handed over yet.
+    pub fn start_run(&mut self) {
+        self.logged = self.events.logs.len();
+        self.marked = self.events.marks.len();
+        self.refused = None;
+    }
+
+    /// Whether one more log line `line` is within the limits; the error names the limit.
+    fn check_log(&self, line: &str) -> Result<(), String> {
+        check_length("a log line", line)?;
+        if self.logged >= MAX_LOG_LINES {
+            return Err(format!(
+                "more than {MAX_LOG_LINES} log lines in one run (`log`, `print`, `debug`): that is the sandbox limit"
+            ));
+        }
+        Ok(())
+    }
+
+    fn log(&mut self, line: String) -> Result<(), String> {
+        self.check_log(&line)?;
         let t = self.t();
         self.events.logs.push(Event { t_s: t, label: line });
+        self.logged += 1;
+        Ok(())
     }
+
+    /// A line from `print` or `debug`: one that does not fit is kept in [`Host::refused`].
+    fn log_or_refuse(&mut self, line: String) {
+        if let Err(m) = self.log(line) {
+            self.refused.get_or_insert(m);
+        }
+    }
+
+    fn mark(&mut self, t: f64, label: String) -> Result<(), String> {
+        check_length("a mark label", &label)?;
+        if self.marked >= MAX_MARKS {
+            return Err(format!("more than {MAX_MARKS} marks in one run: that is the sandbox limit"));
+        }
+        self.events.marks.push(Event { t_s: t, label });
+        self.marked += 1;
+        Ok(())
+    }
+}
+
+/// An error if `text` (`what`: "a log line", "a mark label") is longer than [`MAX_LABEL_CHARS`].
+fn check_length(what: &str, text: &str) -> Result<(), String> {
+    // (A byte is at most one character: most lines need no count.)
+    if text.len() <= MAX_LABEL_CHARS {
+        return Ok(());
+    }
+    let n = text.chars().count();
+    if n > MAX_LABEL_CHARS {
+        return Err(format!("{what} of {n} characters exceeds the sandbox limit of {MAX_LABEL_CHARS} characters"));
+    }
+    Ok(())
 }
 
 /// The host state the engine's functions and the [`super::ScriptHelmsman`] share. A script runs
@@ -110,11 +172,12 @@ pub(crate) fn build(host: &SharedHost) -> Engine {
     engine.disable_symbol("eval");
 
     let h = host.clone();
-    engine.on_print(move |s| h.borrow_mut().log(s.to_string()));
+    engine.on_print(move |s| h.borrow_mut().log_or_refuse(s.to_string()));
     let h = host.clone();
-    engine.on_debug(move |s, _, _| h.borrow_mut().log(s.to_string()));
+    engine.on_debug(move |s, _, _| h.borrow_mut().log_or_refuse(s.to_string()));
 
     register_param(&mut engine, host);
+    register_print(&mut engine, host);
     register_events(&mut engine, host);
     register_inputs(&mut engine, host);
     engine
@@ -236,27 +299,26 @@ fn register_events(engine: &mut Engine, host: &SharedHost) {
         h.borrow_mut().stop = Some("stopped by the script".to_string());
     });
     let h = host.clone();
-    engine.register_fn("mark", move |label: Dynamic| {
+    engine.register_fn("mark", move |label: Dynamic| -> Fallible<()> {
         let mut host = h.borrow_mut();
         let t = host.t();
-        host.events.marks.push(Event { t_s: t, label: label.to_string() });
+        Ok(host.mark(t, label.to_string())?)
     });
     let h = host.clone();
     engine.register_fn("mark", move |label: Dynamic, t: Dynamic| -> Fallible<()> {
         let Some(t) = number(&t).filter(|t| t.is_finite()) else {
             return Err(format!("mark(label, t): t must be a finite number of seconds, not {t}").into());
         };
-        h.borrow_mut().events.marks.push(Event { t_s: t, label: label.to_string() });
-        Ok(())
+        Ok(h.borrow_mut().mark(t, label.to_string())?)
     });
 
     // `log(...)` with one to eight values, joined by spaces.
     macro_rules! reg_log {
         ($($a:ident),+) => {{
             let h = host.clone();
-            engine.register_fn("log", move |$($a: Dynamic),+| {
+            engine.register_fn("log", move |$($a: Dynamic),+| -> Fallible<()> {
                 let parts: Vec<String> = vec![$($a.to_string()),+];
-                h.borrow_mut().log(parts.join(" "));
+                Ok(h.borrow_mut().log(parts.join(" "))?)
             });
         }};
     }
@@ -273,11 +335,41 @@ fn register_events(engine: &mut Engine, host: &SharedHost) {
     // it: the record's log takes them over here (in the engine's namespace, searched first). The
     // natural logarithm stays `ln(x)`.
     let h = host.clone();
-    engine.register_fn("log", move |a: FLOAT| h.borrow_mut().log(Dynamic::from_float(a).to_string()));
-    let h = host.clone();
-    engine.register_fn("log", move |a: FLOAT, b: FLOAT| {
-        h.borrow_mut().log(format!("{} {}", Dynamic::from_float(a), Dynamic::from_float(b)));
+    engine.register_fn("log", move |a: FLOAT| -> Fallible<()> {
+        Ok(h.borrow_mut().log(Dynamic::from_float(a).to_string())?)
     });
+    let h = host.clone();
+    engine.register_fn("log", move |a: FLOAT, b: FLOAT| -> Fallible<()> {
+        Ok(h.borrow_mut().log(format!("{} {}", Dynamic::from_float(a), Dynamic::from_float(b)))?)
+    });
+}
+
+/// `print` and `debug`, which check the log's limits before the engine hands their line to the
+/// log (its callbacks cannot fail), so that an error is at the call.
+///
+/// They take over every overload of the string package (in the engine's namespace, searched
+/// first, like `log` above), each making the same text: `print(x)` is `to_string(x)`, `debug(x)`
+/// is `to_debug(x)`.
+fn register_print(engine: &mut Engine, host: &SharedHost) {
+    macro_rules! reg_print {
+        ($name:literal, $text:literal, $($t:ty),+) => {$(
+            let h = host.clone();
+            engine.register_fn($name, move |ctx: NativeCallContext, x: $t| -> Fallible<ImmutableString> {
+                let text: ImmutableString = ctx.call_native_fn($text, (x,))?;
+                h.borrow().check_log(&text)?;
+                Ok(text)
+            });
+        )+};
+    }
+    reg_print!("print", "to_string", Dynamic, ImmutableString, char, bool, (), FLOAT, f32, Array, Map);
+    reg_print!("debug", "to_debug", Dynamic, ImmutableString, char, bool, (), FLOAT, f32, Array, Map, FnPtr);
+    for name in ["print", "debug"] {
+        let h = host.clone();
+        engine.register_fn(name, move || -> Fallible<ImmutableString> {
+            h.borrow().check_log("")?;
+            Ok(ImmutableString::new())
+        });
+    }
 }
 
 /// `input`, `input_at`, `input_end`, `has_input` and `crossing`.

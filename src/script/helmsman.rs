@@ -114,6 +114,9 @@ impl ScriptHelmsman {
             }
             ScriptError::from_eval(name, source, e, "the top level", None)
         })?;
+        if let Some(m) = host.borrow_mut().refused.take() {
+            return Err(ScriptError::unplaced(name, format!("the top level: {m}")));
+        }
         let ast = inline_constants(&engine, &scope, ast, &[]);
         let written = written_outside_init(&ast);
         let init_state = StateMap::with_fields(state_fields_read(&ast, "init").as_deref());
@@ -199,6 +202,11 @@ impl ScriptHelmsman {
         } else {
             self.engine.call_fn_with_options::<Dynamic>(options, &mut self.scope, &self.ast, f, ())
         };
+        let refused = self.host.borrow_mut().refused.take();
+        if let (Ok(_), Some(m)) = (&result, refused) {
+            let place = find_fn(&self.source, f);
+            return Err(HelmError(ScriptError::at_line_col(&self.name, &self.source, place, m).to_string()));
+        }
         result.map_err(|e| {
             let during = format!("`{f}`");
             let error = match self.trace(f, arity, &e) {
@@ -322,6 +330,7 @@ impl Helmsman for ScriptHelmsman {
     fn init(&mut self, ctx: &Context, obs: &Observation, events: &mut Events) -> Result<(), HelmError> {
         self.this = Dynamic::from_map(Map::new());
         self.ast = self.base.clone();
+        self.host.borrow_mut().start_run();
         let s = self.begin(ctx, obs, true);
         let result = match self.init_arity {
             Some(n) => self.call("init", n, s).map(|_| ()),

@@ -51,6 +51,9 @@
 //! - `log(a, ...)` (one to eight values, joined by spaces), `print(x)`, `debug(x)`: a line in the
 //!   record's log (and the UI's log pane), never on stdout. `log` is always this, also for one or
 //!   two numbers (Rhai's `log(x)` and `log(x, base)` logarithms are not available; `ln(x)` is).
+//!   A run keeps at most [`limits::MAX_LOG_LINES`] log lines and [`limits::MAX_MARKS`] marks, each
+//!   of at most [`limits::MAX_LABEL_CHARS`] characters: one more, or a longer one, is an error at
+//!   the call (the record keeps what came before).
 //! - `input(channel)`: the value of a recorded channel ([`RecordedInputs`]) at the current time,
 //!   interpolated linearly (held constant before the first and after the last sample); an error
 //!   if the run has no such channel. `input_at(channel, t)` is the value at another time,
@@ -107,6 +110,16 @@ pub mod limits {
     /// Variables alive at once, and script functions defined.
     pub const MAX_VARIABLES: usize = 1_000;
     pub const MAX_FUNCTIONS: usize = 256;
+    /// Log lines (`log`, `print`, `debug`) and marks one run keeps in its record. Every other
+    /// limit is per call, but these lines outlive the call: without a cap, a script that logs
+    /// in every step grows the record until the process runs out of memory. A standard script
+    /// writes a few dozen of each in a run; with [`MAX_LABEL_CHARS`] the cap keeps each to
+    /// 10 MB of text (40 MB in 4-byte characters).
+    pub const MAX_LOG_LINES: usize = 10_000;
+    pub const MAX_MARKS: usize = 10_000;
+    /// Characters in one log line or mark label (a line is a message to read, not a data dump;
+    /// `MAX_STRING_SIZE` alone would let 10 000 lines take 100 MB and more).
+    pub const MAX_LABEL_CHARS: usize = 1_000;
 }
 
 /// Recorded input channels a script reads with `input(channel)`, e.g. a measured rudder history.
