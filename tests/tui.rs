@@ -522,3 +522,146 @@ fn stale_messages_of_a_replaced_run_are_ignored() {
     run(&mut a, vec![until(|a| a.time() > 5.0), keys("r"), until(|a| a.run.is_some()), Input::Stop]);
     assert_eq!(a.run.as_ref().unwrap().id, a.run_id);
 }
+
+// ---------------------------------------------------------------------------------------------
+// The Measures panel shows the measures of the run's kind of manoeuvre only, as `helmsman run`
+
+/// A finished run of a standard script on the default ship (Otello in ballast).
+fn finished(script: &str) -> App {
+    let mut a = app_with(|c, cfg| cfg.script = script_index(c, script));
+    finish(&mut a);
+    a
+}
+
+/// The side panel's measures section at `w`×`h` (from the "Measures" heading to the end).
+fn measures_text(a: &App, w: u16, h: u16) -> String {
+    let mut a = a.clone();
+    a.update(Event::Resize(w, h));
+    let text = screen(&a, w, h);
+    let panel: Vec<String> = text
+        .lines()
+        .map(|l| {
+            let cells: Vec<char> = l.trim_matches('"').chars().collect();
+            let side = if ui::is_large(ratatui::layout::Rect::new(0, 0, w, h)) {
+                (w / 4).clamp(36, 48)
+            } else {
+                (w * 3 / 8).clamp(30, 40)
+            };
+            cells[cells.len().saturating_sub(side as usize)..].iter().collect()
+        })
+        .collect();
+    let from = panel.iter().position(|l| l.contains("Measures")).unwrap_or_else(|| panic!("no Measures:\n{text}"));
+    let section = panel[from..].join("\n");
+    if std::env::var_os("SHOW").is_some() {
+        println!("{section}");
+    }
+    section
+}
+
+/// The keys `helmsman run` reports for the record (`summary::summary`).
+fn summary_of(a: &App) -> serde_json::Map<String, serde_json::Value> {
+    helmsman::measures::summary::summary(&a.run.as_ref().unwrap().record)
+}
+
+#[test]
+fn a_spiral_shows_its_points_and_no_zigzag_or_turning_measures() {
+    use helmsman::measures::summary::Kind;
+    let a = finished("spiral.rhai");
+    let r = a.run.as_ref().unwrap();
+    assert_eq!(r.measures.kind, Kind::Spiral);
+    assert!(r.measures.zigzag.is_none() && r.measures.turning.is_none() && r.measures.verdict.is_none());
+    let s = summary_of(&a);
+    assert_eq!(s["manoeuvre"], "spiral");
+    let rates: Vec<f64> = s["spiral_rate_degps"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let rudders: Vec<f64> = s["spiral_rudder_deg"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(r.measures.spiral.iter().map(|p| p.rate_degps).collect::<Vec<_>>(), rates, "the points of helmsman run");
+    assert_eq!(r.measures.spiral.iter().map(|p| p.rudder_deg).collect::<Vec<_>>(), rudders);
+    assert_eq!(r.measures.spiral_loop.is_some(), s.contains_key("spiral_loop_width_deg"));
+    for (w, h) in [(80, 24), (160, 48)] {
+        let m = measures_text(&a, w, h);
+        for word in ["overshoot", "initial turning", "advance", "tactical", "IMO"] {
+            assert!(!m.contains(word), "no `{word}` for a spiral at {w}×{h}:\n{m}");
+        }
+        assert!(m.contains("rudder → steady rate"), "{m}");
+        // The latest point is always shown.
+        let last = format!("{:.1}°", rudders[rudders.len() - 1]);
+        assert!(m.contains(&last) && m.contains(&format!("{:.2}°/s", rates[rates.len() - 1])), "{m}");
+    }
+    // The small panel has room for a few points and says how many earlier ones it leaves out;
+    // the large one shows them all.
+    assert!(measures_text(&a, 80, 24).contains("earlier"));
+    let large = measures_text(&a, 160, 48);
+    assert!(!large.contains("earlier"), "{large}");
+    // Every point (and the loop's height, if any) before the largest heel; the "Now" lines after.
+    let points = large.split("max heel").next().unwrap();
+    assert_eq!(points.matches("°/s").count(), rates.len() + usize::from(r.measures.spiral_loop.is_some()), "{large}");
+    snapshot("spiral_finished", &a);
+}
+
+#[test]
+fn a_pinned_spiral_is_compared_point_by_point() {
+    let mut a = finished("spiral.rhai");
+    run(&mut a, vec![keys("x r 4"), Input::Idle]);
+    assert!(a.pinned.is_some() && a.run.as_ref().unwrap().ended);
+    let p = a.run.as_ref().unwrap().measures.spiral.last().copied().unwrap();
+    let m = measures_text(&a, 160, 48);
+    assert!(m.contains("Measures (pinned)"), "{m}");
+    let v = format!("{:.2}°/s", p.rate_degps);
+    assert!(m.contains(&format!("{v} ({v})")), "the pinned run's rate beside the same run's:\n{m}");
+}
+
+#[test]
+fn a_reverse_spiral_shows_its_points_and_no_overshoot() {
+    let a = finished("reverse_spiral.rhai");
+    let r = a.run.as_ref().unwrap();
+    let s = summary_of(&a);
+    assert!(r.measures.zigzag.is_none() && r.measures.turning.is_none());
+    assert_eq!(r.measures.spiral.len(), s["spiral_rate_degps"].as_array().unwrap().len());
+    for (w, h) in [(80, 24), (160, 48)] {
+        let m = measures_text(&a, w, h);
+        assert!(!m.contains("overshoot") && !m.contains("advance"), "{w}×{h}:\n{m}");
+        assert!(m.contains("rudder → steady rate"), "{m}");
+    }
+    let at_stop = s.get("spiral_points_at_rudder_stop").and_then(|v| v.as_u64()).unwrap_or(0);
+    assert_eq!(r.measures.spiral_points_at_rudder_stop as u64, at_stop);
+    if at_stop > 0 {
+        assert!(measures_text(&a, 160, 48).contains(&format!("{at_stop} left out")));
+    }
+}
+
+#[test]
+fn a_pullout_shows_its_turn_and_residual_rates_and_no_overshoot() {
+    use helmsman::measures::summary::Kind;
+    let a = finished("pullout.rhai");
+    let r = a.run.as_ref().unwrap();
+    assert_eq!(r.measures.kind, Kind::Turning);
+    assert!(r.measures.zigzag.is_none());
+    let s = summary_of(&a);
+    let residuals = s["residual_rates_degps"].as_array().unwrap();
+    assert_eq!(r.measures.pullouts.len(), residuals.len());
+    for (w, h) in [(80, 24), (160, 48)] {
+        let m = measures_text(&a, w, h);
+        assert!(!m.contains("overshoot") && !m.contains("initial turning"), "{w}×{h}:\n{m}");
+        assert!(m.contains("advance") && m.contains("residual rate 1") && m.contains("residual rate 2"), "{m}");
+    }
+    // The turning circle too.
+    let m = measures_text(&finished("turn35.rhai"), 80, 24);
+    assert!(!m.contains("overshoot") && m.contains("advance"), "{m}");
+}
+
+#[test]
+fn a_rapid_rudder_action_shows_its_heel_and_no_overshoot() {
+    use helmsman::measures::summary::Kind;
+    let a = finished("rapid_rudder.rhai");
+    let r = a.run.as_ref().unwrap();
+    assert_eq!(r.measures.kind, Kind::RapidRudder);
+    assert!(r.measures.zigzag.is_none() && r.measures.turning.is_none() && r.measures.verdict.is_none());
+    let s = summary_of(&a);
+    let inward = s["first_inward_heel_deg"].as_f64().unwrap();
+    for (w, h) in [(80, 24), (160, 48)] {
+        let m = measures_text(&a, w, h);
+        assert!(!m.contains("overshoot") && !m.contains("IMO"), "{w}×{h}:\n{m}");
+        assert!(m.contains("first inward heel") && m.contains(&format!("{inward:.2}°")), "{m}");
+        assert!(m.contains("max outward heel") && m.contains("max heading change"), "{m}");
+    }
+}

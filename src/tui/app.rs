@@ -11,8 +11,11 @@ use super::sim_thread::{
 use super::theme::Theme;
 use crate::cli::run_cmd::RunSettings;
 use crate::data::compare::Comparison;
+use crate::measures::spiral::reverse_points_at_rudder_stop;
+use crate::measures::summary::{self, Kind};
 use crate::measures::{
-    CriteriaBuilder, Criterion, PulloutMeasures, TurningMeasures, ZigzagMeasures, pullouts, turning, zigzag,
+    CriteriaBuilder, Criterion, Loop, PulloutMeasures, RapidRudderMeasures, SpiralPoint, TurningMeasures,
+    ZigzagMeasures, pullouts, rapid_rudder, spiral_loop, spiral_points, spiral_points_between_marks, turning, zigzag,
 };
 use crate::sim::{EndReason, Record};
 use crate::units::{rad, rpm_to_rps, rps_to_rpm};
@@ -116,14 +119,48 @@ impl Verdict {
     }
 }
 
-/// The measures of a record so far (MODEL.md §11): what the side panel shows.
-#[derive(Debug, Clone, PartialEq, Default)]
+/// The measures of a record so far (MODEL.md §11): what the side panel shows. Only the measures
+/// of the record's kind of manoeuvre are there, as `helmsman run` reports them
+/// ([`summary::summary`]): a spiral has no zig-zag "overshoot", a pull-out none either.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Measures {
+    /// The kind of manoeuvre the rudder orders so far describe ([`summary::kind`]).
+    pub kind: Kind,
+    /// A zig-zag's measures, once it has an overshoot.
     pub zigzag: Option<ZigzagMeasures>,
+    /// A turning circle's (or pull-out's) measures, once it has an advance.
     pub turning: Option<TurningMeasures>,
+    /// A turn's pull-outs.
     pub pullouts: Vec<PulloutMeasures>,
+    /// A rapid rudder action's heel measures.
+    pub rapid: Option<RapidRudderMeasures>,
+    /// A spiral's steady points (direct spiral; for [`Kind::Other`] a reverse spiral's, between
+    /// its marks), once there are three.
+    pub spiral: Vec<SpiralPoint>,
+    /// The spiral's instability loop, when it has one.
+    pub spiral_loop: Option<Loop>,
+    /// Reverse-spiral intervals left out because the rudder sat at its stop.
+    pub spiral_points_at_rudder_stop: usize,
     pub verdict: Option<Verdict>,
+    /// Largest heel [deg]; NaN for a run that blew up.
     pub max_heel_deg: f64,
+}
+
+impl Default for Measures {
+    fn default() -> Measures {
+        Measures {
+            kind: Kind::Other,
+            zigzag: None,
+            turning: None,
+            pullouts: Vec::new(),
+            rapid: None,
+            spiral: Vec::new(),
+            spiral_loop: None,
+            spiral_points_at_rudder_stop: 0,
+            verdict: None,
+            max_heel_deg: 0.0,
+        }
+    }
 }
 
 /// Tolerance on the rudder angle and the check angle for a zig-zag or a turn to count as the
@@ -131,10 +168,15 @@ pub struct Measures {
 const STANDARD_TOLERANCE_DEG: f64 = 0.5;
 
 impl Measures {
-    /// The measures of a record, as `measures::summary` finds them (the same filters).
+    /// The measures of a record, as `measures::summary` finds them (the same classification and
+    /// the same filters).
     pub fn of(rec: &Record) -> Measures {
-        let z = zigzag(rec).filter(|z| !z.overshoots_deg.is_empty() || z.unfinished_overshoot_deg.is_some());
-        let t = turning(rec).filter(|t| t.advance_m.is_some());
+        let kind = summary::kind(rec);
+        let z = (kind == Kind::Zigzag)
+            .then(|| zigzag(rec))
+            .flatten()
+            .filter(|z| !z.overshoots_deg.is_empty() || z.unfinished_overshoot_deg.is_some());
+        let t = (kind == Kind::Turning).then(|| turning(rec)).flatten().filter(|t| t.advance_m.is_some());
         let near = |a: f64, b: f64| (a - b).abs() <= STANDARD_TOLERANCE_DEG;
         let b = CriteriaBuilder::for_record(rec);
         let verdict = if let Some(z) = &z {
@@ -152,12 +194,32 @@ impl Measures {
         } else {
             None
         };
+        // A direct spiral holds orders; a reverse one (a control law: kind "other") holds
+        // commanded rates between marks. Fewer than three points are no spiral curve.
+        let (mut spiral, at_stop) = match kind {
+            Kind::Spiral => (spiral_points(rec), 0),
+            Kind::Other => (spiral_points_between_marks(rec), reverse_points_at_rudder_stop(rec)),
+            _ => (Vec::new(), 0),
+        };
+        if spiral.len() < 3 {
+            spiral.clear();
+        }
         Measures {
+            kind,
             verdict: verdict.filter(|v| !v.criteria.is_empty()),
             zigzag: z,
             turning: t,
-            pullouts: pullouts(rec),
-            max_heel_deg: rec.samples.iter().map(|s| s.phi.abs()).fold(0.0, f64::max).to_degrees(),
+            pullouts: if kind == Kind::Turning { pullouts(rec) } else { Vec::new() },
+            rapid: (kind == Kind::RapidRudder).then(|| rapid_rudder(rec)).flatten(),
+            spiral_loop: spiral_loop(&spiral),
+            spiral,
+            spiral_points_at_rudder_stop: at_stop,
+            // A run that blew up has no measures, its heel included (NaN: not shown).
+            max_heel_deg: if crate::measures::diverged(rec) {
+                f64::NAN
+            } else {
+                rec.samples.iter().map(|s| s.phi.abs()).fold(0.0, f64::max).to_degrees()
+            },
         }
     }
 }

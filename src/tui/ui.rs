@@ -4,7 +4,7 @@
 //! one chart (Tab cycles the charts and the log) sit beside the side panel; from 120×36 the
 //! track runs across the top, the four charts below it and the log at the bottom.
 
-use super::app::{App, Focus, HelmMode, Lower, MIN_COLS, MIN_ROWS, Overlay, RunView};
+use super::app::{App, Focus, HelmMode, Lower, MIN_COLS, MIN_ROWS, Measures, Overlay, RunView};
 use super::charts::{self, ChartKind, MeasuredRef, RunRef, fixed};
 use super::keys::{BINDINGS, Group, HINT_ORDER, LIST_KEYS};
 use super::theme::{Series, Theme};
@@ -546,19 +546,27 @@ fn side_panel(app: &App, f: &mut Frame, area: Rect) {
         }
     }
 
-    if let Some(r) = &app.run {
-        measures_lines(app, r, &mut lines, w, large);
-    }
+    // What follows the measures, built first: the measures may fill the rows it leaves (a
+    // spiral's points).
+    let mut after: Vec<Line> = Vec::new();
     if let Some(c) = app.replay.as_ref().and_then(|r| r.comparison.as_deref()) {
-        disagreement_lines(&t, c, &mut lines, w, large);
+        disagreement_lines(&t, c, &mut after, w, large);
     }
     if large && let Some(r) = &app.run {
-        now_lines(&t, r, &mut lines, w);
+        now_lines(&t, r, &mut after, w);
     }
+    if let Some(r) = &app.run {
+        let room = (block.inner(area).height as usize).saturating_sub(lines.len() + after.len());
+        measures_lines(app, r, &mut lines, w, large, room);
+    }
+    lines.extend(after);
     f.render_widget(Paragraph::new(lines).block(block), area);
 }
 
-fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usize, large: bool) {
+/// The run's measures, those of its kind of manoeuvre only (as `helmsman run` reports them), the
+/// IMO verdict and how the run ended, in at most about `room` rows (a spiral shows as many of its
+/// points as fit).
+fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usize, large: bool, room: usize) {
     let t = app.theme;
     let m = &r.measures;
     // A replay's measures are shown with the measurement's beside them, else with the pinned
@@ -574,6 +582,7 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
         Some(p) => format!("{v} ({p})"),
         None => v,
     };
+    let degrees = |v: f64| format!("{v:.2}°");
     if let Some(z) = &m.zigzag {
         let pz = pinned.and_then(|p| p.zigzag.as_ref());
         for (i, o) in z.overshoots_deg.iter().enumerate() {
@@ -614,19 +623,53 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
         let keep = if large { items.len() } else { 4 };
         rows.extend(items.into_iter().take(keep).filter_map(|(k, v)| v.map(|v| (k.to_string(), v))));
     }
-    if let Some(p) = m.pullouts.first() {
+    // A turn's pull-outs (numbered when there is one to each side).
+    let many = m.pullouts.len() > 1;
+    for (i, p) in m.pullouts.iter().enumerate() {
         let decaying = if p.settled { "" } else { " (still decaying)" };
-        rows.push(("residual rate".into(), format!("{:.2}°/s{decaying}", p.residual_rate_degps)));
+        let pp = pinned.and_then(|q| q.pullouts.get(i)).map(|q| format!("{:.2}°/s", q.residual_rate_degps));
+        let label = if many { format!("residual rate {}", i + 1) } else { "residual rate".into() };
+        rows.push((label, format!("{}{decaying}", with_pin(format!("{:.2}°/s", p.residual_rate_degps), pp))));
     }
-    if large || (m.zigzag.is_none() && m.turning.is_none()) {
-        rows.push(("max heel".into(), format!("{:.1}°", m.max_heel_deg)));
-    }
-    if !rows.is_empty() {
-        lines.push(Line::from(vec![Span::styled("Measures", t.heading()), Span::styled(beside, t.dim())]));
-        for (k, v) in rows {
-            lines.push(kv(&t, &k, v, w));
+    if let Some(ra) = &m.rapid {
+        let pr = pinned.and_then(|p| p.rapid.as_ref());
+        if let Some(v) = ra.first_inward_heel_deg {
+            rows.push((
+                "first inward heel".into(),
+                with_pin(degrees(v), pr.and_then(|p| p.first_inward_heel_deg).map(degrees)),
+            ));
+        }
+        if let Some(v) = ra.max_outward_heel_deg {
+            rows.push((
+                "max outward heel".into(),
+                with_pin(degrees(v), pr.and_then(|p| p.max_outward_heel_deg).map(degrees)),
+            ));
+        }
+        rows.push((
+            "max heading change".into(),
+            with_pin(degrees(ra.max_heading_change_deg), pr.map(|p| degrees(p.max_heading_change_deg))),
+        ));
+        if large && !ra.order_times_s.is_empty() {
+            let times = ra.order_times_s.iter().map(|v| format!("{v:.1}")).collect::<Vec<_>>().join(", ");
+            let label = "orders at";
+            rows.push((label.into(), truncate(&format!("{times} s"), w.saturating_sub(label.len() + 3))));
         }
     }
+    if let Some(lp) = &m.spiral_loop {
+        let pl = pinned.and_then(|p| p.spiral_loop.as_ref());
+        rows.push(("loop width".into(), with_pin(degrees(lp.width_deg), pl.map(|p| degrees(p.width_deg)))));
+        let rate = |v: f64| format!("{v:.2}°/s");
+        rows.push(("loop height".into(), with_pin(rate(lp.height_degps), pl.map(|p| rate(p.height_degps)))));
+    }
+    if m.spiral_points_at_rudder_stop > 0 {
+        rows.push(("at rudder stop".into(), format!("{} left out", m.spiral_points_at_rudder_stop)));
+    }
+    if (large || (m.zigzag.is_none() && m.turning.is_none())) && m.max_heel_deg.is_finite() {
+        rows.push(("max heel".into(), format!("{:.1}°", m.max_heel_deg)));
+    }
+
+    // The verdict and the end, after the measures.
+    let mut tail: Vec<Line<'static>> = Vec::new();
     if let Some(v) = &m.verdict {
         let word = if !r.ended {
             Span::styled("so far", t.dim())
@@ -637,7 +680,7 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
         };
         let head = format!("IMO {}", v.manoeuvre);
         let pad = w.saturating_sub(head.chars().count() + word.content.chars().count()).max(1);
-        lines.push(Line::from(vec![Span::styled(head, t.heading()), Span::raw(" ".repeat(pad)), word]));
+        tail.push(Line::from(vec![Span::styled(head, t.heading()), Span::raw(" ".repeat(pad)), word]));
         for c in &v.criteria {
             let name = match c.name {
                 "initial_turning" => "init. turning",
@@ -650,7 +693,7 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
             let (word, style) = if c.pass { ("ok", t.pass()) } else { ("no", t.fail()) };
             let value = format!("{:.2}≤{:.1}{unit} ", c.value, c.limit);
             let pad = w.saturating_sub(1 + name.chars().count() + value.chars().count() + 2).max(1);
-            lines.push(Line::from(vec![
+            tail.push(Line::from(vec![
                 Span::styled(format!(" {name}"), t.label()),
                 Span::raw(" ".repeat(pad)),
                 Span::styled(value, t.value()),
@@ -660,14 +703,83 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
     }
     if r.ended {
         let e = &r.record.end;
-        lines.push(Line::from(vec![
+        tail.push(Line::from(vec![
             Span::styled("End ", t.heading()),
             Span::raw(truncate(&format!("{} at {:.1} s", e.reason, e.t_s), w.saturating_sub(4))),
         ]));
         if !e.message.is_empty() && e.reason != crate::sim::EndReason::ScriptError {
-            lines.push(Line::styled(format!(" {}", truncate(&e.message, w.saturating_sub(1))), t.dim()));
+            tail.push(Line::styled(format!(" {}", truncate(&e.message, w.saturating_sub(1))), t.dim()));
         }
     }
+
+    // A spiral's points in the rows the rest leaves.
+    let points = if m.spiral.is_empty() {
+        Vec::new()
+    } else {
+        let left = room.saturating_sub(1 + rows.len() + tail.len());
+        spiral_rows(&t, m, pinned.filter(|p| !p.spiral.is_empty()), w, left)
+    };
+    if !rows.is_empty() || !points.is_empty() {
+        lines.push(Line::from(vec![Span::styled("Measures", t.heading()), Span::styled(beside, t.dim())]));
+        lines.extend(points);
+        for (k, v) in rows {
+            lines.push(kv(&t, &k, v, w));
+        }
+    }
+    lines.extend(tail);
+}
+
+/// A spiral's points, rudder → steady rate, in at most `room` rows: a heading, then the points,
+/// two to a row when the panel is wide enough and nothing is compared; when not all fit, the
+/// latest (as the log shows its last lines) after a line saying how many earlier ones are left
+/// out. With `pinned`, a point's value has the compared point's beside it when both are at the
+/// same rudder angle.
+fn spiral_rows(t: &Theme, m: &Measures, pinned: Option<&Measures>, w: usize, room: usize) -> Vec<Line<'static>> {
+    let pts = &m.spiral;
+    if room < 2 {
+        // No room for the points: how many there are.
+        return if room == 1 { vec![kv(t, "spiral points", pts.len().to_string(), w)] } else { Vec::new() };
+    }
+    let cols = if w >= 36 && pinned.is_none() { 2 } else { 1 };
+    let capacity = room - 1;
+    let (skip, earlier_line) = if pts.len().div_ceil(cols) <= capacity {
+        (0, false)
+    } else {
+        // One row says how many are left out; the rest show the latest points.
+        let shown = (capacity - 1) * cols;
+        (pts.len() - shown, true)
+    };
+    let cell = |i: usize, width: usize| {
+        let p = &pts[i];
+        let rate = |v: f64| format!("{v:.2}°/s");
+        let compared = pinned
+            .and_then(|q| q.spiral.get(i))
+            .filter(|q| (q.rudder_deg - p.rudder_deg).abs() < 0.05)
+            .map(|q| rate(q.rate_degps));
+        let value = match compared {
+            Some(c) => format!("{} ({c})", rate(p.rate_degps)),
+            None => rate(p.rate_degps),
+        };
+        kv(t, &format!("{:>6.1}°", p.rudder_deg), value, width)
+    };
+    let mut out = vec![Line::styled(truncate(" rudder → steady rate", w), t.dim())];
+    if earlier_line {
+        out.push(Line::styled(format!(" … {skip} earlier"), t.dim()));
+    }
+    let shown: Vec<usize> = (skip..pts.len()).collect();
+    for row in shown.chunks(cols) {
+        if cols == 1 {
+            out.push(cell(row[0], w));
+        } else {
+            let half = w / 2;
+            let mut l = cell(row[0], half);
+            if let Some(&j) = row.get(1) {
+                l.spans.extend(cell(j, w - half).spans);
+            }
+            out.push(l);
+        }
+    }
+    out
 }
 
 /// A replay against its measurement: the RMS and bias of simulation minus measurement per
