@@ -211,7 +211,7 @@ bad_ships! {
     syntax_error                      => 3,  "invalid basic string";
     duplicate_key                     => 9,  "duplicate key";
     unknown_field                     => 8,  "unknown field `bream_m`";
-    unknown_section                   => 37, "unknown field `wind`";
+    unknown_section                   => 37, "field `wind`: unknown section `wind`, expected one of `ship`";
     unknown_effect                    => 37, "unknown field `squat`";
     wrong_type                        => 7,  "field `hull.lpp_m`: invalid type: string \"190.5\", expected f64";
     negative_blades                   => 24, "field `propeller.blades`: invalid value: integer `-5`, expected u32";
@@ -229,6 +229,8 @@ bad_ships! {
     both_displacement_and_volume      => 12, "`hull.volume_m3`: give either displacement_t or volume_m3, not both";
     no_displacement                   => 6,  "`hull`: missing the displacement";
     negative_gm                       => 39, "`roll.gm_m`: GM must be positive";
+    density_out_of_range              => 5,  "`ship.rho_kgpm3`: must lie in [950, 1100], got 1";
+    misspelt_section                  => 6,  "field `hullx`: unknown section `hullx`";
     k_xx_out_of_range                 => 40, "`roll.k_xx`: must lie in [0.2, 0.6]";
     empty_lift_table                  => 37, "`rudder.lift_table`: is empty";
     lift_table_length_mismatch        => 37, "`rudder.lift_table`: alpha_deg, c_l and c_d must have equal lengths (5, 4, 5)";

@@ -31,6 +31,27 @@ pub struct ShipFile {
     pub effects: EffectsSection,
 }
 
+impl ShipFile {
+    /// The file's top-level tables, as `ShipFile`'s fields (the test
+    /// `sections_are_the_ship_files_fields` holds the two together). A misspelt section is named
+    /// as such before the schema is read: `[hullx]` with `[hull.added_mass]` below it used to be
+    /// reported as a missing `hull.lpp_m`.
+    pub const SECTIONS: &'static [&'static str] = &[
+        "ship",
+        "hull",
+        "resistance",
+        "propeller",
+        "engine",
+        "rudder",
+        "fin",
+        "roll",
+        "windage",
+        "approach",
+        "numerics",
+        "effects",
+    ];
+}
+
 /// Which equations of motion the ship uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -598,4 +619,18 @@ fn delta_b_default() -> f64 {
 }
 fn kappa_wind_default() -> f64 {
     1.2
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sections_are_the_ship_files_fields() {
+        // serde lists the fields it expects when it meets an unknown one.
+        let e = toml::from_str::<ShipFile>("[no_such_section]\nx = 1\n").expect_err("an unknown section");
+        let msg = e.message().to_string();
+        let expected: Vec<&str> = msg.split('`').skip(3).step_by(2).collect();
+        assert_eq!(expected, ShipFile::SECTIONS, "{msg}");
+    }
 }

@@ -47,6 +47,17 @@ pub fn warnings(ship: &Ship) -> Vec<Warning> {
             ),
         });
     }
+    if let Some(r) = &ship.roll
+        && r.z_h_m < 0.0
+    {
+        out.push(Warning {
+            key: "kg_below_half_draft",
+            message: format!(
+                "KG is {:.2} m below half the draft (z_H = {:.2} m): the lateral forces act above G, so the ship heels inward in a steady turn — check KG",
+                -r.z_h_m, r.z_h_m
+            ),
+        });
+    }
     let c = stability_index(ship);
     if c < -0.01 {
         out.push(Warning {
@@ -57,4 +68,25 @@ pub fn warnings(ship: &Ship) -> Vec<Warning> {
         });
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn keys(sets: &[(&str, &str)]) -> Vec<&'static str> {
+        let sets: Vec<(String, String)> = sets.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+        let ship = Ship::load(Path::new("ships/otello_ballast.toml"), &sets).expect("the Otello");
+        warnings(&ship).iter().map(|w| w.key).collect()
+    }
+
+    #[test]
+    fn the_otello_as_shipped_raises_none_and_each_defect_its_own() {
+        assert!(keys(&[]).is_empty(), "{:?}", keys(&[]));
+        // The raw Lee estimate: Y'_vvv of the opposite sign of Y'_v (MODEL.md §7).
+        assert!(keys(&[("hull.corrections.y_vvv", "1")]).contains(&"y_vvv_sign"));
+        // G 1 m above the keel, below half the 7.9 m draft: z_H < 0, heel inward in a turn.
+        assert_eq!(keys(&[("roll.kg_m", "1.0")]), vec!["kg_below_half_draft"]);
+    }
 }

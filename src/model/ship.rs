@@ -198,6 +198,7 @@ impl Ship {
         if let Some(path) = first_non_finite(&table, "") {
             return Err(located.at(&path, "must be a finite number (TOML's nan and inf are not ship data)"));
         }
+        located.check_sections(&table)?;
         let parsed: ShipFile = toml::from_str(text).map_err(|e| located.toml_error(&e))?;
         let raw = if overrides.is_empty() {
             parsed
@@ -209,6 +210,7 @@ impl Ship {
             if let Some(path) = first_non_finite(&table, "") {
                 return Err(located.at(&path, "must be a finite number"));
             }
+            located.check_sections(&table)?;
             ShipFile::deserialize_table(table).map_err(|(e, text)| {
                 // The key at fault, found in the text the overridden table was read from; named
                 // with its --set argument when an override set it.
@@ -345,6 +347,16 @@ impl Locator<'_> {
     }
 
     /// An error about dotted field `field`.
+    /// An error for a top-level key that is no section of a ship file, at its line or with the
+    /// `--set` argument that made it.
+    fn check_sections(&self, table: &toml::Table) -> Result<(), ShipError> {
+        let Some(unknown) = table.keys().find(|k| !ShipFile::SECTIONS.contains(&k.as_str())) else { return Ok(()) };
+        let set = self.overrides.iter().rev().find(|(k, _)| k == unknown || k.starts_with(&format!("{unknown}.")));
+        let field = set.map_or(unknown.as_str(), |(k, _)| k.as_str());
+        Err(self
+            .at(field, format!("unknown section `{unknown}`, expected one of `{}`", ShipFile::SECTIONS.join("`, `"))))
+    }
+
     fn at(&self, field: &str, message: impl Into<String>) -> ShipError {
         let mut message = message.into();
         let (line, column) = if let Some((_, v)) =
@@ -449,7 +461,8 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
 
     let s = &f.ship;
     let scale = positive("ship.scale", s.scale)?;
-    let rho = positive("ship.rho_kgpm3", s.rho_kgpm3)?;
+    // Fresh water to the densest sea water, with room (a choice: 1.0 was read as a C_B of 547).
+    let rho = in_range("ship.rho_kgpm3", s.rho_kgpm3, 950.0, 1100.0)?;
     let h = &f.hull;
     let l = positive("hull.lpp_m", h.lpp_m)?;
     let b = positive("hull.beam_m", h.beam_m)?;
