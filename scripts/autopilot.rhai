@@ -25,6 +25,7 @@ const rudder_limit = param("rudder_limit", 20.0);
 const hold = param("hold", 0.0);
 
 if rudder_limit <= 0.0 { throw `rudder_limit must be positive, not ${rudder_limit}`; }
+if kp < 0.0 || ki < 0.0 || kd < 0.0 { throw `the gains kp, ki, kd must not be negative (a negative gain steers away from the course): ${kp}, ${ki}, ${kd}`; }
 if change_at < 0.0 || hold < 0.0 { throw "change_at and hold must not be negative"; }
 const KNOT = 1852.0 / 3600.0;
 

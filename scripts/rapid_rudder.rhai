@@ -26,7 +26,7 @@ const settle = param("settle", 0.0);
 
 if rudder <= 0.0 { throw `rudder must be a positive angle in degrees, not ${rudder}`; }
 if hold < 0.0 || settle < 0.0 { throw "hold and settle must not be negative"; }
-if cycles < 1 { throw `cycles must be at least 1, not ${cycles}`; }
+if type_of(cycles) != "i64" || cycles < 1 { throw `cycles must be a whole number, at least 1, not ${cycles}`; }
 const KNOT = 1852.0 / 3600.0;
 const ARRIVED = 0.05;     // [deg]: the rudder is "there" within this of its order
 let sign = if first == "starboard" { 1.0 } else if first == "port" { -1.0 } else {

@@ -36,6 +36,7 @@ if back {
     for i in 1..n { steps.push(steps[n - 1 - i]); }
 }
 if min_hold < 0.0 || max_hold < 0.0 || tolerance <= 0.0 { throw "min_hold and max_hold must not be negative, tolerance must be positive"; }
+if max_hold > 0.0 && min_hold > max_hold { throw `min_hold ${min_hold} s is longer than max_hold ${max_hold} s`; }
 
 fn round3(x) { (x * 1000.0).round() / 1000.0 }
 

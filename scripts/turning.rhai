@@ -58,7 +58,8 @@ fn step(s) {
     let turned = sign * s.heading_change >= until_heading;
     let t_end = if turned { crossing("heading_change", limit) ?? s.t } else { until_time };
     if !pullout {
-        stop(`turn complete: ${s.heading_change.abs().round()}° heading change at ${t_end.round()} s`);
+        // The crossing to a tenth of a second (a whole second reads as after the end on a model).
+        stop(`turn complete: ${s.heading_change.abs().round()}° heading change at ${(t_end * 10.0).round() / 10.0} s`);
         return ();
     }
     turning = false;

@@ -25,8 +25,8 @@ const pullout = param("pullout", false);
 const pullout_time = param("pullout_time", 0.0);
 
 if rudder <= 0.0 { throw `rudder must be a positive angle in degrees, not ${rudder}`; }
-if check <= 0.0 { throw `check must be a positive heading change in degrees, not ${check}`; }
-if executes < 1 { throw `executes must be at least 1, not ${executes}`; }
+if check <= 0.0 || check > 90.0 { throw `check must be a heading change in (0, 90] degrees, not ${check}`; }
+if type_of(executes) != "i64" || executes < 1 { throw `executes must be a whole number, at least 1, not ${executes}`; }
 if pullout_time < 0.0 { throw `pullout_time must not be negative, not ${pullout_time}`; }
 const KNOT = 1852.0 / 3600.0;
 let first_side = if first == "starboard" { 1.0 } else if first == "port" { -1.0 } else {
@@ -41,6 +41,7 @@ let n = 0;           // executes given
 let end_t = 0.0;     // end of the pull-out hold
 
 fn init(s) {
+    if rudder > s.max_rudder { throw `rudder ${rudder}° is beyond the ship's maximum ${s.max_rudder}°: the zig-zag would not be the one asked for`; }
     side = first_side;
     level = check;
     n = 1;

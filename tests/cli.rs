@@ -57,6 +57,17 @@ fn steps_and_rpm_the_roll_or_the_model_cannot_take_are_refused() {
 }
 
 #[test]
+fn a_parameter_or_override_given_twice_is_refused() {
+    // The first value used to be dropped without a word.
+    for (flag, a, b) in [("--param", "rudder=10", "rudder=20"), ("--set", "roll.gm_m=1.5", "roll.gm_m=2")] {
+        let o = helmsman(&["run", "--ship", OTELLO, "--script", "zigzag.rhai", flag, a, flag, b]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{e}");
+        assert!(e.contains("is given twice") && e.contains(a) && e.contains(b), "{e}");
+    }
+}
+
+#[test]
 fn imo_does_not_pass_a_ship_whose_turns_run_away() {
     // With Y'_vvv not flipped the PCTC's 35° turns end `drift_out_of_range` before 90°: their
     // criteria are failed as not measured, not left out of an "all criteria met".

@@ -135,6 +135,23 @@ fn nan_rudder_order_stops_the_run_at_fn_step() {
     assert!(script_error(&rec).contains("finite"), "{:?}", rec.end);
 }
 
+/// `at` places an order in the last control step (re-integrated) or the next; beyond that it
+/// used to be clamped silently (`at: 50` at t = 0 executed at 0.1 s, `at: -100` now).
+#[test]
+fn an_at_outside_the_last_and_next_control_step_is_an_error() {
+    for at in ["50.0", "-100.0"] {
+        let src = format!("fn step(s) {{\n  #{{ rudder: 20.0, at: {at} }}\n}}");
+        let m = script_error(&run_src(&src, &[], 10.0)).to_string();
+        assert!(
+            m.starts_with("t.rhai:1:1: `at`:") && m.contains("lies outside the last and the next control step"),
+            "{m}"
+        );
+    }
+    // Inside the next step it is an order placed then.
+    let rec = run_src("fn step(s) { #{ rudder: 20.0, at: s.t + 0.5 * s.control_dt } }", &[], 10.0);
+    assert_eq!(rec.end.reason, EndReason::Duration, "{:?}", rec.end);
+}
+
 #[test]
 fn string_returned_is_an_error() {
     let rec = run_src("fn step(s) { \"hard a-port\" }", &[], 10.0);
@@ -763,4 +780,28 @@ fn runs_are_deterministic() {
             .zip(&b.samples)
             .all(|(x, y)| x.psi.to_bits() == y.psi.to_bits() && x.delta_c.to_bits() == y.delta_c.to_bits())
     );
+}
+
+/// The standard scripts refuse parameters that would make another manoeuvre than the one asked
+/// for, naming the parameter (each used to run: a 400° "zig-zag", "2.5 executes", a 35°/50°
+/// zig-zag reported as 50°/50°, an autopilot steering away from its course).
+#[test]
+fn standard_scripts_refuse_parameters_that_make_another_manoeuvre() {
+    let cases: [(&str, &[(&str, &str)], &str); 6] = [
+        ("zigzag.rhai", &[("check", "400")], "check must be a heading change in (0, 90] degrees"),
+        ("zigzag.rhai", &[("executes", "2.5")], "executes must be a whole number"),
+        ("vszz.rhai", &[("executes", "2.5")], "executes must be a whole number"),
+        ("rapid_rudder.rhai", &[("cycles", "2.5")], "cycles must be a whole number"),
+        ("spiral.rhai", &[("min_hold", "100"), ("max_hold", "10")], "min_hold 100.0 s is longer than max_hold"),
+        ("autopilot.rhai", &[("kp", "-2")], "the gains kp, ki, kd must not be negative"),
+    ];
+    for (name, params, want) in cases {
+        let src = standard_script(name).unwrap();
+        let e = ScriptHelmsman::compile(name, src, &kv(params), None).err().map(|e| e.to_string());
+        let m = e.unwrap_or_else(|| script_error(&run_std(name, params, long(10.0))).to_string());
+        assert!(m.starts_with(&format!("{name}:")) && m.contains(want), "{name} {params:?}: {m}");
+    }
+    // Beyond the steering gear: the KVLCC2's rudder stops at 35°.
+    let m = script_error(&run_std("zigzag.rhai", &[("rudder", "50")], long(10.0))).to_string();
+    assert!(m.contains("rudder 50.0° is beyond the ship's maximum 35.0°"), "{m}");
 }

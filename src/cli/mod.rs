@@ -7,7 +7,7 @@ pub mod ship_report;
 
 use crate::model::Ship;
 use crate::units::kn_to_mps;
-use anyhow::{Context as _, Result, anyhow};
+use anyhow::{Context as _, Result, anyhow, bail};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -136,15 +136,20 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
 
 /// Splits `KEY=VALUE` pairs.
 pub fn parse_pairs(flag: &str, pairs: &[String]) -> Result<Vec<(String, String)>> {
-    pairs
-        .iter()
-        .map(|p| {
-            p.split_once('=')
-                .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
-                .filter(|(k, _)| !k.is_empty())
-                .ok_or_else(|| anyhow!("{flag} {p}: expected KEY=VALUE"))
-        })
-        .collect()
+    let mut out: Vec<(String, String)> = Vec::with_capacity(pairs.len());
+    for p in pairs {
+        let (k, v) = p
+            .split_once('=')
+            .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+            .filter(|(k, _)| !k.is_empty())
+            .ok_or_else(|| anyhow!("{flag} {p}: expected KEY=VALUE"))?;
+        // Given twice, one of the two values would be dropped without a word.
+        if let Some((_, first)) = out.iter().find(|(seen, _)| *seen == k) {
+            bail!("{flag} {k} is given twice ({k}={first} and {k}={v}); give it once");
+        }
+        out.push((k, v));
+    }
+    Ok(out)
 }
 
 /// The ship files compiled into the binary, so helmsman runs from any directory.

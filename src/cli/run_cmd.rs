@@ -131,13 +131,17 @@ pub fn run_json(ship: &Ship, script: &str, params: &[(String, String)], rec: &Re
 fn human_summary(ship: &Ship, script: &str, rec: &Record) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "{} — {}: ended `{}` at {:.1} s {}",
-        ship.name, script, rec.end.reason, rec.end.t_s, rec.end.message
-    );
+    // A script error's source line and caret go to stderr only, where the error is printed.
+    let message = if rec.end.reason == crate::sim::EndReason::ScriptError {
+        rec.end.message.lines().next().unwrap_or_default()
+    } else {
+        rec.end.message.as_str()
+    };
+    let _ = writeln!(s, "{} — {}: ended `{}` at {:.1} s {message}", ship.name, script, rec.end.reason, rec.end.t_s);
     for (k, v) in summary(rec) {
         let v = match v {
+            // Counts as counts, measures to four decimals.
+            Value::Number(n) if n.is_u64() || n.is_i64() => n.to_string(),
             Value::Number(n) => n.as_f64().map_or(n.to_string(), |f| format!("{f:.4}")),
             Value::Array(a) => {
                 a.iter().map(|x| x.as_f64().map_or(x.to_string(), |f| format!("{f:.2}"))).collect::<Vec<_>>().join(", ")

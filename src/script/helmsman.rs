@@ -262,8 +262,15 @@ impl ScriptHelmsman {
         HelmError(ScriptError::at_line_col(&self.name, &self.source, self.step_place, message).to_string())
     }
 
-    /// The orders from what `step` returned.
-    fn orders(&self, value: Dynamic, stop: Option<String>, now: &Snapshot) -> Result<Orders, HelmError> {
+    /// The orders from what `step` returned; `at_window` is the span of times [s] an `at` may
+    /// name.
+    fn orders(
+        &self,
+        value: Dynamic,
+        stop: Option<String>,
+        now: &Snapshot,
+        at_window: (f64, f64),
+    ) -> Result<Orders, HelmError> {
         let keep = Orders { rudder_rad: now.delta_c, n_rps: None, at_s: None, stop: None };
         if stop.is_some() && value.is_unit() {
             return Ok(Orders { stop, ..keep });
@@ -309,6 +316,14 @@ impl ScriptHelmsman {
                 _ => {
                     if !x.is_finite() {
                         return Err(self.order_error(format!("`at`: {x} is not a finite time in s")));
+                    }
+                    let (from, to) = at_window;
+                    let slack = 1e-9 * (to - from).max(1.0);
+                    if !(from - slack..=to + slack).contains(&x) {
+                        return Err(self.order_error(format!(
+                            "`at`: {x} s lies outside the last and the next control step, [{from}, {to}] s, where an order can be placed at t = {} s",
+                            now.t
+                        )));
                     }
                     orders.at_s = Some(x);
                 }
@@ -356,7 +371,9 @@ impl Helmsman for ScriptHelmsman {
         let s = self.begin(ctx, obs, false);
         let result = self.call("step", self.step_arity, s);
         let stop = self.end(events);
-        self.orders(result?, stop, &obs.now)
+        // `at` may lie in the last control step (re-integrated) or the next (MODEL.md §12).
+        let at_window = (obs.prev.as_ref().map_or(obs.now.t, |p| p.t), obs.now.t + ctx.control_dt_s);
+        self.orders(result?, stop, &obs.now, at_window)
     }
 }
 

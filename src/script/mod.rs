@@ -15,8 +15,9 @@
 //!   current rudder order, an absent `rpm` the current rpm order, and a key whose value is `()`
 //!   counts as absent (so `at: crossing(...)` can be written directly). `at` applies the orders
 //!   from that instant instead of now; an instant inside the last control step re-integrates it,
-//!   so an execute at an interpolated crossing time does not depend on the control step. Any other
-//!   key, a non-numeric or non-finite value, or another return type (a string, a bool, `()`)
+//!   so an execute at an interpolated crossing time does not depend on the control step, and one
+//!   inside the next control step applies the orders then. An instant outside those two steps,
+//!   any other key, a non-numeric or non-finite value, or another return type (a string, a bool, `()`)
 //!   ends the run with `script_error`.
 //! - `s` is the state map, read-only in effect (the host rewrites it every step), in user units:
 //!   see [`state::CHANNELS`] and [`state::CONSTANTS`] (`t`, `heading`, `heading_change`,

@@ -494,10 +494,24 @@ impl<'a> Simulation<'a> {
         }
         self.obs.prev = Some(self.obs.now);
         let t_now = self.t;
-        let at = orders.at_s.filter(|a| a.is_finite()).map(|a| {
-            let earliest = self.last_start.as_ref().map_or(t_now, |s| s.0);
-            a.clamp(earliest, t_now + self.control_dt)
-        });
+        // `at` may lie in the last control step (which is then re-integrated) or in the next
+        // one; beyond, up to rounding, it is an error rather than silently clamped (`at: 50`
+        // returned at t = 0 used to execute at 0.1 s).
+        let earliest = self.last_start.as_ref().map_or(t_now, |s| s.0);
+        let latest = t_now + self.control_dt;
+        let slack = 1e-9 * self.control_dt.max(1.0);
+        if let Some(a) = orders.at_s.filter(|a| a.is_finite())
+            && !(earliest - slack..=latest + slack).contains(&a)
+        {
+            self.end(
+                EndReason::ScriptError,
+                format!(
+                    "`at: {a}` lies outside the control steps an order can be placed in at t = {t_now} s: [{earliest}, {latest}] s (the last step, re-integrated, and the next)"
+                ),
+            );
+            return false;
+        }
+        let at = orders.at_s.filter(|a| a.is_finite()).map(|a| a.clamp(earliest, latest));
         match at {
             Some(a) if a < t_now => {
                 // Re-integrate the last control step from its start with the order applied at `a`.
