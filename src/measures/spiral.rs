@@ -4,11 +4,16 @@
 //! The direct (Dieudonné) spiral holds each rudder order until the rate of turn is steady: its
 //! points come from the constant-order segments of the record ([`spiral_points`]). The reverse
 //! (Bech) spiral holds a rate of turn and measures the mean rudder: a script marks the start of
-//! each steady attempt, and [`spiral_points_between_marks`] averages between the marks.
+//! each steady attempt with a label starting with [`REVERSE_SPIRAL_MARK`] ("rate 0.5"), and
+//! [`spiral_points_between_marks`] averages between those marks (other marks, a zig-zag's
+//! "execute N", are not steady attempts).
 
 use super::{mean, tail};
 use crate::sim::record::{Record, Sample};
 use serde::Serialize;
+
+/// How a reverse spiral's marks begin (`reverse_spiral.rhai` writes "rate <deg/s>").
+pub const REVERSE_SPIRAL_MARK: &str = "rate";
 
 /// The last fraction of each segment averaged as "steady" (the brief's 20 %).
 const STEADY_FRACTION: f64 = 0.2;
@@ -90,7 +95,12 @@ pub fn reverse_points_at_rudder_stop(rec: &Record) -> usize {
 fn reverse_points(rec: &Record) -> Vec<(SpiralPoint, bool)> {
     let limit = rec.max_rudder_rad - AT_RUDDER_STOP_DEG.to_radians();
     let s = rec.samples.as_slice();
-    let starts: Vec<usize> = rec.marks.iter().map(|m| s.iter().position(|p| p.t >= m.t_s).unwrap_or(s.len())).collect();
+    let starts: Vec<usize> = rec
+        .marks
+        .iter()
+        .filter(|m| m.label.starts_with(REVERSE_SPIRAL_MARK))
+        .map(|m| s.iter().position(|p| p.t >= m.t_s).unwrap_or(s.len()))
+        .collect();
     starts
         .iter()
         .enumerate()
@@ -236,7 +246,11 @@ mod tests {
             samples.push(s);
         }
         let mut rec = record(samples, 100.0, 5.0);
-        rec.marks = vec![Event { t_s: 0.0, label: "a".into() }, Event { t_s: 200.0, label: "b".into() }];
+        // A zig-zag's marks are no steady attempts.
+        rec.marks =
+            vec![Event { t_s: 0.0, label: "execute 1".into() }, Event { t_s: 200.0, label: "execute 2".into() }];
+        assert!(spiral_points_between_marks(&rec).is_empty());
+        rec.marks = vec![Event { t_s: 0.0, label: "rate 0.4".into() }, Event { t_s: 200.0, label: "rate -0.2".into() }];
         let pts = spiral_points_between_marks(&rec);
         assert_eq!(pts.len(), 2);
         assert!((pts[0].rudder_deg - 3.0).abs() < 1e-9 && (pts[0].rate_degps - 0.4).abs() < 1e-9);
