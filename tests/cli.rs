@@ -14,6 +14,19 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// Each `(extra arguments, message part)`: an Otello zig-zag run with them exits 2 with the
+/// message and no panic.
+fn assert_zigzag_refused(cases: &[(&[&str], &str)]) {
+    for (extra, want) in cases {
+        let mut args = vec!["run", "--ship", OTELLO, "--script", "zigzag.rhai"];
+        args.extend_from_slice(extra);
+        let o = helmsman(&args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {e}");
+        assert!(e.contains(want) && !e.contains("panicked"), "{extra:?}: {e}");
+    }
+}
+
 #[test]
 fn steps_the_integrator_cannot_take_are_refused_with_the_limit() {
     // A zero step never ended, 1e-9 s asked for petabytes of record, NaN and 1000 s integrated
@@ -26,14 +39,7 @@ fn steps_the_integrator_cannot_take_are_refused_with_the_limit() {
         (&["--dt", "1000"], "is longer than 0.05 L/U0"),
         (&["--control-dt", "30"], "is longer than 0.25 L/U0"),
     ];
-    for (extra, want) in cases {
-        let mut args = vec!["run", "--ship", OTELLO, "--script", "zigzag.rhai"];
-        args.extend_from_slice(extra);
-        let o = helmsman(&args);
-        let e = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{extra:?}: {e}");
-        assert!(e.contains(want) && !e.contains("panicked"), "{extra:?}: {e}");
-    }
+    assert_zigzag_refused(&cases);
 }
 
 #[test]
@@ -46,14 +52,7 @@ fn steps_and_rpm_the_roll_or_the_model_cannot_take_are_refused() {
         (&["--rpm", "inf"], "not inf"),
         (&["--rpm", "-5"], "not -5"),
     ];
-    for (extra, want) in cases {
-        let mut args = vec!["run", "--ship", OTELLO, "--script", "zigzag.rhai"];
-        args.extend_from_slice(extra);
-        let o = helmsman(&args);
-        let e = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{extra:?}: {e}");
-        assert!(e.contains(want) && !e.contains("panicked"), "{extra:?}: {e}");
-    }
+    assert_zigzag_refused(&cases);
 }
 
 #[test]
