@@ -53,6 +53,10 @@ fn steps_and_rpm_the_roll_or_the_model_cannot_take_are_refused() {
         (&["--rpm", "-5"], "not -5"),
     ];
     assert_zigzag_refused(&cases);
+    // Without an engine, the initial order is bounded as a script's is.
+    let esso = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/esso_osaka.toml");
+    let o = helmsman(&["run", "--ship", esso, "--script", "zigzag.rhai", "--rpm", "1e5"]);
+    assert!(stderr(&o).contains("more than 3 × the approach rpm 51.0"), "{}", stderr(&o));
 }
 
 #[test]

@@ -250,10 +250,21 @@ impl RunConfig {
                 ));
             }
         }
-        if let Some(rps) = self.rps
-            && !(rps.is_finite() && rps >= 0.0)
-        {
-            return Err(format!("the rpm order must be a finite, non-negative number, not {}", rps * 60.0));
+        if let Some(rps) = self.rps {
+            if !(rps.is_finite() && rps >= 0.0) {
+                return Err(format!("the rpm order must be a finite, non-negative number, not {}", rps * 60.0));
+            }
+            // Without an engine to limit it, the bound of a script's order (MAX_RPM_WITHOUT_ENGINE).
+            if ship.engine.is_none()
+                && let Ok(a) = solve_approach(ship, Some(u0))
+                && rps > MAX_RPM_WITHOUT_ENGINE * a.n_rps
+            {
+                return Err(format!(
+                    "the rpm order {} is more than {MAX_RPM_WITHOUT_ENGINE} × the approach rpm {:.1}: this ship file has no [engine] to limit it",
+                    rps * 60.0,
+                    a.n_rps * 60.0
+                ));
+            }
         }
         let max_control = MAX_CONTROL_STEP_L_PER_U * l_per_u;
         if control > max_control {

@@ -504,8 +504,8 @@ impl App {
         list
     }
 
-    /// The error the view shows: a failed start or a script error that ended the run.
-    /// The error to show: its title, text and what the user can do about it.
+    /// The error the view shows, a failed start or a script error that ended the run: its
+    /// title, text and what the user can do about it.
     pub fn error_text(&self) -> Option<(String, String, &'static str)> {
         if let Some(e) = &self.failure {
             return Some((e.title().to_string(), e.to_string(), e.hint()));
