@@ -153,6 +153,36 @@ pub fn spiral_loop(points: &[SpiralPoint]) -> Option<Loop> {
     Some(Loop { width_deg: width, height_degps: height, centre_deg: centre })
 }
 
+/// Two steady points at one rudder angle that turn opposite ways: the two branches of a spiral
+/// meet at a rudder step without a measurable loop width.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BranchGap {
+    /// The shared rudder angle \[deg\].
+    pub rudder_deg: f64,
+    /// Starboard-turning minus port-turning rate there [deg/s], > 0.
+    pub gap_degps: f64,
+}
+
+/// The largest [`BranchGap`] of a spiral curve, when [`spiral_loop`] finds no loop width: either
+/// a loop narrower than the rudder step (the KVLCC2 model's default spiral turns +0.15 °/s
+/// coming down and −1.16 °/s going back at 0°, and a hold of 3000 s leaves −1.17 °/s on the
+/// port branch), or rates not yet steady at the end of the holds (the Otello's ±0.011 °/s at 0°
+/// decay to 10⁻⁶ °/s over 1500 s). The measure says which angle to refine and hold longer at; it
+/// does not decide between the two.
+pub fn branch_gap(points: &[SpiralPoint]) -> Option<BranchGap> {
+    let finite: Vec<&SpiralPoint> =
+        points.iter().filter(|p| p.rudder_deg.is_finite() && p.rate_degps.is_finite()).collect();
+    finite
+        .iter()
+        .filter_map(|a| {
+            let same = finite.iter().filter(|b| (b.rudder_deg - a.rudder_deg).abs() <= SAME_ORDER_RAD.to_degrees());
+            let (hi, lo) =
+                same.fold((f64::NEG_INFINITY, f64::INFINITY), |(h, l), b| (h.max(b.rate_degps), l.min(b.rate_degps)));
+            (hi > 0.0 && lo < 0.0).then_some(BranchGap { rudder_deg: a.rudder_deg, gap_degps: hi - lo })
+        })
+        .max_by(|a, b| a.gap_degps.total_cmp(&b.gap_degps))
+}
+
 /// A branch (sorted by rudder angle) interpolated linearly at `rudder_deg`, held constant
 /// beyond its ends; between two points at the same angle, their mean.
 fn branch_at(branch: &[SpiralPoint], rudder_deg: f64) -> Option<f64> {
@@ -256,6 +286,19 @@ mod tests {
         assert!((pts[0].rudder_deg - 3.0).abs() < 1e-9 && (pts[0].rate_degps - 0.4).abs() < 1e-9);
         assert!((pts[1].rudder_deg + 1.0).abs() < 1e-9 && (pts[1].rate_degps + 0.2).abs() < 1e-9);
         assert!(spiral_points(&record(Vec::new(), 100.0, 5.0)).is_empty());
+    }
+
+    #[test]
+    fn branches_that_meet_at_one_angle_turning_opposite_ways_show_their_gap() {
+        let p = |rudder_deg: f64, rate_degps: f64| SpiralPoint { rudder_deg, rate_degps, t_start_s: 0.0, t_end_s: 0.0 };
+        // Down 1, 0, -1 and back: at 0° +0.15 coming down, -1.16 going back (no loop width).
+        let pts = [p(1.0, 0.75), p(0.0, 0.15), p(-1.0, -1.55), p(-1.0, -1.5), p(0.0, -1.16), p(1.0, 0.68)];
+        assert!(spiral_loop(&pts).is_none());
+        let g = branch_gap(&pts).expect("a gap at 0°");
+        assert_eq!(g.rudder_deg, 0.0);
+        assert!((g.gap_degps - 1.31).abs() < 1e-12, "{g:?}");
+        // One branch, both ways through 0° the same sign: none.
+        assert!(branch_gap(&[p(1.0, 0.2), p(0.0, 0.01), p(-1.0, -0.2), p(0.0, 0.012)]).is_none());
     }
 
     #[test]

@@ -9,7 +9,7 @@
 //! measures are reported, so a spiral does not show a meaningless "overshoot".
 
 use super::rapid::is_rapid_action;
-use super::spiral::reverse_points_at_rudder_stop;
+use super::spiral::{branch_gap, reverse_points_at_rudder_stop};
 use super::{pullouts, rapid_rudder, spiral_loop, spiral_points, spiral_points_between_marks, turning, zigzag};
 use crate::sim::Record;
 use serde_json::{Map, Value};
@@ -64,6 +64,8 @@ pub const MEASURE_KEYS: &[&str] = &[
     "spiral_loop_width_deg",
     "spiral_points_at_rudder_stop",
     "spiral_loop_height_degps",
+    "spiral_gap_rudder_deg",
+    "spiral_gap_degps",
     // every record
     "max_heel_deg",
     "manoeuvre",
@@ -167,6 +169,9 @@ pub fn summary(rec: &Record) -> Map<String, Value> {
             if let Some(l) = spiral_loop(&points) {
                 out.insert("spiral_loop_width_deg".into(), l.width_deg.into());
                 out.insert("spiral_loop_height_degps".into(), l.height_degps.into());
+            } else if let Some(g) = branch_gap(&points) {
+                out.insert("spiral_gap_rudder_deg".into(), g.rudder_deg.into());
+                out.insert("spiral_gap_degps".into(), g.gap_degps.into());
             }
             out.insert("spiral_rudder_deg".into(), points.iter().map(|p| p.rudder_deg).collect::<Vec<_>>().into());
             out.insert("spiral_rate_degps".into(), points.iter().map(|p| p.rate_degps).collect::<Vec<_>>().into());
