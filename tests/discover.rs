@@ -281,6 +281,22 @@ fn protocol_runs(ship_file: &str, label: &str, size: &str, seed: u64) -> helmsma
     find_case(ship_file, label, size).and_then(|c| case_runs(&c, seed)).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// Every protocol case builds its ships and runs (a case whose truth sets a key its baseline
+/// also sets, the thesis case, failed once `--set` refused keys given twice; only the full
+/// protocol showed it).
+#[test]
+fn every_protocol_case_builds_its_ships() {
+    use helmsman::discover::protocol::{case_ships, cases, find_case};
+    for ship in ["otello_ballast", "kvlcc2_model", "aida_ballast"] {
+        let file = format!("{}/ships/{ship}.toml", env!("CARGO_MANIFEST_DIR"));
+        for case in cases(&file).unwrap_or_else(|e| panic!("{e}")) {
+            case_ships(&case).unwrap_or_else(|e| panic!("{ship} {} {}: {e}", case.label, case.size));
+        }
+    }
+    let (base, truth) = case_ships(&find_case(OTELLO, "thesis", "-").unwrap()).unwrap_or_else(|e| panic!("{e}"));
+    assert!(truth.derivatives.y_vvv.signum() == -base.derivatives.y_vvv.signum(), "the truth flips Y'_vvv");
+}
+
 /// The protocol's small rudder offset on the KVLCC2 model (0.5°, seed 1): below the selection's
 /// ΔBIC threshold through its smoother, found by the steady-bias look through the wider one and
 /// fitted within 25 % (the small-size rule); without the look, nothing is named.

@@ -96,9 +96,14 @@ fn load(file: &str, ov: &[(String, String)]) -> Result<Ship, String> {
 
 /// The ships of a case: the baseline (its `base` settings) and the truth (the baseline with the
 /// `truth` settings on top).
-fn case_ships(case: &Case) -> Result<(Ship, Ship), String> {
+pub fn case_ships(case: &Case) -> Result<(Ship, Ship), String> {
     let base = load(&case.ship_file, &case.base)?;
-    let truth = load(&case.ship_file, &[case.base.clone(), case.truth.clone()].concat())?;
+    // A truth setting replaces the baseline's of the same key (the thesis case undoes the file's
+    // Y'_vvv flip in its baseline and puts it back in its truth); a key is set once.
+    let mut layered: Vec<(String, String)> =
+        case.base.iter().filter(|(k, _)| !case.truth.iter().any(|(t, _)| t == k)).cloned().collect();
+    layered.extend(case.truth.iter().cloned());
+    let truth = load(&case.ship_file, &layered)?;
     Ok((base, truth))
 }
 
