@@ -52,6 +52,9 @@ let window = 0.0;
 let tol = 0.0;
 
 fn init(s) {
+    for st in steps {
+        if st.abs() > s.max_rudder { throw `step ${st}° is beyond the ship's maximum rudder ${s.max_rudder}°: the spiral would hold another angle than it reports`; }
+    }
     let lu = s.L / (s.approach_speed * KNOT);            // L/U0 [s]
     hold_min = if min_hold > 0.0 { min_hold } else { 15.0 * lu };
     hold_max = max(if max_hold > 0.0 { max_hold } else { 60.0 * lu }, hold_min);

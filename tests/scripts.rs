@@ -804,4 +804,6 @@ fn standard_scripts_refuse_parameters_that_make_another_manoeuvre() {
     // Beyond the steering gear: the KVLCC2's rudder stops at 35°.
     let m = script_error(&run_std("zigzag.rhai", &[("rudder", "50")], long(10.0))).to_string();
     assert!(m.contains("rudder 50.0° is beyond the ship's maximum 35.0°"), "{m}");
+    let m = script_error(&run_std("spiral.rhai", &[("steps", "50,-50")], long(10.0))).to_string();
+    assert!(m.contains("step 50.0° is beyond the ship's maximum rudder 35.0°"), "{m}");
 }

@@ -577,6 +577,7 @@ fn a_spiral_shows_its_points_and_no_zigzag_or_turning_measures() {
     assert_eq!(r.measures.spiral.iter().map(|p| p.rate_degps).collect::<Vec<_>>(), rates, "the points of helmsman run");
     assert_eq!(r.measures.spiral.iter().map(|p| p.rudder_deg).collect::<Vec<_>>(), rudders);
     assert_eq!(r.measures.spiral_loop.is_some(), s.contains_key("spiral_loop_width_deg"));
+    assert_eq!(r.measures.spiral_gap.map(|g| g.gap_degps), s.get("spiral_gap_degps").and_then(|v| v.as_f64()));
     for (w, h) in [(80, 24), (160, 48)] {
         let m = measures_text(&a, w, h);
         for word in ["overshoot", "initial turning", "advance", "tactical", "IMO"] {
@@ -592,9 +593,12 @@ fn a_spiral_shows_its_points_and_no_zigzag_or_turning_measures() {
     assert!(measures_text(&a, 80, 24).contains("earlier"));
     let large = measures_text(&a, 160, 48);
     assert!(!large.contains("earlier"), "{large}");
-    // Every point (and the loop's height, if any) before the largest heel; the "Now" lines after.
+    // Every point (and the loop's height or the branches' gap, if any) before the largest heel;
+    // the "Now" lines after.
     let points = large.split("max heel").next().unwrap();
-    assert_eq!(points.matches("°/s").count(), rates.len() + usize::from(r.measures.spiral_loop.is_some()), "{large}");
+    let extra = usize::from(r.measures.spiral_loop.is_some()) + usize::from(r.measures.spiral_gap.is_some());
+    assert_eq!(points.matches("°/s").count(), rates.len() + extra, "{large}");
+    assert_eq!(large.contains("gap at 0.0°"), r.measures.spiral_gap.is_some(), "{large}");
     snapshot("spiral_finished", &a);
 }
 

@@ -11,7 +11,7 @@ use super::sim_thread::{
 use super::theme::Theme;
 use crate::cli::run_cmd::RunSettings;
 use crate::data::compare::Comparison;
-use crate::measures::spiral::reverse_points_at_rudder_stop;
+use crate::measures::spiral::{BranchGap, branch_gap, reverse_points_at_rudder_stop};
 use crate::measures::summary::{self, Kind};
 use crate::measures::{
     CriteriaBuilder, Criterion, Loop, PulloutMeasures, RapidRudderMeasures, SpiralPoint, TurningMeasures,
@@ -139,6 +139,8 @@ pub struct Measures {
     pub spiral: Vec<SpiralPoint>,
     /// The spiral's instability loop, when it has one.
     pub spiral_loop: Option<Loop>,
+    /// Without a loop width: where the branches meet at one step turning opposite ways.
+    pub spiral_gap: Option<BranchGap>,
     /// Reverse-spiral intervals left out because the rudder sat at its stop.
     pub spiral_points_at_rudder_stop: usize,
     pub verdict: Option<Verdict>,
@@ -156,6 +158,7 @@ impl Default for Measures {
             rapid: None,
             spiral: Vec::new(),
             spiral_loop: None,
+            spiral_gap: None,
             spiral_points_at_rudder_stop: 0,
             verdict: None,
             max_heel_deg: 0.0,
@@ -212,6 +215,7 @@ impl Measures {
             pullouts: if kind == Kind::Turning { pullouts(rec) } else { Vec::new() },
             rapid: (kind == Kind::RapidRudder).then(|| rapid_rudder(rec)).flatten(),
             spiral_loop: spiral_loop(&spiral),
+            spiral_gap: if spiral_loop(&spiral).is_none() { branch_gap(&spiral) } else { None },
             spiral,
             spiral_points_at_rudder_stop: at_stop,
             // A run that blew up has no measures, its heel included (NaN: not shown).

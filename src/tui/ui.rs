@@ -661,6 +661,10 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
         let rate = |v: f64| format!("{v:.2}°/s");
         rows.push(("loop height".into(), with_pin(rate(lp.height_degps), pl.map(|p| rate(p.height_degps)))));
     }
+    if let Some(g) = &m.spiral_gap {
+        // No loop width: a loop narrower than the step, or rates not yet steady (README).
+        rows.push((format!("gap at {:.1}°", g.rudder_deg), format!("{:.2}°/s", g.gap_degps)));
+    }
     if m.spiral_points_at_rudder_stop > 0 {
         rows.push(("at rudder stop".into(), format!("{} left out", m.spiral_points_at_rudder_stop)));
     }
