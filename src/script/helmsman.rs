@@ -318,8 +318,7 @@ impl ScriptHelmsman {
                         return Err(self.order_error(format!("`at`: {x} is not a finite time in s")));
                     }
                     let (from, to) = at_window;
-                    let slack = 1e-9 * (to - from).max(1.0);
-                    if !(from - slack..=to + slack).contains(&x) {
+                    if !crate::sim::within_order_window(x, at_window) {
                         return Err(self.order_error(format!(
                             "`at`: {x} s lies outside the last and the next control step, [{from}, {to}] s, where an order can be placed at t = {} s",
                             now.t

@@ -173,8 +173,7 @@ pub const MIN_STEPS_PER_ROLL_PERIOD: f64 = 10.0;
 /// or a fiftieth of the natural roll period when that is shorter, rounded the same way.
 pub fn default_step_for(ship: &Ship, u0: f64) -> f64 {
     let roll = ship.roll.map_or(f64::INFINITY, |r| r.natural_period_s() / DEFAULT_STEPS_PER_ROLL_PERIOD);
-    let l_per_u = 0.005 * ship.l / u0;
-    if roll < l_per_u { round_step(roll) } else { default_step_s(ship.l, u0) }
+    round_step((0.005 * ship.l / u0).min(roll))
 }
 
 /// A step rounded to one significant digit (at least 0.1 ms).
@@ -202,6 +201,27 @@ pub const MAX_CONTROL_STEP_L_PER_U: f64 = 0.25;
 /// approach speed the hull derivatives, fitted near it, mean nothing; 10⁵ rpm drove the Esso
 /// Osaka to 19,590 kn).
 pub const MAX_RPM_WITHOUT_ENGINE: f64 = 3.0;
+
+/// The error for an rpm order `n_rps` beyond [`MAX_RPM_WITHOUT_ENGINE`] × the approach's
+/// `approach_rps` on a ship file without an `[engine]`; `None` when within it or when the
+/// engine limits it.
+pub fn engineless_rpm_error(ship: &Ship, n_rps: f64, approach_rps: f64) -> Option<String> {
+    (ship.engine.is_none() && n_rps > MAX_RPM_WITHOUT_ENGINE * approach_rps).then(|| {
+        format!(
+            "the rpm order {:.1} is more than {MAX_RPM_WITHOUT_ENGINE} × the approach rpm {:.1}: this ship file has no [engine] to limit it, and the model does not hold so far from its approach condition",
+            n_rps * 60.0,
+            approach_rps * 60.0
+        )
+    })
+}
+
+/// Whether an `at` instant lies in `window` (the last control step, re-integrated, and the
+/// next), up to rounding: the script layer and the core judge it alike.
+pub fn within_order_window(at_s: f64, window: (f64, f64)) -> bool {
+    let (from, to) = window;
+    let slack = 1e-9 * (to - from).max(1.0);
+    (from - slack..=to + slack).contains(&at_s)
+}
 /// Most samples a run may record (a choice: about 1 GB of record at 472 bytes a sample).
 pub const MAX_SAMPLES: f64 = 2.0e6;
 
@@ -254,16 +274,12 @@ impl RunConfig {
             if !(rps.is_finite() && rps >= 0.0) {
                 return Err(format!("the rpm order must be a finite, non-negative number, not {}", rps * 60.0));
             }
-            // Without an engine to limit it, the bound of a script's order (MAX_RPM_WITHOUT_ENGINE).
+            // Without an engine to limit it, the bound of a script's order.
             if ship.engine.is_none()
                 && let Ok(a) = solve_approach(ship, Some(u0))
-                && rps > MAX_RPM_WITHOUT_ENGINE * a.n_rps
+                && let Some(e) = engineless_rpm_error(ship, rps, a.n_rps)
             {
-                return Err(format!(
-                    "the rpm order {} is more than {MAX_RPM_WITHOUT_ENGINE} × the approach rpm {:.1}: this ship file has no [engine] to limit it",
-                    rps * 60.0,
-                    a.n_rps * 60.0
-                ));
+                return Err(e);
             }
         }
         let max_control = MAX_CONTROL_STEP_L_PER_U * l_per_u;
@@ -485,18 +501,8 @@ impl<'a> Simulation<'a> {
             );
             return false;
         }
-        if let Some(n) = orders.n_rps
-            && self.ship.engine.is_none()
-            && n > MAX_RPM_WITHOUT_ENGINE * self.approach.n_rps
-        {
-            self.end(
-                EndReason::ScriptError,
-                format!(
-                    "the rpm order {:.1} is more than {MAX_RPM_WITHOUT_ENGINE} × the approach rpm {:.1}: this ship file has no [engine] to limit it, and the model does not hold so far from its approach condition",
-                    n * 60.0,
-                    self.approach.n_rps * 60.0
-                ),
-            );
+        if let Some(e) = orders.n_rps.and_then(|n| engineless_rpm_error(self.ship, n, self.approach.n_rps)) {
+            self.end(EndReason::ScriptError, e);
             return false;
         }
         if let Some(reason) = orders.stop.clone() {
@@ -510,9 +516,9 @@ impl<'a> Simulation<'a> {
         // returned at t = 0 used to execute at 0.1 s).
         let earliest = self.last_start.as_ref().map_or(t_now, |s| s.0);
         let latest = t_now + self.control_dt;
-        let slack = 1e-9 * self.control_dt.max(1.0);
-        if let Some(a) = orders.at_s.filter(|a| a.is_finite())
-            && !(earliest - slack..=latest + slack).contains(&a)
+        let at = orders.at_s.filter(|a| a.is_finite());
+        if let Some(a) = at
+            && !within_order_window(a, (earliest, latest))
         {
             self.end(
                 EndReason::ScriptError,
@@ -522,7 +528,7 @@ impl<'a> Simulation<'a> {
             );
             return false;
         }
-        let at = orders.at_s.filter(|a| a.is_finite()).map(|a| a.clamp(earliest, latest));
+        let at = at.map(|a| a.clamp(earliest, latest));
         match at {
             Some(a) if a < t_now => {
                 // Re-integrate the last control step from its start with the order applied at `a`.

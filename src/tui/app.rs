@@ -207,6 +207,7 @@ impl Measures {
         if spiral.len() < 3 {
             spiral.clear();
         }
+        let spiral_loop = spiral_loop(&spiral);
         Measures {
             kind,
             verdict: verdict.filter(|v| !v.criteria.is_empty()),
@@ -214,8 +215,8 @@ impl Measures {
             turning: t,
             pullouts: if kind == Kind::Turning { pullouts(rec) } else { Vec::new() },
             rapid: (kind == Kind::RapidRudder).then(|| rapid_rudder(rec)).flatten(),
-            spiral_loop: spiral_loop(&spiral),
-            spiral_gap: if spiral_loop(&spiral).is_none() { branch_gap(&spiral) } else { None },
+            spiral_gap: if spiral_loop.is_none() { branch_gap(&spiral) } else { None },
+            spiral_loop,
             spiral,
             spiral_points_at_rudder_stop: at_stop,
             // A run that blew up has no measures, its heel included (NaN: not shown).
