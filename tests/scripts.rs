@@ -734,6 +734,57 @@ fn reverse_spiral_holds_commanded_rates() {
     assert_eq!(rec.logs.len(), 2);
 }
 
+/// The reverse spiral holds each rate until the point it gives is steady: on the Aida (thesis
+/// form, symmetric but for the propeller's rotation) the first rate inside the rudder stop comes
+/// after two hard-over rates that cost half the speed; held a fixed 25 L/U0 it read 29.2° against
+/// 8.2° for its mirror to port. Held until steady, each starboard point matches its mirror within
+/// what the propeller's rotation allows (MODEL.md §6: the rudder's inflow × 1 ∓ 0.065, so up to
+/// 1.065/0.935 = 1.14 between the sides).
+#[test]
+fn reverse_spiral_points_after_the_hard_over_rates_match_their_mirror() {
+    let aida = Ship::load(Path::new("ships/aida_ballast.toml"), &[]).unwrap();
+    let mut h =
+        ScriptHelmsman::compile("reverse_spiral.rhai", standard_script("reverse_spiral.rhai").unwrap(), &[], None)
+            .unwrap_or_else(|e| panic!("{e}"));
+    let lu = aida.l / aida.approach.speed_mps;
+    let rec = run(&aida, &mut h, &RunConfig { duration_s: 1600.0 * lu, ..Default::default() }).unwrap();
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    let curve = helmsman::measures::reverse_spiral(&rec);
+    assert_eq!(curve.unsteady, 0, "{curve:?}");
+    assert_eq!(curve.points.len() + curve.at_rudder_stop, 15, "{curve:?}");
+    let stbd: Vec<_> = curve.points.iter().filter(|p| p.rate_degps > 0.01).collect();
+    assert!(stbd.len() >= 4, "{curve:?}");
+    for p in stbd {
+        let mirror = curve
+            .points
+            .iter()
+            .find(|q| (q.rate_degps + p.rate_degps).abs() < 0.02 * p.rate_degps)
+            .unwrap_or_else(|| panic!("no mirror of {p:?}"));
+        let ratio = -mirror.rudder_deg / p.rudder_deg;
+        assert!((1.0 / 1.14..=1.14).contains(&ratio), "{p:?} against {mirror:?}");
+    }
+}
+
+/// A hold too short to settle gives no points: each is counted as not steady.
+#[test]
+fn reverse_spiral_held_too_short_gives_no_steady_points() {
+    let rec = run_std("reverse_spiral.rhai", &[("rates", "1.5, 0.5, -1.5"), ("hold", "1")], long(100.0));
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    let curve = helmsman::measures::reverse_spiral(&rec);
+    assert!(curve.points.is_empty(), "{curve:?}");
+    assert_eq!(curve.unsteady, 3);
+    assert!(rec.logs.iter().all(|l| l.label.ends_with("(not steady)")), "{:?}", rec.logs);
+    let Err(e) = ScriptHelmsman::compile(
+        "reverse_spiral.rhai",
+        standard_script("reverse_spiral.rhai").unwrap(),
+        &kv(&[("hold", "100"), ("max_hold", "50")]),
+        None,
+    ) else {
+        panic!("max_hold below hold is refused");
+    };
+    assert!(e.to_string().contains("max_hold (50.0 s) must not be less than hold (100.0 s)"), "{e}");
+}
+
 #[test]
 fn vszz_is_a_small_zigzag() {
     let rec = run_std("vszz.rhai", &[("executes", "4")], long(600.0));

@@ -27,7 +27,7 @@ pub struct RunSettings {
     /// Initial propeller order [rpm] (default: the approach rpm)
     #[arg(long, allow_negative_numbers = true)]
     pub rpm: Option<f64>,
-    /// Longest run [s] (default: 400 L/U0; scripts normally stop themselves)
+    /// Longest run [s] (default: 1600 L/U0; scripts normally stop themselves)
     #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Integration step [s] (default ≈ 0.005 L/U0)
@@ -41,14 +41,19 @@ pub struct RunSettings {
     pub input: Option<PathBuf>,
 }
 
+/// The default duration of a run in L/U0: long enough for the standard scripts' longest, the
+/// spirals (21 steps of at most 60 L/U0, 15 rates of at most 100 L/U0); 400 L/U0 cut the Esso's
+/// direct spiral and every reverse spiral short.
+pub const BACKSTOP_L_PER_U: f64 = 1600.0;
+
 impl RunSettings {
-    /// The simulation settings for `ship`. The default duration, 400 L/U0, is only a backstop:
-    /// the standard scripts stop themselves.
+    /// The simulation settings for `ship`. The default duration, [`BACKSTOP_L_PER_U`] L/U0, is
+    /// only a backstop: the standard scripts stop themselves.
     pub fn run_config(&self, ship: &Ship) -> RunConfig {
         let speed_mps = self.speed.map(kn_to_mps);
         let u0 = speed_mps.unwrap_or(ship.approach.speed_mps);
         RunConfig {
-            duration_s: self.duration.unwrap_or(400.0 * ship.l / u0),
+            duration_s: self.duration.unwrap_or(BACKSTOP_L_PER_U * ship.l / u0),
             dt_s: self.dt,
             control_dt_s: self.control_dt,
             speed_mps,

@@ -20,7 +20,10 @@ pub mod zigzag;
 
 pub use imo::{CriteriaBuilder, Criterion, length_over_speed_full_scale_s};
 pub use rapid::{RapidRudderMeasures, rapid_rudder};
-pub use spiral::{Loop, SpiralPoint, spiral_loop, spiral_points, spiral_points_between_marks};
+pub use spiral::{
+    Loop, SpiralCurve, SpiralPoint, direct_spiral, reverse_spiral, spiral_loop, spiral_points,
+    spiral_points_between_marks,
+};
 pub use turning::{PulloutMeasures, TurningMeasures, pullout, pullouts, turning};
 pub use zigzag::{ZigzagMeasures, zigzag};
 

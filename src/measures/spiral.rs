@@ -47,26 +47,112 @@ pub struct Loop {
     pub centre_deg: f64,
 }
 
+/// The points of a spiral curve, and how many attempts were left out of it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SpiralCurve {
+    /// The steady points, in the order they were run.
+    pub points: Vec<SpiralPoint>,
+    /// Reverse-spiral attempts whose rudder sat at its stop ([`AT_RUDDER_STOP_DEG`]).
+    pub at_rudder_stop: usize,
+    /// Attempts still changing through their steady tail ([`is_steady`]): held too short.
+    pub unsteady: usize,
+}
+
+impl SpiralCurve {
+    /// Sorts each attempt into the points or a count.
+    fn from_attempts(attempts: impl Iterator<Item = (SpiralPoint, Attempt)>) -> Self {
+        let mut curve = SpiralCurve::default();
+        for (p, a) in attempts {
+            match a {
+                Attempt::Steady => curve.points.push(p),
+                Attempt::AtRudderStop => curve.at_rudder_stop += 1,
+                Attempt::Unsteady => curve.unsteady += 1,
+            }
+        }
+        curve
+    }
+}
+
+/// What one held order or commanded rate gave.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Attempt {
+    Steady,
+    AtRudderStop,
+    Unsteady,
+}
+
+/// Largest change of the non-dimensional rate of turn r' = r L/U0 \[rad\] per L/U0 of time
+/// between the centres of a steady tail's two halves: twice the direct spiral script's own
+/// steadiness tolerance (0.002 over 2 L/U0, judged at the end of a hold), so that the points it
+/// settles pass and a point still turning faster or slower does not.
+pub const STEADY_RATE_ND_PER_L_PER_U: f64 = 0.002;
+/// Largest change of the mean rudder angle between the two halves of a steady tail \[deg\], or
+/// [`STEADY_RUDDER_RELATIVE`] of the angle if larger: half a trial's rudder-indicator noise
+/// (0.2°, DISCOVERY.md). The reverse spiral's point is its rudder angle: the Aida's at 0.63 °/s,
+/// held 25 L/U0 after the hard-over rates with the speed not recovered, still moved 0.87° there
+/// and read 29.2° against 8.2° to port.
+pub const STEADY_RUDDER_DEG: f64 = 0.1;
+/// The relative part of the rudder's steadiness tolerance.
+pub const STEADY_RUDDER_RELATIVE: f64 = 0.01;
+
+/// Whether an attempt's steady tail is steady: its rate of turn changes between the halves by at
+/// most [`STEADY_RATE_ND_PER_L_PER_U`] and its mean rudder by at most [`STEADY_RUDDER_DEG`] (or
+/// [`STEADY_RUDDER_RELATIVE`]). A tail of fewer than two samples cannot show it and is not
+/// steady.
+fn is_steady(steady_tail: &[Sample], l_over_u0_s: f64) -> bool {
+    if steady_tail.len() < 2 {
+        return false;
+    }
+    let (first, second) = steady_tail.split_at(steady_tail.len() / 2);
+    let halves = |f: fn(&Sample) -> f64| {
+        (mean(first.iter().map(f)).unwrap_or(f64::NAN), mean(second.iter().map(f)).unwrap_or(f64::NAN))
+    };
+    let (t_a, t_b) = halves(|s| s.t);
+    let (r_a, r_b) = halves(|s| s.r);
+    let (d_a, d_b) = halves(|s| s.delta);
+    let rate_nd_change = (r_b - r_a).abs() * l_over_u0_s;
+    let rudder_tolerance = STEADY_RUDDER_DEG.to_radians().max(STEADY_RUDDER_RELATIVE * (0.5 * (d_a + d_b)).abs());
+    rate_nd_change <= STEADY_RATE_ND_PER_L_PER_U * (t_b - t_a) / l_over_u0_s && (d_b - d_a).abs() <= rudder_tolerance
+}
+
+/// L/U0 \[s\] of a record, infinite (no rate is then steady) when unknown.
+fn l_over_u0_s(rec: &Record) -> f64 {
+    let t = rec.lpp_m / rec.approach_speed_mps;
+    if t.is_finite() && t > 0.0 { t } else { f64::INFINITY }
+}
+
 /// Direct spiral points: for each segment of constant rudder order, the order and the mean rate
 /// of turn over the last 20 % of the segment's samples. The approach (a first segment at zero
-/// order from the start of the record) is not a spiral point and is left out.
+/// order from the start of the record) is not a spiral point and is left out, and so are the
+/// segments still changing through their tail ([`direct_spiral`] counts them).
 pub fn spiral_points(rec: &Record) -> Vec<SpiralPoint> {
+    direct_spiral(rec).points
+}
+
+/// The direct spiral's curve: [`spiral_points`] and how many segments were not steady (the
+/// 7 m KVLCC2's default spiral at 1° after crossing from the port branch still turns 0.05 °/s
+/// faster between the halves of its tail).
+pub fn direct_spiral(rec: &Record) -> SpiralCurve {
     if super::diverged(rec) {
-        return Vec::new();
+        return SpiralCurve::default();
     }
     let s = rec.samples.as_slice();
-    let mut out = Vec::new();
+    let lu = l_over_u0_s(rec);
+    let mut attempts = Vec::new();
     let mut start = 0;
     while start < s.len() {
         let order = s[start].delta_c;
         let end = (start..s.len()).find(|&i| (s[i].delta_c - order).abs() > SAME_ORDER_RAD).unwrap_or(s.len());
         let approach = start == 0 && order.abs() <= SAME_ORDER_RAD;
         if !approach {
-            out.extend(point(&s[start..end], |_| order));
+            let seg = &s[start..end];
+            let steady = is_steady(tail(seg, STEADY_FRACTION), lu);
+            attempts
+                .extend(point(seg, |_| order).map(|p| (p, if steady { Attempt::Steady } else { Attempt::Unsteady })));
         }
         start = end;
     }
-    out
+    SpiralCurve::from_attempts(attempts.into_iter())
 }
 
 /// The rudder within this of its largest angle through a reverse-spiral point's steady tail is
@@ -76,24 +162,22 @@ pub const AT_RUDDER_STOP_DEG: f64 = 0.05;
 
 /// Reverse spiral points: for each interval from one mark to the next (the last to the end of
 /// the record), the mean actual rudder angle and the mean rate of turn over its last 20 %.
-/// An interval whose rudder sat at its stop is left out ([`reverse_points_at_rudder_stop`]): the
-/// ship could not turn at the commanded rate, and what it did instead is no steady point (the
-/// Otello asked for 0.9 and 0.8 °/s gave 0.64 and 0.636 °/s, both at 35°).
+/// An interval whose rudder sat at its stop is left out: the ship could not turn at the
+/// commanded rate, and what it did instead is no steady point (the Otello asked for 0.9 and
+/// 0.8 °/s gave 0.64 and 0.636 °/s, both at 35°). So is an interval still changing through its
+/// tail. [`reverse_spiral`] counts both.
 pub fn spiral_points_between_marks(rec: &Record) -> Vec<SpiralPoint> {
+    reverse_spiral(rec).points
+}
+
+/// The reverse spiral's curve: [`spiral_points_between_marks`] and how many intervals were left
+/// out, at the rudder stop or not steady.
+pub fn reverse_spiral(rec: &Record) -> SpiralCurve {
     if super::diverged(rec) {
-        return Vec::new();
+        return SpiralCurve::default();
     }
-    reverse_points(rec).into_iter().filter(|(_, at_stop)| !at_stop).map(|(p, _)| p).collect()
-}
-
-/// How many reverse-spiral intervals had the rudder at its stop (left out of the points).
-pub fn reverse_points_at_rudder_stop(rec: &Record) -> usize {
-    reverse_points(rec).iter().filter(|(_, at_stop)| *at_stop).count()
-}
-
-/// Every reverse-spiral interval's point, and whether its rudder sat at its stop.
-fn reverse_points(rec: &Record) -> Vec<(SpiralPoint, bool)> {
     let limit = rec.max_rudder_rad - AT_RUDDER_STOP_DEG.to_radians();
+    let lu = l_over_u0_s(rec);
     let s = rec.samples.as_slice();
     let starts: Vec<usize> = rec
         .marks
@@ -101,17 +185,22 @@ fn reverse_points(rec: &Record) -> Vec<(SpiralPoint, bool)> {
         .filter(|m| m.label.starts_with(REVERSE_SPIRAL_MARK))
         .map(|m| s.iter().position(|p| p.t >= m.t_s).unwrap_or(s.len()))
         .collect();
-    starts
-        .iter()
-        .enumerate()
-        .filter_map(|(k, &a)| {
-            let b = starts.get(k + 1).copied().unwrap_or(s.len()).max(a);
-            let seg = &s[a..b];
-            let at_stop = tail(seg, STEADY_FRACTION).iter().all(|p| p.delta.abs() >= limit);
-            point(seg, |steady| mean(steady.iter().map(|p| p.delta)).unwrap_or(f64::NAN)).map(|p| (p, at_stop))
-        })
-        .filter(|(p, _)| p.rudder_deg.is_finite())
-        .collect()
+    let attempts = starts.iter().enumerate().filter_map(|(k, &a)| {
+        let b = starts.get(k + 1).copied().unwrap_or(s.len()).max(a);
+        let seg = &s[a..b];
+        let steady_tail = tail(seg, STEADY_FRACTION);
+        let attempt = if steady_tail.iter().all(|p| p.delta.abs() >= limit) {
+            Attempt::AtRudderStop
+        } else if is_steady(steady_tail, lu) {
+            Attempt::Steady
+        } else {
+            Attempt::Unsteady
+        };
+        point(seg, |steady| mean(steady.iter().map(|p| p.delta)).unwrap_or(f64::NAN))
+            .filter(|p| p.rudder_deg.is_finite())
+            .map(|p| (p, attempt))
+    });
+    SpiralCurve::from_attempts(attempts)
 }
 
 /// The steady point of one segment, with the rudder angle \[rad\] taken from its steady tail.
@@ -326,6 +415,47 @@ mod tests {
         let pts = spiral_points_between_marks(&rec);
         assert_eq!(pts.len(), 2, "{pts:?}");
         assert!(pts.iter().all(|p| p.rudder_deg < 25.0));
-        assert_eq!(reverse_points_at_rudder_stop(&rec), 1);
+        assert_eq!(reverse_spiral(&rec).at_rudder_stop, 1);
+    }
+
+    /// A segment whose rate still changes through its tail is left out and counted; the same
+    /// order held long enough gives its point. (τ = 10 s; L/U0 = 20 s; held 20 s the rate still
+    /// changes by 0.1 × e^{-1.7}(1 − e^{-1}) = 0.011 °/s between the tail's halves, 0.0039 of r'
+    /// over 0.1 L/U0: far beyond 0.002 per L/U0.)
+    #[test]
+    fn a_segment_still_changing_is_no_steady_point() {
+        let dt = 0.5;
+        let mut samples = Vec::new();
+        let mut r = 0.0;
+        for (d, n) in [(0.0, 20), (1.0, 40), (2.0, 400)] {
+            for _ in 0..n {
+                let t = samples.len() as f64 * dt;
+                r += (0.1 * d - r) * (1.0 - (-dt / 10.0f64).exp());
+                samples.push(sample(t, 0.0, 0.0, 0.0, 5.0, r.to_radians(), f64::to_radians(d)));
+            }
+        }
+        let curve = direct_spiral(&record(samples, 100.0, 5.0));
+        assert_eq!(curve.unsteady, 1, "{curve:?}");
+        assert_eq!(curve.points.len(), 1, "{curve:?}");
+        assert!((curve.points[0].rudder_deg - 2.0).abs() < 1e-9 && (curve.points[0].rate_degps - 0.2).abs() < 1e-4);
+    }
+
+    /// A reverse-spiral interval whose rudder still moves through its tail is left out.
+    #[test]
+    fn a_reverse_interval_with_the_rudder_still_moving_is_no_steady_point() {
+        let mut samples = Vec::new();
+        for i in 0..400 {
+            let t = i as f64;
+            // Steady at 3° in the first interval; creeping 0.01°/s (2° over its tail) in the second.
+            let d = if t < 200.0 { 3.0 } else { 3.0 + 0.01 * (t - 200.0) };
+            let mut s = sample(t, 0.0, 0.0, 0.0, 5.0, 0.4f64.to_radians(), 0.0);
+            s.delta = d.to_radians();
+            samples.push(s);
+        }
+        let mut rec = record(samples, 100.0, 5.0);
+        rec.marks = vec![Event { t_s: 0.0, label: "rate 0.4".into() }, Event { t_s: 200.0, label: "rate 0.4".into() }];
+        let curve = reverse_spiral(&rec);
+        assert_eq!((curve.points.len(), curve.unsteady, curve.at_rudder_stop), (1, 1, 0), "{curve:?}");
+        assert!((curve.points[0].rudder_deg - 3.0).abs() < 1e-9);
     }
 }

@@ -9,8 +9,8 @@
 //! measures are reported, so a spiral does not show a meaningless "overshoot".
 
 use super::rapid::is_rapid_action;
-use super::spiral::{branch_gap, reverse_points_at_rudder_stop};
-use super::{pullouts, rapid_rudder, spiral_loop, spiral_points, spiral_points_between_marks, turning, zigzag};
+use super::spiral::{branch_gap, direct_spiral, reverse_spiral};
+use super::{pullouts, rapid_rudder, spiral_loop, turning, zigzag};
 use crate::sim::Record;
 use serde_json::{Map, Value};
 
@@ -63,6 +63,7 @@ pub const MEASURE_KEYS: &[&str] = &[
     "spiral_rate_degps",
     "spiral_loop_width_deg",
     "spiral_points_at_rudder_stop",
+    "spiral_points_unsteady",
     "spiral_loop_height_degps",
     "spiral_gap_rudder_deg",
     "spiral_gap_degps",
@@ -158,11 +159,14 @@ pub fn summary(rec: &Record) -> Map<String, Value> {
         }
         Kind::Spiral | Kind::Other => {
             // A reverse spiral holds commanded rates between marks; a direct one holds orders.
-            let points = if k == Kind::Spiral { spiral_points(rec) } else { spiral_points_between_marks(rec) };
-            let at_stop = if k == Kind::Spiral { 0 } else { reverse_points_at_rudder_stop(rec) };
-            if at_stop > 0 {
-                out.insert("spiral_points_at_rudder_stop".into(), at_stop.into());
+            let curve = if k == Kind::Spiral { direct_spiral(rec) } else { reverse_spiral(rec) };
+            if curve.at_rudder_stop > 0 {
+                out.insert("spiral_points_at_rudder_stop".into(), curve.at_rudder_stop.into());
             }
+            if curve.unsteady > 0 {
+                out.insert("spiral_points_unsteady".into(), curve.unsteady.into());
+            }
+            let points = curve.points;
             if points.len() < 3 {
                 return finish(rec, k, out);
             }

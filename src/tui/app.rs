@@ -11,11 +11,11 @@ use super::sim_thread::{
 use super::theme::Theme;
 use crate::cli::run_cmd::RunSettings;
 use crate::data::compare::Comparison;
-use crate::measures::spiral::{BranchGap, branch_gap, reverse_points_at_rudder_stop};
+use crate::measures::spiral::{BranchGap, SpiralCurve, branch_gap, direct_spiral, reverse_spiral};
 use crate::measures::summary::{self, Kind};
 use crate::measures::{
     CriteriaBuilder, Criterion, Loop, PulloutMeasures, RapidRudderMeasures, SpiralPoint, TurningMeasures,
-    ZigzagMeasures, pullouts, rapid_rudder, spiral_loop, spiral_points, spiral_points_between_marks, turning, zigzag,
+    ZigzagMeasures, pullouts, rapid_rudder, spiral_loop, turning, zigzag,
 };
 use crate::sim::{EndReason, Record};
 use crate::units::{rad, rpm_to_rps, rps_to_rpm};
@@ -143,6 +143,8 @@ pub struct Measures {
     pub spiral_gap: Option<BranchGap>,
     /// Reverse-spiral intervals left out because the rudder sat at its stop.
     pub spiral_points_at_rudder_stop: usize,
+    /// Spiral attempts left out because they were still changing (held too short).
+    pub spiral_points_unsteady: usize,
     pub verdict: Option<Verdict>,
     /// Largest heel [deg]; NaN for a run that blew up.
     pub max_heel_deg: f64,
@@ -160,6 +162,7 @@ impl Default for Measures {
             spiral_loop: None,
             spiral_gap: None,
             spiral_points_at_rudder_stop: 0,
+            spiral_points_unsteady: 0,
             verdict: None,
             max_heel_deg: 0.0,
         }
@@ -199,10 +202,10 @@ impl Measures {
         };
         // A direct spiral holds orders; a reverse one (a control law: kind "other") holds
         // commanded rates between marks. Fewer than three points are no spiral curve.
-        let (mut spiral, at_stop) = match kind {
-            Kind::Spiral => (spiral_points(rec), 0),
-            Kind::Other => (spiral_points_between_marks(rec), reverse_points_at_rudder_stop(rec)),
-            _ => (Vec::new(), 0),
+        let SpiralCurve { points: mut spiral, at_rudder_stop, unsteady } = match kind {
+            Kind::Spiral => direct_spiral(rec),
+            Kind::Other => reverse_spiral(rec),
+            _ => SpiralCurve::default(),
         };
         if spiral.len() < 3 {
             spiral.clear();
@@ -218,7 +221,8 @@ impl Measures {
             spiral_gap: if spiral_loop.is_none() { branch_gap(&spiral) } else { None },
             spiral_loop,
             spiral,
-            spiral_points_at_rudder_stop: at_stop,
+            spiral_points_at_rudder_stop: at_rudder_stop,
+            spiral_points_unsteady: unsteady,
             // A run that blew up has no measures, its heel included (NaN: not shown).
             max_heel_deg: if crate::measures::diverged(rec) {
                 f64::NAN

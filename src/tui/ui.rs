@@ -668,6 +668,9 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
     if m.spiral_points_at_rudder_stop > 0 {
         rows.push(("at rudder stop".into(), format!("{} left out", m.spiral_points_at_rudder_stop)));
     }
+    if m.spiral_points_unsteady > 0 {
+        rows.push(("not steady".into(), format!("{} left out", m.spiral_points_unsteady)));
+    }
     if (large || (m.zigzag.is_none() && m.turning.is_none())) && m.max_heel_deg.is_finite() {
         rows.push(("max heel".into(), format!("{:.1}°", m.max_heel_deg)));
     }
