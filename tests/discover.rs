@@ -254,20 +254,45 @@ fn null_added_mass_and_inertia_perturbed() {
 /// is left is the smoother's own bias, far above a noise floor of nothing, and the inverse
 /// dynamics selected a 0.65 s steering delay (ΔBIC 11). Its replays steered worse; the replay
 /// guard's output-error refit brought it back to 0.003 s (95 % −0.27 … 0.18 s), and that
-/// "rescue" was named. A refit that only returns to the baseline must rescue nothing.
+/// "rescue" was named. A refit that only returns to the baseline must rescue nothing. With the
+/// zig-zags to both sides the rescue came back at 0.0034 s, cleared of 0 by its output-error
+/// interval alone (the replays match almost exactly), while the report gave −0.09 … 0.10 s:
+/// the rescue is judged by the interval the report gives.
 #[test]
 fn noise_free_data_of_the_unchanged_ship_name_nothing() {
     let kv = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
-    for (ship, name) in [(OTELLO, "clean_otello.csv"), (kv, "clean_kvlcc2.csv")] {
+    let synth = |ship: &str, name: &str, first: &str| {
         let f = tmp(name);
-        let f = f.to_str().unwrap();
-        let (ok, err) =
-            helmsman(&["synth", "--ship", ship, "--script", "zigzag.rhai", "--noise", "none", "--out", f, "--force"]);
+        let f = f.to_str().unwrap().to_string();
+        let (ok, err) = helmsman(&[
+            "synth",
+            "--ship",
+            ship,
+            "--script",
+            "zigzag.rhai",
+            "--param",
+            &format!("first={first}"),
+            "--noise",
+            "none",
+            "--out",
+            &f,
+            "--force",
+        ]);
         assert!(ok, "{err}");
-        let out = Command::new(env!("CARGO_BIN_EXE_helmsman"))
-            .args(["discover", "--ship", ship, "--measured", f, "--json"])
-            .output()
-            .expect("discover");
+        f
+    };
+    let both_sides = [synth(OTELLO, "clean_otello_s.csv", "starboard"), synth(OTELLO, "clean_otello_p.csv", "port")];
+    let cases = [
+        (OTELLO, vec![both_sides[0].clone()]),
+        (kv, vec![synth(kv, "clean_kvlcc2.csv", "starboard")]),
+        (OTELLO, both_sides.to_vec()),
+    ];
+    for (ship, files) in cases {
+        let mut args = vec!["discover", "--ship", ship, "--json"];
+        for f in &files {
+            args.extend(["--measured", f.as_str()]);
+        }
+        let out = Command::new(env!("CARGO_BIN_EXE_helmsman")).args(&args).output().expect("discover");
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let d: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
         assert_eq!(d["named"].as_array().map(Vec::len), Some(0), "{ship}: named {}", d["named"]);
@@ -549,6 +574,25 @@ fn bad_input_different_ships_mixed() {
     let (ok, err) =
         helmsman(&["discover", "--ship", OTELLO, "--measured", a.to_str().unwrap(), "--measured", b.to_str().unwrap()]);
     assert!(!ok && err.contains("different ships"), "{err}");
+}
+
+/// The same record twice, as two fit runs or as a fit and a held-out run (under another name
+/// too), is refused: it used to count as independent evidence, and to "validate" on fit data.
+#[test]
+fn bad_input_the_same_record_twice() {
+    let a = tmp("twice.csv");
+    let a = a.to_str().unwrap();
+    helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--out", a, "--force"]);
+    let copy = tmp("twice_copy.csv");
+    std::fs::copy(a, &copy).unwrap();
+    let copy = copy.to_str().unwrap();
+    for args in [
+        vec!["discover", "--ship", OTELLO, "--measured", a, "--measured", a],
+        vec!["discover", "--ship", OTELLO, "--measured", a, "--holdout", copy],
+    ] {
+        let (ok, err) = helmsman(&args);
+        assert!(!ok && err.contains("hold the same record"), "{err}");
+    }
 }
 
 /// A full-scale record with the model-scale ship file: refused before any estimation (it used

@@ -578,18 +578,20 @@ pub fn levenberg_marquardt(
 }
 
 /// Ljung–Box statistic on the residual thinned to every `thin`-th sample (the smoother makes
-/// neighbouring samples dependent by construction), `lags` lags; returns (Q, approx. p-value).
-pub fn ljung_box(series: &[f64], thin: usize, lags: usize) -> (f64, f64) {
+/// neighbouring samples dependent by construction), `lags` lags; returns (Q, approx. p-value),
+/// or `None` when the thinned series is too short for the test (fewer than `lags` + 5 samples)
+/// or constant: untested, which is no evidence of whiteness either way.
+pub fn ljung_box(series: &[f64], thin: usize, lags: usize) -> Option<(f64, f64)> {
     let x: Vec<f64> = series.iter().step_by(thin.max(1)).copied().collect();
     let n = x.len();
     if n < lags + 5 {
-        return (0.0, 1.0);
+        return None;
     }
     let mean = x.iter().sum::<f64>() / n as f64;
     let d: Vec<f64> = x.iter().map(|v| v - mean).collect();
     let c0: f64 = d.iter().map(|v| v * v).sum();
     if c0 <= 0.0 {
-        return (0.0, 1.0);
+        return None;
     }
     let mut q = 0.0;
     for k in 1..=lags {
@@ -598,7 +600,7 @@ pub fn ljung_box(series: &[f64], thin: usize, lags: usize) -> (f64, f64) {
         q += rk * rk / (n - k) as f64;
     }
     q *= n as f64 * (n as f64 + 2.0);
-    (q, chi2_sf(q, lags as f64))
+    Some((q, chi2_sf(q, lags as f64)))
 }
 
 /// Upper tail of χ²_k by the Wilson–Hilferty approximation.

@@ -196,7 +196,7 @@ pub fn check_run(ship: &Ship, m: &Measured, half_width_s: f64) -> Result<(), Str
         ));
     }
     if let Some(l) = m.lpp_m
-        && (l - ship.l).abs() > 0.02 * ship.l
+        && (l - ship.l).abs() > crate::data::compare::RUN_LENGTH_TOLERANCE * ship.l
     {
         return Err(format!(
             "{}: the run is of a ship with L = {l} m, but {} has L = {} m: runs of different ships cannot be discovered together",
@@ -330,7 +330,7 @@ fn gaps(ship: &Ship, run: &str, e: &Estimate, z: &[f64], rho: f64) -> Vec<Value>
         let whitened_rms = rms(&series);
         let mean = series.iter().sum::<f64>() / n as f64;
         let se = 1.0 / analysis::n_eff(n, rho).sqrt();
-        let (q, p) = analysis::ljung_box(&series, thin, 10);
+        let lb = analysis::ljung_box(&series, thin, 10);
         let mut windows = Vec::new();
         let mut i = 0;
         while i < n {
@@ -361,7 +361,7 @@ fn gaps(ship: &Ship, run: &str, e: &Estimate, z: &[f64], rho: f64) -> Vec<Value>
             }
             i = j;
         }
-        let gap = whitened_rms > 1.2 || mean.abs() > 3.0 * se || p < 0.01;
+        let gap = whitened_rms > 1.2 || mean.abs() > 3.0 * se || lb.is_some_and(|(_, p)| p < 0.01);
         if gap {
             out.push(json!({
                 "run": run,
@@ -369,8 +369,8 @@ fn gaps(ship: &Ship, run: &str, e: &Estimate, z: &[f64], rho: f64) -> Vec<Value>
                 "whitened_rms": whitened_rms,
                 "mean": mean,
                 "standard_error": se,
-                "ljung_box_q": q,
-                "ljung_box_p": p,
+                "ljung_box_q": lb.map(|(q, _)| q),
+                "ljung_box_p": lb.map(|(_, p)| p),
                 "windows": windows,
                 "regime": windows.iter().filter_map(|w| w["regime"].as_str()).next().unwrap_or("whole run"),
             }));
@@ -418,8 +418,19 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     }
     let u0 = estimate::typical_speed(&fit[0]).max(0.05);
     let h = opt.half_width_s.unwrap_or_else(|| estimate::default_half_width(base, u0));
-    for m in fit.iter().chain(holdout) {
+    let all: Vec<&Measured> = fit.iter().chain(holdout).collect();
+    for (k, m) in all.iter().enumerate() {
         check_run(base, m, h)?;
+        if let Some(first) = all[..k].iter().find(|o| same_record(o, m)) {
+            let role = |r: &Measured| if fit.iter().any(|f| std::ptr::eq(f, r)) { "fit" } else { "held-out" };
+            return Err(format!(
+                "{} ({} run) and {} ({} run) hold the same record: a run given twice is no new evidence, and a held-out run must not be one the fit saw",
+                first.file,
+                role(first),
+                m.file,
+                role(m)
+            ));
+        }
     }
     let prop = Propulsion::of(base)?;
     let ests: Vec<Estimate> = fit.iter().map(|m| estimate(base, m, h)).collect();
@@ -636,14 +647,21 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 let cost_refitted = cost_of(&refitted);
                 // A refit that steers better only by going back to the baseline has rescued
                 // nothing: every effect must stay clear of its baseline value in some parameter
-                // by its output-error interval (the interval rule, for the values the rescue
-                // gives; on a noise-free Otello zig-zag a 0.65 s steering delay came back as
-                // 0.003 s, 95 % −0.27 … 0.18 s, and was named).
+                // by the interval the report will give it (the interval rule, for the values the
+                // rescue gives): the block bootstrap's about the refitted values widened by the
+                // output-error one, as below. On a noise-free Otello zig-zag a 0.65 s steering
+                // delay came back as 0.003 s, 95 % −0.27 … 0.18 s, and was named; on the
+                // noise-free zig-zags to both sides the output-error interval alone (the replays
+                // match almost exactly) cleared 0.0034 s, which the report gave as −0.09 … 0.10 s.
+                let z_refitted = pb.whitened(&refitted);
+                let boot =
+                    analysis::interval_offsets(&jac_final, &z_refitted, &starts, block, opt.seed, opt.ci_resamples);
                 let clear_of_baseline = |k: usize, i: usize| {
                     let first: usize = set[..k].iter().map(|c| c.params.len()).sum();
                     (0..cands[i].params.len()).any(|j| {
                         let w = r.covariance.as_ref().map_or(0.0, |c| 1.96 * c[(first + j, first + j)].max(0.0).sqrt());
-                        baseline_clearance(r.values[k][j], base_vals[i][j], -w, w) > 1.0
+                        let (to_lo, to_hi) = boot.get(first + j).copied().unwrap_or((0.0, 0.0));
+                        baseline_clearance(r.values[k][j], base_vals[i][j], to_lo.min(-w), to_hi.max(w)) > 1.0
                     })
                 };
                 let all_clear = kept.iter().enumerate().all(|(k, &i)| clear_of_baseline(k, i));
@@ -932,11 +950,11 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             continue;
         }
         let thin = ((2.0 * h / dt_grid).round() as usize).max(1);
-        let (q, p) = analysis::ljung_box(&after, thin, 10);
+        let lb = analysis::ljung_box(&after, thin, 10);
         let mean = after.iter().sum::<f64>() / after.len() as f64;
         let se = 1.0 / analysis::n_eff(after.len(), rho_after).sqrt();
         let wr = rms(&after);
-        if wr > 1.2 || mean.abs() > 3.0 * se || p < 0.01 {
+        if wr > 1.2 || mean.abs() > 3.0 * se || lb.is_some_and(|(_, p)| p < 0.01) {
             let (sig, cs) = signature(&ests, &z_cur, c, base.l);
             let mut windows = Vec::new();
             for (k, (m, e)) in fit.iter().zip(&ests).enumerate() {
@@ -951,9 +969,9 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 "channel": CHANNELS[c],
                 "whitened_rms": wr,
                 "mean": mean,
-                "ljung_box_q": q,
-                "ljung_box_p": p,
-                "signature": format!("follows {sig} (|cos| {cs:.2})"),
+                "ljung_box_q": lb.map(|(q, _)| q),
+                "ljung_box_p": lb.map(|(_, p)| p),
+                "signature": signature_text(&sig, cs),
                 "follows": sig,
                 "follows_cos": cs,
                 "windows": windows,
@@ -1101,6 +1119,27 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         .collect();
     let grid_t = ests.iter().map(|e| e.t.clone()).collect();
     Ok(Discovery { report: Value::Object(report), named, improved, overrides, rejected, grid_t, z_base, explained })
+}
+
+/// Below this |cos| with the closest of the simple signatures a residual follows none of them.
+const SIGNATURE_COS_MIN: f64 = 0.5;
+
+/// What a residual left unexplained looks like: the simple signature it follows, or none when
+/// even the closest is nearly orthogonal to it ("follows roll acceleration ṗ (|cos| 0.03)" said
+/// nothing).
+fn signature_text(sig: &str, cos: f64) -> String {
+    if cos >= SIGNATURE_COS_MIN {
+        format!("follows {sig} (|cos| {cos:.2})")
+    } else {
+        format!("follows no simple signature (closest {sig}, |cos| {cos:.2})")
+    }
+}
+
+/// Whether two measured runs are the same record (the same samples of time, track, heading and
+/// rudder), whatever their files are called.
+fn same_record(a: &Measured, b: &Measured) -> bool {
+    let (x, y) = (&a.traces, &b.traces);
+    x.t == y.t && x.x == y.x && x.y == y.y && x.psi == y.psi && x.delta == y.delta
 }
 
 /// The interval rule (not in DISCOVERY.md): an effect in `kept` whose 95 % interval holds its
