@@ -446,6 +446,11 @@ fn compare_writes_plots_atomically_and_keeps_existing_files() {
             );
         }
     }
+    // The measured record has no thrust, power or force columns: zeros there read as measured.
+    let measured_header = std::fs::read_to_string(out.join("measured.csv")).expect("read");
+    let measured_header = measured_header.lines().next().unwrap_or_default();
+    assert!(measured_header.starts_with("t_s,x_m,y_m,heading_deg") && measured_header.contains("rpm"));
+    assert!(!measured_header.contains("thrust") && !measured_header.contains("hull_x_n"), "{measured_header}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).expect("read")).expect("json");
     assert_eq!(json["channels"].as_array().map(Vec::len), Some(6));
@@ -561,4 +566,16 @@ fn a_record_at_another_scale_is_refused_with_the_scale_named() {
     // U 1.179 against 7.974 m/s: λ ≈ (7.974/1.179)² = 45.7.
     assert!(e.contains("0.15 × the approach speed") && e.contains("λ = 45."), "{e}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A record whose format gives its length is of a ship of that length: the MARIN KVLCC2's
+/// 15.5 kn zig-zag (L = 320 m) passes the Otello's speed check and used to be compared on the
+/// Otello without a word.
+#[test]
+fn a_record_of_another_ship_is_refused_by_its_length() {
+    let zz = import_marin("zz_10");
+    let otello = ship("ships/otello_ballast.toml");
+    let Err(e) = compare(&otello, &zz) else { panic!("the KVLCC2 record replayed on the Otello") };
+    assert!(e.contains("L = 320 m") && e.contains("another ship"), "{e}");
+    assert!(compare(&ship("ships/kvlcc2_marin.toml"), &zz).is_ok());
 }

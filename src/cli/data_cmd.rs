@@ -235,7 +235,7 @@ fn out_files(c: &Comparison) -> Result<Vec<(String, Vec<u8>)>> {
     let mut files: Vec<(String, Vec<u8>)> =
         plot::comparison_plots(c).map_err(|e| anyhow!(e))?.into_iter().map(|(n, s)| (n, s.into_bytes())).collect();
     files.push(("comparison.json".into(), serde_json::to_string_pretty(c)?.into_bytes()));
-    files.push(("measured.csv".into(), record_csv::to_csv(&c.measured_record).into_bytes()));
+    files.push(("measured.csv".into(), record_csv::measured_to_csv(&c.measured_record).into_bytes()));
     files.push(("simulated.csv".into(), record_csv::to_csv(&c.simulated_record).into_bytes()));
     Ok(files)
 }
@@ -325,7 +325,13 @@ fn compare_text(c: &Comparison) -> String {
             ch.t_max_s
         );
     }
-    if let Some(d) = c.drift_against_rate.filter(|d| d.explains_much()) {
+    if let Some(d) = c.drift_against_rate.filter(|d| d.explains_much() && d.is_constant(c.measured_record.lpp_m)) {
+        let _ = writeln!(
+            s,
+            "  drift against r/U: the error is a constant {:+.3}° (RMS {:.3}° → {:.3}°), not a slope in r/U: a bias of the drift itself",
+            d.constant_deg, d.rms_deg, d.rms_after_deg,
+        );
+    } else if let Some(d) = c.drift_against_rate.filter(|d| d.explains_much()) {
         let place = if d.reference_x_m >= 0.0 { "forward of" } else { "aft of" };
         let _ = writeln!(
             s,

@@ -265,6 +265,23 @@ pub fn check_run_speed(ship: &Ship, m: &Measured) -> Result<(), String> {
     Err(msg)
 }
 
+/// A measured run whose length L is known (from its format: the MARIN records' 320 m) must be
+/// of a ship of that length, to 2 %: the MARIN KVLCC2's 15.5 kn zig-zag passes the Otello's
+/// speed check, and used to be replayed and compared on the Otello without a word. Checked after
+/// [`check_run_speed`], which names a full-scale/model-scale mix-up.
+pub fn check_run_length(ship: &Ship, m: &Measured) -> Result<(), String> {
+    match m.lpp_m {
+        Some(l) if (l - ship.l).abs() > RUN_LENGTH_TOLERANCE * ship.l => Err(format!(
+            "the run is of a ship with L = {l} m, but {} has L = {} m: a run of another ship cannot be replayed with this one",
+            ship.name, ship.l
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// How far a run's known length may differ from the ship's (relative).
+pub const RUN_LENGTH_TOLERANCE: f64 = 0.02;
+
 /// The measured initial state in the ship's body origin (at G in the thesis form: v_G = v + x_G r).
 pub fn initial_state(ship: &Ship, m: &Measured) -> InitialState {
     let tr = &m.traces;
@@ -286,6 +303,7 @@ pub fn replay_config(ship: &Ship, m: &Measured) -> Result<RunConfig, String> {
         return Err("a replay needs at least two samples".into());
     }
     check_run_speed(ship, m)?;
+    check_run_length(ship, m)?;
     let rudder = Series::new(tr.t.clone(), tr.delta.clone())?;
     let rps = Series::new(tr.t.clone(), tr.n.clone())?;
     let (u, v) = initial_velocity(ship, m);
@@ -392,6 +410,12 @@ impl DriftAgainstRate {
     /// threshold for saying so in the text report; the JSON always has the fit).
     pub fn explains_much(&self) -> bool {
         self.rms_deg >= 0.1 && self.rms_after_deg <= 0.8 * self.rms_deg
+    }
+
+    /// The slope is no position reference worth naming: under a thousandth of the ship's length
+    /// `lpp_m` (it printed as "0.0 m aft of midship"), so the fit is the constant alone.
+    pub fn is_constant(&self, lpp_m: f64) -> bool {
+        self.reference_x_m.abs() < 1e-3 * lpp_m
     }
 }
 

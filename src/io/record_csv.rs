@@ -49,9 +49,27 @@ pub fn force_header() -> Vec<String> {
 
 /// The whole record as CSV text.
 pub fn to_csv(rec: &Record) -> String {
+    write(rec, &MOTION_COLUMNS, true)
+}
+
+/// Motion columns a measured record does not have: thrust and power are not measured.
+const NOT_MEASURED: [&str; 2] = ["thrust_kn", "power_kw"];
+
+/// A measured record as CSV text: the motion columns it has, without thrust, power and the
+/// force components, which a measurement does not give (zeros there read as measured).
+pub fn measured_to_csv(rec: &Record) -> String {
+    let columns: Vec<(&str, fn(&Sample) -> f64)> =
+        MOTION_COLUMNS.iter().copied().filter(|(n, _)| !NOT_MEASURED.contains(n)).collect();
+    write(rec, &columns, false)
+}
+
+/// The record as CSV text with these motion columns and, with `forces`, the force components.
+fn write(rec: &Record, columns: &[(&str, fn(&Sample) -> f64)], forces: bool) -> String {
     let mut out = String::with_capacity(rec.samples.len() * 400);
-    let mut header: Vec<String> = MOTION_COLUMNS.iter().map(|(n, _)| n.to_string()).collect();
-    header.extend(force_header());
+    let mut header: Vec<String> = columns.iter().map(|(n, _)| n.to_string()).collect();
+    if forces {
+        header.extend(force_header());
+    }
     out.push_str(&header.join(","));
     out.push('\n');
     for s in &rec.samples {
@@ -65,12 +83,14 @@ pub fn to_csv(rec: &Record) -> String {
             out.push_str(&format!("{v}"));
         };
         let motion = s.at_midship(rec.origin_x_m);
-        for (_, f) in &MOTION_COLUMNS {
+        for (_, f) in columns {
             push(f(&motion));
         }
-        for c in components(s) {
-            for v in c.as_array() {
-                push(v);
+        if forces {
+            for c in components(s) {
+                for v in c.as_array() {
+                    push(v);
+                }
             }
         }
         out.push('\n');
