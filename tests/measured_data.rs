@@ -579,3 +579,51 @@ fn a_record_of_another_ship_is_refused_by_its_length() {
     assert!(e.contains("L = 320 m") && e.contains("another ship"), "{e}");
     assert!(compare(&ship("ships/kvlcc2_marin.toml"), &zz).is_ok());
 }
+
+/// A same-ship replay of a record with trial-like position noise misses by as much as a wrong
+/// model would, because the start's sway velocity is fitted from noisy positions: compare reports
+/// the start floor, the error that start alone gives. Noise-free, the fit is tight and the floor
+/// small; with nominal noise (seed 1, the Otello's zig-zag) the fitted v is 0.14 m/s off the
+/// truth's 0, and the floor is a sizeable part of the heading error. A record with measured
+/// velocities (MARIN) has none.
+#[test]
+fn compare_reports_the_floor_the_start_state_leaves() {
+    let dir = temp_dir("start-floor");
+    let floor_of = |noise: &str| {
+        let f = dir.join(format!("zz_{noise}.csv"));
+        let f = f.to_str().expect("utf-8 path");
+        let synth = helmsman(&[
+            "synth",
+            "--ship",
+            "ships/otello_ballast.toml",
+            "--script",
+            "zigzag.rhai",
+            "--noise",
+            noise,
+            "--seed",
+            "1",
+            "--out",
+            f,
+            "--force",
+        ]);
+        assert!(synth.status.success(), "{}", String::from_utf8_lossy(&synth.stderr));
+        let out = helmsman(&["compare", "--ship", "ships/otello_ballast.toml", "--measured", f, "--json"]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        let heading = json["channels"].as_array().unwrap().iter().find(|c| c["channel"] == "heading").unwrap().clone();
+        (
+            json["replay"]["initial_v_sigma_mps"].as_f64().unwrap(),
+            heading["rms"].as_f64().unwrap(),
+            heading["start_floor"].as_f64().unwrap(),
+        )
+    };
+    let (sigma_clean, _, floor_clean) = floor_of("none");
+    let (sigma, rms, floor) = floor_of("nominal");
+    assert!(sigma_clean < 0.02 && floor_clean < 0.3, "noise-free: σ_v {sigma_clean}, floor {floor_clean}°");
+    assert!(sigma > 3.0 * sigma_clean && floor > 3.0 * floor_clean, "σ_v {sigma}, floor {floor}°");
+    assert!(floor > 0.25 * rms && floor < rms, "floor {floor}° against the RMS {rms}°");
+    let zz = marin("zz_10");
+    let out = helmsman(&["compare", "--ship", "ships/kvlcc2_marin.toml", "--measured", zz.to_str().unwrap(), "--json"]);
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert!(json["channels"][0]["start_floor"].is_null() && json["replay"]["initial_v_sigma_mps"].is_null());
+}

@@ -310,19 +310,30 @@ fn compare_text(c: &Comparison) -> String {
     let _ = writeln!(s, "simulation − measurement:");
     let _ = writeln!(
         s,
-        "  {:<10} {:>6} {:>11} {:>11} {:>11} {:>9}",
-        "channel", "unit", "RMS", "bias", "max |err|", "at [s]"
+        "  {:<10} {:>6} {:>11} {:>11} {:>11} {:>9} {:>11}",
+        "channel", "unit", "RMS", "bias", "max |err|", "at [s]", "start floor"
     );
     for ch in &c.channels {
+        let floor = ch.start_floor.map_or("—".to_string(), |f| format!("{f:.4}"));
         let _ = writeln!(
             s,
-            "  {:<10} {:>6} {:>11.4} {:>+11.4} {:>11.4} {:>9.1}",
+            "  {:<10} {:>6} {:>11.4} {:>+11.4} {:>11.4} {:>9.1} {:>11}",
             ch.channel.key(),
             ch.unit,
             ch.rms,
             ch.bias,
             ch.max_abs,
-            ch.t_max_s
+            ch.t_max_s,
+            floor
+        );
+    }
+    if let Some(sv) = r.initial_v_sigma_mps {
+        let _ = writeln!(
+            s,
+            "  start floor: the RMS error the start's sway velocity alone gives (v {:+.3} ± {sv:.3} m/s, fitted from the \
+             first {} L of positions): errors of that size say nothing about the model",
+            r.initial_v_mps,
+            crate::data::compare::INITIAL_FIT_L
         );
     }
     if let Some(d) = c.drift_against_rate.filter(|d| d.explains_much() && d.is_constant(c.measured_record.lpp_m)) {

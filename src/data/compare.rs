@@ -95,6 +95,10 @@ pub struct ChannelStats {
     /// Largest |error| and where.
     pub max_abs: f64,
     pub t_max_s: f64,
+    /// The RMS error the start state's uncertainty alone gives (see [`START_FLOOR_SIGMAS`]):
+    /// errors of this size say nothing about the model. `None` when the file's velocities are
+    /// measured (no position fit to be uncertain about).
+    pub start_floor: Option<f64>,
 }
 
 /// The regime of a stretch of the measured run.
@@ -167,6 +171,8 @@ pub struct ReplayInfo {
     pub initial_psi_deg: f64,
     pub initial_rudder_deg: f64,
     pub initial_rpm: f64,
+    /// Standard error of the start's sway velocity fitted from positions [m/s].
+    pub initial_v_sigma_mps: Option<f64>,
 }
 
 /// The whole comparison.
@@ -215,6 +221,78 @@ pub fn initial_velocity(ship: &Ship, m: &Measured) -> (f64, f64) {
     let (vx, vy) = (initial_slope(&tr.t, &tr.x, window), initial_slope(&tr.t, &tr.y, window));
     let (s, c) = tr.psi[0].sin_cos();
     (vx * c + vy * s, -vx * s + vy * c)
+}
+
+/// The standard error [m/s] of the start's sway velocity when it is fitted from positions
+/// ([`initial_velocity`]), `None` when the file gives velocities. From each coordinate's
+/// quadratic fit: the residual variance, inflated by (1 + ρ)/(1 − ρ) for its lag-1
+/// autocorrelation ρ (a GPS's error wanders), times the slope's element of (XᵀX)⁻¹.
+pub fn initial_sway_sigma(ship: &Ship, m: &Measured) -> Option<f64> {
+    let tr = &m.traces;
+    if !(m.velocity_from_positions && tr.len() > 5) {
+        return None;
+    }
+    let start = |(x, y): (&f64, &f64)| (x - tr.x[0]).hypot(y - tr.y[0]) >= INITIAL_FIT_L * ship.l;
+    let travelled = tr.x.iter().zip(&tr.y).position(start).unwrap_or(tr.len());
+    let k = travelled.max(6).min(tr.len());
+    let (sx, sy) = (slope_sigma(&tr.t[..k], &tr.x[..k])?, slope_sigma(&tr.t[..k], &tr.y[..k])?);
+    let (s, c) = tr.psi[0].sin_cos();
+    Some((s * s * sx * sx + c * c * sy * sy).sqrt())
+}
+
+/// The standard error of the slope at `t[0]` of the least-squares quadratic through (t, y).
+fn slope_sigma(t: &[f64], y: &[f64]) -> Option<f64> {
+    let n = t.len();
+    let scale = (t[n - 1] - t[0]).max(f64::MIN_POSITIVE);
+    let rows: Vec<nalgebra::Vector3<f64>> = t
+        .iter()
+        .map(|ti| {
+            let x = (ti - t[0]) / scale;
+            nalgebra::Vector3::new(1.0, x, x * x)
+        })
+        .collect();
+    let ata = rows.iter().fold(nalgebra::Matrix3::zeros(), |a, r| a + r * r.transpose());
+    let atb = rows.iter().zip(y).fold(nalgebra::Vector3::zeros(), |a, (r, yi)| a + r * *yi);
+    let inv = ata.try_inverse()?;
+    let coef = inv * atb;
+    let e: Vec<f64> = rows.iter().zip(y).map(|(r, yi)| yi - coef.dot(r)).collect();
+    let var = e.iter().map(|v| v * v).sum::<f64>() / (n as f64 - 3.0);
+    let c0: f64 = e.iter().map(|v| v * v).sum();
+    let rho = if c0 > 0.0 { (e.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / c0).clamp(0.0, 0.95) } else { 0.0 };
+    let sigma = (var * (1.0 + rho) / (1.0 - rho) * inv[(1, 1)]).sqrt() / scale;
+    sigma.is_finite().then_some(sigma)
+}
+
+/// The start state's sway velocity is moved by this many standard errors either way for the
+/// start floor (one: the floor is the error a typical start error gives).
+pub const START_FLOOR_SIGMAS: f64 = 1.0;
+
+/// Per channel (in [`Quantity::ALL`] order), the RMS error that the start's sway velocity alone
+/// gives: the replays from v ± σ_v against `nominal`, the replay from v. On a noise-free Otello
+/// zig-zag the replay matches to 0.5° of heading; with trial-like position noise (0.2 % L), the
+/// fitted start v is off by about 0.1 m/s and the same ship's replay misses by 1.4–4.5°,
+/// as much as a wrong model would.
+fn start_floor(ship: &Ship, m: &Measured, nominal: &Aligned, sigma_v: f64) -> Option<Vec<f64>> {
+    let cfg = replay_config(ship, m).ok()?;
+    let init = cfg.initial?;
+    let mut sum_sq = vec![0.0; Quantity::ALL.len()];
+    for sign in [1.0, -1.0] {
+        let mut c = cfg.clone();
+        c.initial = Some(crate::sim::InitialState { v: init.v + sign * START_FLOOR_SIGMAS * sigma_v, ..init });
+        let mut sim = run(ship, &mut FixedRudder(0.0), &c).ok()?;
+        sim.velocities_at_midship();
+        let a = align(m, &sim);
+        for (q, total) in sum_sq.iter_mut().enumerate() {
+            // The track's error is a distance: the floor is how far apart the two tracks run.
+            let d: Vec<f64> = if Quantity::ALL[q] == Quantity::Track {
+                a.track_error.iter().zip(&nominal.track_error).map(|(p, o)| (p.0 - o.0).hypot(p.1 - o.1)).collect()
+            } else {
+                a.error[q].iter().zip(&nominal.error[q]).map(|(p, o)| p - o).collect()
+            };
+            *total += if d.is_empty() { 0.0 } else { d.iter().map(|v| v * v).sum::<f64>() / d.len() as f64 };
+        }
+    }
+    Some(sum_sq.iter().map(|v| (v / 2.0).sqrt()).collect())
 }
 
 /// How far a run's speed at its start may lie from the ship's approach speed U0 before the run
@@ -346,7 +424,13 @@ pub fn compare_replayed(ship: &Ship, m: &Measured, mut sim: Record) -> Compariso
     let (u, v) = initial_velocity(ship, m);
     let u0 = if u.hypot(v) > 0.0 { u.hypot(v) } else { sim.approach_speed_mps };
     let window_s = ship.l / u0;
-    let channels = statistics(&aligned);
+    let mut channels = statistics(&aligned);
+    let sigma_v = initial_sway_sigma(ship, m);
+    if let Some(floor) = sigma_v.and_then(|sv| start_floor(ship, m, &aligned, sv)) {
+        for (ch, f) in channels.iter_mut().zip(floor) {
+            ch.start_floor = Some(f);
+        }
+    }
     let regimes = regimes(ship, m, aligned.t.len());
     let windows = disagreement_windows(&aligned, &regimes, window_s);
     let mm = RecordMeasures::of(&measured_record);
@@ -366,6 +450,7 @@ pub fn compare_replayed(ship: &Ship, m: &Measured, mut sim: Record) -> Compariso
         initial_psi_deg: init.psi.to_degrees(),
         initial_rudder_deg: init.delta.to_degrees(),
         initial_rpm: tr.n[0] * 60.0,
+        initial_v_sigma_mps: sigma_v,
     };
     Comparison {
         ship: ship.name.clone(),
@@ -534,6 +619,7 @@ fn statistics(a: &Aligned) -> Vec<ChannelStats> {
                 bias: e.iter().sum::<f64>() / n,
                 max_abs,
                 t_max_s: a.t.get(imax).copied().unwrap_or(0.0),
+                start_floor: None,
             }
         })
         .collect()
