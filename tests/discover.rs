@@ -595,6 +595,32 @@ fn bad_input_the_same_record_twice() {
     }
 }
 
+/// The text report shows each run's IMO measures (measured, baseline, improved; DISCOVERY.md
+/// "What the user sees"), and a channel with no gap to close says so instead of a "gap closed"
+/// that is the ratio of two noise figures (−3.5 on noise-free data).
+#[test]
+fn the_text_report_shows_the_measures_and_no_gap_within_the_noise() {
+    let f = tmp("text_report.csv");
+    let f = f.to_str().unwrap();
+    let (ok, err) =
+        helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--noise", "none", "--out", f, "--force"]);
+    assert!(ok, "{err}");
+    let out = Command::new(env!("CARGO_BIN_EXE_helmsman"))
+        .args(["discover", "--ship", OTELLO, "--measured", f])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let header =
+        text.lines().position(|l| l.trim_start().starts_with("measure ") && l.contains("baseline")).expect(&text);
+    let overshoot = text.lines().nth(header + 1).unwrap_or_default();
+    assert!(
+        overshoot.trim_start().starts_with("overshoot 1 [deg]") && overshoot.split_whitespace().count() == 6,
+        "{text}"
+    );
+    assert!(text.contains("heading_deg") && text.contains("— (within noise)"), "{text}");
+}
+
 /// A full-scale record with the model-scale ship file: refused before any estimation (it used
 /// to be "explained" by hull corrections that were the scale factor).
 #[test]

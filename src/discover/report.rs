@@ -134,15 +134,46 @@ pub fn to_text(d: &Discovery) -> String {
                 for (k, v) in ch.as_object().into_iter().flatten() {
                     let a = &part["rms_after"][run][k];
                     let n = &part["noise_rms"][run][k];
-                    let g = &part["gap_closed"][run][k];
-                    let _ = writeln!(s, "  {k:<18} {} → {} ({}) {}", f(v), f(a), f(n), f(g));
+                    let g = gap_closed_text(v.as_f64(), n.as_f64(), &part["gap_closed"][run][k]);
+                    let _ = writeln!(s, "  {k:<18} {} → {} ({}) {g}", f(v), f(a), f(n));
                 }
+                measures_table(s, &part["measures"][run]);
             }
         }
     };
     table(&mut s, r, "fit");
     table(&mut s, &r["holdout"], "holdout");
     s
+}
+
+/// A channel whose RMS before is within this many times its noise had no gap to close: its
+/// "gap closed" (1 − after/before of the excess) is the ratio of two noise figures (−3.5 for
+/// 0.000 → 0.001 on noise-free data).
+const NO_GAP_NOISE_FACTOR: f64 = 2.0;
+
+/// The "gap closed" column: the value, or "within noise" when there was no gap.
+fn gap_closed_text(before: Option<f64>, noise: Option<f64>, closed: &Value) -> String {
+    match (before, noise) {
+        (Some(b), Some(n)) if b <= NO_GAP_NOISE_FACTOR * n => "— (within noise)".into(),
+        _ => closed.as_f64().map_or("—".into(), |g| format!("{g:.3}")),
+    }
+}
+
+/// The run's IMO measures: measured, baseline and improved (DISCOVERY.md, "What the user sees").
+fn measures_table(s: &mut String, measures: &Value) {
+    let Some(rows) = measures.as_array().filter(|r| !r.is_empty()) else { return };
+    let cell = |v: &Value| v.as_f64().map_or("—".to_string(), |x| format!("{x:.3}"));
+    let _ = writeln!(s, "  {:<24} {:>10} {:>10} {:>10}", "measure", "measured", "baseline", "improved");
+    for m in rows {
+        let name = format!("{} [{}]", m["measure"].as_str().unwrap_or(""), m["unit"].as_str().unwrap_or(""));
+        let _ = writeln!(
+            s,
+            "  {name:<24} {:>10} {:>10} {:>10}",
+            cell(&m["data"]),
+            cell(&m["baseline"]),
+            cell(&m["improved"])
+        );
+    }
 }
 
 /// Writes the plots and discovery.json into `dir`.
