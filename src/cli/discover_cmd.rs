@@ -116,17 +116,27 @@ pub struct DiscoverArgs {
     pub json: bool,
 }
 
-/// The ship a measured file names (a `synth` comment line, a MARIN title), after checking that
-/// its length, when the file gives one, is `ship`'s (to 2 %): a run of another ship replays as
-/// nonsense (an Otello zig-zag on the 7 m KVLCC2 model capsizes at once).
-pub fn ship_of_run(ship: &crate::model::Ship, file: &Path, m: &crate::data::Measured) -> Result<Option<String>> {
+/// Who a measured run is of: the ship its file names (a `synth` comment line, a MARIN title),
+/// and whether its length is known (a `synth` header, or the format's `lpp_m`).
+pub struct RunShip {
+    pub name: Option<String>,
+    pub length_known: bool,
+}
+
+/// The ship a measured file is of, after checking that its length, when the file gives one, is
+/// `ship`'s (to 2 %): a run of another ship replays as nonsense (an Otello zig-zag on the 7 m
+/// KVLCC2 model capsizes at once).
+pub fn ship_of_run(ship: &crate::model::Ship, file: &Path, m: &crate::data::Measured) -> Result<RunShip> {
     let head =
         std::fs::read(file).map(|b| String::from_utf8_lossy(&b[..b.len().min(600)]).into_owned()).unwrap_or_default();
     let who = synth::ship_named_in(&head).or_else(|| {
         m.title.as_ref().and_then(|t| ["KVLCC2", "KCS", "5415"].iter().find(|n| t.contains(*n)).map(|n| n.to_string()))
     });
-    if let Some(l) = synth::lpp_named_in(&head)
-        && (l - ship.l).abs() > 0.02 * ship.l
+    // The format's L (a MARIN record's) is checked by `compare` and `discover` themselves, after
+    // the speed check that names a full-scale/model-scale mix-up.
+    let length = synth::lpp_named_in(&head);
+    if let Some(l) = length
+        && (l - ship.l).abs() > crate::data::compare::RUN_LENGTH_TOLERANCE * ship.l
     {
         anyhow::bail!(
             "{}: the run is of {} with L = {l} m, not of {} (L = {} m): runs of different ships cannot be replayed or discovered with one ship",
@@ -136,10 +146,13 @@ pub fn ship_of_run(ship: &crate::model::Ship, file: &Path, m: &crate::data::Meas
             ship.l
         );
     }
-    Ok(who)
+    Ok(RunShip { name: who, length_known: length.or(m.lpp_m).is_some() })
 }
 
-/// Imports measured runs for `ship`, refusing files that name another ship.
+/// Imports measured runs for `ship`, refusing files of another ship: by length where the file
+/// gives one, by name among the runs whose length is unknown (two names of one ship, a `synth`
+/// file's "KVLCC2 (MARIN free-running, full scale)" and the MARIN title's "KVLCC2", are not a
+/// mix when the lengths agree).
 pub fn import_runs(
     ship: &crate::model::Ship,
     files: &[PathBuf],
@@ -153,7 +166,8 @@ pub fn import_runs(
         let spec = format.map(str::to_string).unwrap_or_else(|| super::data_cmd::detect_format(f).to_string());
         let fmt = Format::resolve(&spec).map_err(|e| anyhow!(e))?;
         let m = import(f, &fmt, &limits).map_err(|e| anyhow!(e))?;
-        if let Some(w) = ship_of_run(ship, f, &m)? {
+        let of = ship_of_run(ship, f, &m)?;
+        if let (Some(w), false) = (of.name, of.length_known) {
             if let Some((g, first)) = named.iter().find(|(n, _)| *n != w) {
                 anyhow::bail!(
                     "runs of different ships mixed: {} is of {w}, but {first} is of {g}; discover one ship at a time",
@@ -244,17 +258,20 @@ pub struct CalibrateArgs {
     /// Trial targets (TOML): manoeuvres, measures with trial values and tolerances, fit/validate
     #[arg(long)]
     pub targets: PathBuf,
-    /// At most three free parameters by ship-file key, e.g. hull.corrections.n_v,effects.rudder_lift.scale
+    /// One to three free parameters by ship-file key, each once: correction factors
+    /// hull.corrections.NAME or effects.rudder_lift.scale, effects.roll_lever.scale,
+    /// effects.roll_damping.scale, effects.rudder_offset.deg, effects.yaw_moment.n0
     #[arg(long, value_delimiter = ',', required = true)]
     pub free: Vec<String>,
     #[command(flatten)]
     pub ship_args: ShipArgs,
-    /// Write the calibrated ship (never the input file)
+    /// Write the calibrated ship (never the input file); checked before the fit
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Replace an existing --out file
     #[arg(long)]
     pub force: bool,
+    /// Print the report (free parameters, misfits, every target before and after) as JSON
     #[arg(long)]
     pub json: bool,
 }
@@ -269,6 +286,14 @@ pub fn calibrate_main(a: CalibrateArgs) -> Result<ExitCode> {
             "--out {} is the input ship file; calibrate never overwrites it — choose another name",
             out.display()
         );
+    }
+    // Refuse an existing output before the fit (as discover does): found only at the end, it
+    // threw the fit away.
+    if let Some(out) = &a.out
+        && !a.force
+        && out.exists()
+    {
+        anyhow::bail!("--out {} already exists; not replacing it (use --force)", out.display());
     }
     let targets = load_targets(&a.targets).map_err(|e| anyhow!(e))?;
     let c = calibrate(&ship, &targets, &a.free).map_err(|e| anyhow!(e))?;

@@ -81,6 +81,7 @@ pub struct RunArgs {
     /// Replace an existing --out file
     #[arg(long)]
     pub force: bool,
+    /// Print the run (end, events, log, measures) as JSON
     #[arg(long)]
     pub json: bool,
 }
@@ -188,6 +189,7 @@ pub fn run_main(a: RunArgs) -> Result<ExitCode> {
 
 #[derive(clap::Args, Debug)]
 pub struct ImoArgs {
+    /// Ship file (TOML)
     #[arg(long)]
     pub ship: PathBuf,
     /// Test speed [kn] (default: the ship file's approach speed)
@@ -195,6 +197,7 @@ pub struct ImoArgs {
     pub speed: Option<f64>,
     #[command(flatten)]
     pub ship_args: ShipArgs,
+    /// Print the criteria and every manoeuvre's measures as JSON
     #[arg(long)]
     pub json: bool,
 }
@@ -264,7 +267,8 @@ pub fn imo_main(a: ImoArgs) -> Result<ExitCode> {
         println!(
             "{}",
             serde_json::to_string_pretty(
-                &json!({ "ship": ship.name, "l_over_v_s": l_over_v, "criteria": table, "manoeuvres": manoeuvres, "pass": all_pass })
+                &json!({ "ship": ship.name, "l_over_v_s": l_over_v, "criteria": table, "manoeuvres": manoeuvres, "pass": all_pass,
+                    "not_simulated": [{ "test": "stopping", "reason": STOPPING_NOT_SIMULATED }] })
             )?
         );
     } else {
@@ -279,8 +283,38 @@ pub fn imo_main(a: ImoArgs) -> Result<ExitCode> {
             println!("{:<22} {:<28} {:>7} {:<2}{:>6.2} {:<2} {verdict}", m, c.name, value, c.unit, c.limit, c.unit);
         }
         println!("{}", if all_pass { "all criteria met" } else { "some criteria are NOT met" });
+        println!("pull-outs (MSC/Circ.1053, not a criterion): residual rate of turn with the rudder back at midship");
+        for (name, rec) in results.iter().filter(|(n, _)| n.starts_with("turning")) {
+            if let Ok(rec) = rec {
+                println!("{name:<22} {}", pullout_text(rec));
+            }
+        }
+        println!("stopping (MSC.137(76) §5.4, track reach ≤ 15 L): {STOPPING_NOT_SIMULATED}");
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Why the set has no stopping test: the model is a forward-speed one.
+pub const STOPPING_NOT_SIMULATED: &str = "not simulated — a crash-astern stop needs the propeller's astern \
+     thrust and torque (negative rpm), which the model does not have (MODEL.md §5)";
+
+/// A turn's pull-out for the text table: the residual rate and what it says, or why there is none.
+fn pullout_text(rec: &Record) -> String {
+    use crate::measures::turning::NEAR_ZERO_FRACTION;
+    let Some(p) = crate::measures::pullout(rec) else {
+        return format!("no pull-out: the run ended `{}` before the rudder returned to midship", rec.end.reason);
+    };
+    let verdict = if !p.settled {
+        "not settled: still decaying at the end of the hold (hold it longer)"
+    } else if p.residual_rate_degps.abs() <= NEAR_ZERO_FRACTION * p.rate_at_return_degps.abs() {
+        "decays to zero: stable"
+    } else {
+        "settled, not zero: the ship keeps turning (dynamically unstable)"
+    };
+    format!(
+        "residual {:+.3} °/s ({:+.3} °/s in the turn's sense), {verdict}",
+        p.residual_rate_degps, p.residual_rate_in_turn_sense_degps
+    )
 }
 
 /// Why an IMO criterion has no value: the run's end, when it ended other than by the script.
@@ -293,8 +327,10 @@ fn not_measured(end: Option<&str>) -> String {
 
 #[derive(clap::Args, Debug)]
 pub struct SweepArgs {
+    /// Ship file (TOML)
     #[arg(long)]
     pub ship: PathBuf,
+    /// Rhai script: a file, or the name of a standard script (zigzag.rhai, turning.rhai, ...)
     #[arg(long)]
     pub script: PathBuf,
     #[command(flatten)]
@@ -307,8 +343,10 @@ pub struct SweepArgs {
     /// Write one record CSV per point and the table as summary.json into this new directory
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Write into an existing --out directory (its points of an earlier sweep are replaced)
     #[arg(long)]
     pub force: bool,
+    /// Print the table as JSON: per point the parameter, the end, the measures, a failed run's error
     #[arg(long)]
     pub json: bool,
 }
@@ -378,7 +416,7 @@ pub fn sweep_main(a: SweepArgs) -> Result<ExitCode> {
             let p = dir.join(format!("point_{i:04}.csv"));
             write_atomic(&p, record_csv::to_csv(rec).as_bytes(), a.force)?;
         }
-        rows.push(json!({ key.clone(): v, "end": rec.end.reason.as_str(), "measures": summary(rec) }));
+        rows.push(point_row(&key, *v, rec));
     }
     let table = json!({ "ship": ship.name, "script": name, "param": key, "points": rows });
     if let Some(dir) = &a.out {
@@ -414,7 +452,28 @@ fn remove_stale_points(dir: &Path, written: usize) -> Result<()> {
     Ok(())
 }
 
-/// One line per point: the parameter, the end and the main measures.
+/// One point of a sweep as JSON: the parameter, the end and the measures; a failed run (a script
+/// error) has its error instead of measures (it gave `max_heel_deg 0.000` and no reason), and a
+/// run that ended otherwise than by its script keeps the end's message.
+pub fn point_row(key: &str, v: f64, rec: &Record) -> Value {
+    let mut row = json!({ key: v, "end": rec.end.reason.as_str() });
+    match rec.end.reason {
+        EndReason::ScriptError => {
+            // The first line: the source line and caret that follow belong to a terminal.
+            row["error"] = json!(rec.end.message.lines().next().unwrap_or_default());
+            row["measures"] = json!({});
+        }
+        EndReason::ScriptStop => row["measures"] = Value::Object(summary(rec)),
+        _ => {
+            row["end_message"] = json!(rec.end.message);
+            row["measures"] = Value::Object(summary(rec));
+        }
+    }
+    row
+}
+
+/// One line per point: the parameter, the end and the main measures ("—" where a point does not
+/// give one), and under a failed point its error.
 fn print_table(key: &str, rows: &[Value]) {
     let cols = [
         "advance_L",
@@ -446,5 +505,8 @@ fn print_table(key: &str, rows: &[Value]) {
             print!(" {text:>20}");
         }
         println!();
+        if let Some(why) = r["error"].as_str().or_else(|| r["end_message"].as_str()).filter(|w| !w.is_empty()) {
+            println!("{:>10} {why}", "↳");
+        }
     }
 }

@@ -16,6 +16,9 @@ use std::path::Path;
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Targets {
+    /// The file it was read from, for messages (set by [`load_targets`]).
+    #[serde(skip)]
+    pub file: String,
     /// What the trials are (free text).
     #[serde(default)]
     pub description: Option<String>,
@@ -48,6 +51,51 @@ pub struct Target {
     pub measure: String,
     pub value: f64,
     pub tolerance: f64,
+    /// The lines of its fields in the targets file, for messages (set by [`load_targets`]).
+    #[serde(skip)]
+    pub lines: FieldLines,
+}
+
+/// The 1-based lines of a target's fields in its targets file (0: not known).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FieldLines {
+    pub measure: usize,
+    pub value: usize,
+    pub tolerance: usize,
+}
+
+/// The targets file again, read for where each field stands: serde's structs above drop the
+/// positions, and a message that says "line 21, field `value`" is one the user can act on.
+#[derive(Deserialize)]
+struct SpannedTargets {
+    #[serde(default)]
+    bounds: std::collections::BTreeMap<String, toml::Spanned<toml::Value>>,
+    #[serde(default)]
+    manoeuvre: Vec<SpannedManoeuvre>,
+}
+
+#[derive(Deserialize)]
+struct SpannedManoeuvre {
+    speed_kn: toml::Spanned<toml::Value>,
+    #[serde(default)]
+    target: Vec<SpannedTarget>,
+}
+
+#[derive(Deserialize)]
+struct SpannedTarget {
+    measure: toml::Spanned<toml::Value>,
+    value: toml::Spanned<toml::Value>,
+    tolerance: toml::Spanned<toml::Value>,
+}
+
+/// The 1-based line of byte offset `at` in `text`.
+fn line_of(text: &str, at: usize) -> usize {
+    text.get(..at).map_or(0, |t| t.matches('\n').count() + 1)
+}
+
+/// `file:line` (or `file` where the line is not known).
+fn at_line(file: &str, line: usize) -> String {
+    if line == 0 { file.to_string() } else { format!("{file}:{line}") }
 }
 
 /// At most this many free parameters (the issue's contract).
@@ -69,35 +117,78 @@ pub fn default_bounds(name: &str) -> [f64; 2] {
     }
 }
 
+/// Reads a targets file and checks what can be checked without running: roles, trial values
+/// and tolerances (finite, tolerances positive: a NaN target weighs nothing and fitted to
+/// "misfit 0.000 → 0.000"), speeds, bounds and measure names, each error naming the file, the
+/// line and the field.
 pub fn load_targets(path: &Path) -> Result<Targets, String> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the targets file: {e}", path.display()))?;
-    let t: Targets = toml::from_str(&text).map_err(|e| format!("{}: {}", path.display(), e.message().trim()))?;
-    for m in &t.manoeuvre {
-        if m.role != "fit" && m.role != "validate" {
-            return Err(format!(
-                "{}: manoeuvre {}: use must be \"fit\" or \"validate\", not \"{}\"",
-                path.display(),
-                m.name,
-                m.role
-            ));
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read the targets file: {e}"))?;
+    let mut t: Targets = toml::from_str(&text).map_err(|e| format!("{file}: {}", e.message().trim()))?;
+    let spans: SpannedTargets = toml::from_str(&text).map_err(|e| format!("{file}: {}", e.message().trim()))?;
+    t.file = file.clone();
+    for (name, b) in &t.bounds {
+        let line = spans.bounds.get(name).map_or(0, |v| line_of(&text, v.span().start));
+        check_bounds(b).map_err(|why| format!("{}: bounds.\"{name}\" {why}", at_line(&file, line)))?;
+    }
+    for (m, sm) in t.manoeuvre.iter_mut().zip(&spans.manoeuvre) {
+        for (tg, st) in m.target.iter_mut().zip(&sm.target) {
+            tg.lines = FieldLines {
+                measure: line_of(&text, st.measure.span().start),
+                value: line_of(&text, st.value.span().start),
+                tolerance: line_of(&text, st.tolerance.span().start),
+            };
         }
-        if m.target.iter().any(|t| !(t.tolerance > 0.0)) {
-            return Err(format!("{}: manoeuvre {}: every tolerance must be positive", path.display(), m.name));
-        }
-        for t in &m.target {
-            check_measure_key(&t.measure).map_err(|why| {
-                let needle = format!("\"{}\"", t.measure);
-                let line =
-                    text.lines().position(|l| l.contains(&needle)).map_or(String::new(), |i| format!(":{}", i + 1));
-                format!("{}{line}: manoeuvre {}: measure `{}` {why}", path.display(), m.name, t.measure)
-            })?;
-        }
+        let speed_line = line_of(&text, sm.speed_kn.span().start);
+        check_manoeuvre(m, &file, speed_line)?;
     }
     if !t.manoeuvre.iter().any(|m| m.role == "fit") {
-        return Err(format!("{}: no manoeuvre has use = \"fit\"", path.display()));
+        return Err(format!("{file}: no manoeuvre has use = \"fit\""));
     }
     Ok(t)
+}
+
+/// Bounds of a free parameter must be finite with the lower below the upper.
+fn check_bounds(b: &[f64; 2]) -> Result<(), String> {
+    if b.iter().all(|v| v.is_finite()) && b[0] < b[1] {
+        Ok(())
+    } else {
+        Err(format!("must be two finite numbers [lower, upper] with lower < upper, not [{}, {}]", b[0], b[1]))
+    }
+}
+
+/// One manoeuvre of a targets file: its role, speed and every target's value, tolerance and
+/// measure name.
+fn check_manoeuvre(m: &TrialManoeuvre, file: &str, speed_line: usize) -> Result<(), String> {
+    if m.role != "fit" && m.role != "validate" {
+        return Err(format!("{file}: manoeuvre {}: use must be \"fit\" or \"validate\", not \"{}\"", m.name, m.role));
+    }
+    if !(m.speed_kn.is_finite() && m.speed_kn > 0.0) {
+        return Err(format!(
+            "{}: manoeuvre {}: field `speed_kn` must be a positive, finite speed in knots, not {}",
+            at_line(file, speed_line),
+            m.name,
+            m.speed_kn
+        ));
+    }
+    for t in &m.target {
+        let here = |line: usize, what: String| {
+            format!("{}: manoeuvre {}: target `{}`: {what}", at_line(file, line), m.name, t.measure)
+        };
+        if !t.value.is_finite() {
+            return Err(here(t.lines.value, format!("field `value` must be a finite number, not {}", t.value)));
+        }
+        if !(t.tolerance.is_finite() && t.tolerance > 0.0) {
+            return Err(here(
+                t.lines.tolerance,
+                format!("field `tolerance` must be a positive, finite number, not {}", t.tolerance),
+            ));
+        }
+        check_measure_key(&t.measure).map_err(|why| {
+            format!("{}: manoeuvre {}: measure `{}` {why}", at_line(file, t.lines.measure), m.name, t.measure)
+        })?;
+    }
+    Ok(())
 }
 
 /// A target's measure key must be one [`summary`] gives (a misspelt one would only ever be
@@ -138,8 +229,8 @@ pub fn measure_value(measures: &serde_json::Map<String, Value>, key: &str) -> Op
     }
 }
 
-/// The simulated value of every target of `m` for `ship` (None where the measure is missing).
-fn simulate(ship: &Ship, m: &TrialManoeuvre) -> Result<Vec<Option<f64>>, String> {
+/// The run of manoeuvre `m` with `ship`.
+fn run_manoeuvre(ship: &Ship, m: &TrialManoeuvre) -> Result<crate::sim::Record, String> {
     let (name, src) = read_script(Path::new(&m.script)).map_err(|e| e.to_string())?;
     let params: Vec<(String, String)> = m
         .params
@@ -155,9 +246,73 @@ fn simulate(ship: &Ship, m: &TrialManoeuvre) -> Result<Vec<Option<f64>>, String>
         })
         .collect();
     let settings = RunSettings { speed: Some(m.speed_kn), ..Default::default() };
-    let rec = run_script(ship, &name, &src, &settings, &params).map_err(|e| e.to_string())?;
-    let ms = summary(&rec);
+    run_script(ship, &name, &src, &settings, &params).map_err(|e| e.to_string())
+}
+
+/// The simulated value of every target of `m` for `ship` (None where the measure is missing).
+fn simulate(ship: &Ship, m: &TrialManoeuvre) -> Result<Vec<Option<f64>>, String> {
+    let ms = summary(&run_manoeuvre(ship, m)?);
     Ok(m.target.iter().map(|t| measure_value(&ms, &t.measure)).collect())
+}
+
+/// The numeric measures a run gives, for a message: `name` for a number, `name[0..n-1]` for a
+/// list of n numbers.
+pub fn given_measures(ms: &serde_json::Map<String, Value>) -> Vec<String> {
+    ms.iter()
+        .filter_map(|(k, v)| match v {
+            Value::Number(_) => Some(k.clone()),
+            Value::Array(a) if a.iter().any(Value::is_number) => {
+                Some(if a.len() == 1 { format!("{k}[0]") } else { format!("{k}[0..{}]", a.len() - 1) })
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+/// The base ship's value of every target, manoeuvre by manoeuvre (in the file's order). A target
+/// whose measure the base ship's run does not give (`overshoots_deg[5]` of a zig-zag with three
+/// overshoots, `overshoots_deg[0]` of a turn) is refused with its line and what the run gives:
+/// left in, it only ever counted as missing, and the fit ran on against a measure that cannot
+/// exist. A run that fails is refused too.
+pub fn baseline(base: &Ship, targets: &Targets) -> Result<Vec<Vec<f64>>, String> {
+    let runs: Vec<Result<crate::sim::Record, String>> =
+        targets.manoeuvre.par_iter().map(|m| run_manoeuvre(base, m)).collect();
+    let file = &targets.file;
+    targets
+        .manoeuvre
+        .iter()
+        .zip(runs)
+        .map(|(m, run)| {
+            let rec = run.map_err(|e| format!("{file}: manoeuvre {}: the baseline run fails: {e}", m.name))?;
+            if rec.end.reason == crate::sim::EndReason::ScriptError {
+                return Err(format!(
+                    "{file}: manoeuvre {}: the baseline run ends in a script error: {}",
+                    m.name,
+                    rec.end.message.lines().next().unwrap_or_default()
+                ));
+            }
+            let ms = summary(&rec);
+            m.target
+                .iter()
+                .map(|t| {
+                    measure_value(&ms, &t.measure).ok_or_else(|| {
+                        let gives = given_measures(&ms);
+                        format!(
+                            "{}: manoeuvre {}: measure `{}` is not one this manoeuvre gives: the baseline run ({}, {}, ended `{}` at {:.1} s) gives {}",
+                            at_line(file, t.lines.measure),
+                            m.name,
+                            t.measure,
+                            m.script,
+                            ms.get("manoeuvre").and_then(Value::as_str).unwrap_or("no manoeuvre"),
+                            rec.end.reason,
+                            rec.end.t_s,
+                            if gives.is_empty() { "no measure".to_string() } else { gives.join(", ") }
+                        )
+                    })
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// Added to the misfit per plausibility warning the candidate ship raises.
@@ -190,6 +345,54 @@ pub fn with_values(base: &Ship, free: &[String], x: &[f64]) -> Result<Ship, Stri
     Ship::from_toml(&base.name, &text, &ov).map_err(|e| e.to_string())
 }
 
+/// The effect parameters `--free` accepts besides the correction factors `hull.corrections.NAME`
+/// (those [`current_value`] knows; the others are conditions, such as a wind, not corrections).
+pub const FREE_EFFECTS: [&str; 5] = [
+    "effects.rudder_lift.scale",
+    "effects.roll_lever.scale",
+    "effects.roll_damping.scale",
+    "effects.rudder_offset.deg",
+    "effects.yaw_moment.n0",
+];
+
+/// Every name `--free` accepts for `base`: a correction factor of each derivative the ship has
+/// (a factor on a zero derivative changes nothing), and the [`FREE_EFFECTS`].
+pub fn freeable(base: &Ship) -> Vec<String> {
+    base.derivative_info
+        .iter()
+        .filter(|d| d.estimate != 0.0)
+        .map(|d| format!("hull.corrections.{}", d.name))
+        .chain(FREE_EFFECTS.iter().map(|s| s.to_string()))
+        .collect()
+}
+
+/// `--free`: one to [`MAX_FREE`] names, none twice (two copies fitted to contradictory values),
+/// each one [`freeable`] (`hull.lpp_m` failed only in the first candidate ship, with a message
+/// about the beam).
+pub fn check_free(base: &Ship, free: &[String]) -> Result<(), String> {
+    if free.is_empty() || free.len() > MAX_FREE {
+        return Err(format!("--free: give one to {MAX_FREE} parameters, got {}", free.len()));
+    }
+    for (i, f) in free.iter().enumerate() {
+        if free[..i].contains(f) {
+            return Err(format!("--free {}: {f} is given twice; give each parameter once", free.join(",")));
+        }
+    }
+    let can = freeable(base);
+    if let Some(bad) = free.iter().find(|f| !can.contains(f)) {
+        let (corrections, effects): (Vec<&String>, Vec<&String>) =
+            can.iter().partition(|c| c.starts_with("hull.corrections."));
+        let names: Vec<&str> = corrections.iter().filter_map(|c| c.strip_prefix("hull.corrections.")).collect();
+        return Err(format!(
+            "--free {bad}: not a parameter calibrate can free; it frees correction factors hull.corrections.NAME \
+             (NAME one of {}) and effect parameters ({})",
+            names.join(", "),
+            effects.iter().map(|e| e.as_str()).collect::<Vec<_>>().join(", ")
+        ));
+    }
+    Ok(())
+}
+
 /// The current value of a free parameter in the ship (1 for an absent factor or scale).
 fn current_value(base: &Ship, name: &str) -> f64 {
     if let Some(d) = name.strip_prefix("hull.corrections.") {
@@ -215,9 +418,7 @@ pub struct Calibration {
 
 /// Nelder–Mead in the unbounded coordinates y, x = lo + (hi − lo)(1 + sin y)/2.
 pub fn calibrate(base: &Ship, targets: &Targets, free: &[String]) -> Result<Calibration, String> {
-    if free.is_empty() || free.len() > MAX_FREE {
-        return Err(format!("--free: give one to {MAX_FREE} parameters, got {}", free.len()));
-    }
+    check_free(base, free)?;
     let bounds: Vec<[f64; 2]> =
         free.iter().map(|f| targets.bounds.get(f).copied().unwrap_or_else(|| default_bounds(f))).collect();
     // Every name must be settable: try it.
@@ -229,8 +430,8 @@ pub fn calibrate(base: &Ship, targets: &Targets, free: &[String]) -> Result<Cali
     let to_y = |x: &[f64]| -> Vec<f64> {
         x.iter().zip(&bounds).map(|(x, b)| (2.0 * (x - b[0]) / (b[1] - b[0]) - 1.0).clamp(-1.0, 1.0).asin()).collect()
     };
+    let before = baseline(base, targets)?;
     let fit: Vec<&TrialManoeuvre> = targets.manoeuvre.iter().filter(|m| m.role == "fit").collect();
-    let val: Vec<&TrialManoeuvre> = targets.manoeuvre.iter().filter(|m| m.role == "validate").collect();
     // MODEL.md §7's plausibility warnings are constraints: a ship that raises one is not accepted
     // (a penalty far above any misfit the targets can give).
     let f = |y: &[f64]| -> f64 {
@@ -279,15 +480,18 @@ pub fn calibrate(base: &Ship, targets: &Targets, free: &[String]) -> Result<Cali
     let best = (0..=n).min_by(|&a, &b| fv[a].total_cmp(&fv[b])).unwrap_or(0);
     let x = to_x(&simplex[best]);
     let ship = with_values(base, free, &x)?;
-    let table = |ms: &[&TrialManoeuvre], s: &Ship| -> Vec<Value> {
-        ms.iter()
-            .map(|m| {
+    let table = |role: &str, s: &Ship| -> Vec<Value> {
+        targets
+            .manoeuvre
+            .iter()
+            .zip(&before)
+            .filter(|(m, _)| m.role == role)
+            .map(|(m, before)| {
                 let sim = simulate(s, m).unwrap_or_else(|_| vec![None; m.target.len()]);
-                let before = simulate(base, m).unwrap_or_else(|_| vec![None; m.target.len()]);
                 json!({
                     "manoeuvre": m.name,
                     "speed_kn": m.speed_kn,
-                    "targets": m.target.iter().zip(sim.iter().zip(&before)).map(|(t, (a, b))| json!({
+                    "targets": m.target.iter().zip(sim.iter().zip(before.iter())).map(|(t, (a, b))| json!({
                         "measure": t.measure, "trial": t.value, "tolerance": t.tolerance,
                         "baseline": b, "calibrated": a,
                         "within_tolerance": a.is_some_and(|a| (a - t.value).abs() <= t.tolerance),
@@ -303,8 +507,8 @@ pub fn calibrate(base: &Ship, targets: &Targets, free: &[String]) -> Result<Cali
         "misfit_before": f_start,
         "misfit_after": fv[best],
         "iterations": ITERATIONS,
-        "fit": table(&fit, &ship),
-        "validation": table(&val, &ship),
+        "fit": table("fit", &ship),
+        "validation": table("validate", &ship),
         "plausibility_warnings": w,
     });
     Ok(Calibration { ship, values: x, report })
@@ -336,5 +540,52 @@ mod tests {
             assert!(e.contains(&format!("targets.toml:{line}: ")) && e.contains(want), "{e}");
         }
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_non_finite_value_or_a_bad_tolerance_is_refused_with_its_line_and_field() {
+        let dir = std::env::temp_dir().join(format!("helmsman-calibrate-nan-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/ships/trials/otello.toml")).unwrap();
+        let path = dir.join("targets.toml");
+        // The second target with advance_L is the port turn's (line of its own, not the first's).
+        let port = good.lines().collect::<Vec<_>>().iter().rposition(|l| l.contains("\"advance_L\"")).unwrap() + 1;
+        let port_text = {
+            let mut lines: Vec<String> = good.lines().map(str::to_string).collect();
+            lines[port - 1] = lines[port - 1].replace("value = 3.0", "value = inf");
+            lines.join("\n")
+        };
+        for (text, want) in [
+            (good.replacen("value = 8.5", "value = nan", 1), "field `value` must be a finite number, not NaN"),
+            (good.replacen("tolerance = 1.0", "tolerance = 0.0", 1), "field `tolerance` must be a positive"),
+            (good.replacen("tolerance = 1.0", "tolerance = nan", 1), "field `tolerance` must be a positive"),
+            (good.replacen("speed_kn = 17.3", "speed_kn = nan", 1), "field `speed_kn`"),
+            (port_text, "field `value` must be a finite number, not inf"),
+        ] {
+            let line = text.lines().position(|l| l.contains("nan") || l.contains("inf") || l.contains("= 0.0 }"));
+            std::fs::write(&path, &text).unwrap();
+            let e = load_targets(&path).expect_err(want);
+            let line = line.expect("a changed line") + 1;
+            assert!(e.contains(&format!("targets.toml:{line}: ")) && e.contains(want), "{e}");
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_free_parameter_given_twice_or_not_freeable_is_refused() {
+        let ship =
+            Ship::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/ships/otello_ballast.toml")), &[]).unwrap();
+        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        assert!(check_free(&ship, &names(&["hull.corrections.n_v", "effects.rudder_lift.scale"])).is_ok());
+        let e = check_free(&ship, &names(&["hull.corrections.n_v", "hull.corrections.n_v"])).unwrap_err();
+        assert!(e.contains("given twice"), "{e}");
+        let e = check_free(&ship, &names(&["hull.lpp_m"])).unwrap_err();
+        assert!(
+            e.contains("not a parameter calibrate can free") && e.contains("n_r") && e.contains("yaw_moment"),
+            "{e}"
+        );
+        // The Otello's X'_vv is zero (thesis eq. 12): a factor on it would change nothing.
+        assert!(check_free(&ship, &names(&["hull.corrections.x_vv"])).is_err());
+        assert!(check_free(&ship, &[]).is_err());
     }
 }

@@ -33,7 +33,8 @@ pub struct TurningMeasures {
     /// Times from the execute to 90° and 180° heading change \[s\].
     pub time_90_s: Option<f64>,
     pub time_180_s: Option<f64>,
-    /// Steady turning diameter from a least-squares circle fit of the steady track \[m\] and \[L\].
+    /// Steady turning diameter from a least-squares circle fit of the steady track \[m\] and \[L\];
+    /// `None` where the fit is not that of the turn (off 2V/r by more than [`MAX_FIT_TO_KINEMATIC`]).
     pub steady_diameter_m: Option<f64>,
     pub steady_diameter_L: Option<f64>,
     /// Mean speed in the steady turn [m/s] and its ratio to the approach speed V/V0.
@@ -112,8 +113,10 @@ fn hold_end(samples: &[Sample], exec: usize, side: Side, tol: f64) -> usize {
 /// The turning measures of a record (MODEL.md §11, IMO MSC.137(76) §5.3.1).
 ///
 /// `None` if the record is empty or has no rudder execute. The steady turn is the part of the
-/// hold after 360° heading change, or the last 180° of the hold if it turns less than 360°; with
-/// less than 180° the steady values are `None`.
+/// hold after 360° heading change if at least [`MIN_STEADY_ARC_DEG`] of it lie there, else the
+/// last 180° of the hold; with less than 180° the steady values are `None`. The steady diameter
+/// is also `None` where the circle fit disagrees with 2V/r of the same samples by more than a
+/// factor [`MAX_FIT_TO_KINEMATIC`] (see [`checked_diameter`]).
 pub fn turning(rec: &Record) -> Option<TurningMeasures> {
     if super::diverged(rec) {
         return None;
@@ -140,8 +143,10 @@ pub fn turning(rec: &Record) -> Option<TurningMeasures> {
     let tactical_m = c180.map(|c| across(c.x, c.y));
 
     let steady = steady_part(hold, turned);
-    let steady_diameter_m = steady.and_then(circle_fit).map(|c| 2.0 * c.radius);
     let steady_speed_mps = steady.and_then(|p| mean(p.iter().map(|q| q.speed)));
+    let steady_rate = steady.and_then(|p| mean(p.iter().map(|q| sign * q.r)));
+    let fitted_m = steady.and_then(circle_fit).map(|c| 2.0 * c.radius);
+    let steady_diameter_m = checked_diameter(fitted_m, steady_speed_mps, steady_rate);
     let v0 = if rec.approach_speed_mps > 0.0 { rec.approach_speed_mps } else { e.speed };
     let heel_window = &hold[..c90.map_or(hold.len(), |c| c.index + 1)];
 
@@ -162,7 +167,7 @@ pub fn turning(rec: &Record) -> Option<TurningMeasures> {
         steady_speed_mps,
         steady_speed_ratio: steady_speed_mps.filter(|_| v0 > 0.0).map(|v| v / v0),
         steady_drift_deg: steady.and_then(|p| mean(p.iter().map(|q| sign * q.beta))).map(f64::to_degrees),
-        steady_rate_degps: steady.and_then(|p| mean(p.iter().map(|q| sign * q.r))).map(f64::to_degrees),
+        steady_rate_degps: steady_rate.map(f64::to_degrees),
         first_inward_heel_deg: first_inward_heel(heel_window, sign).map(f64::to_degrees),
         steady_heel_deg: steady.and_then(|p| mean(p.iter().map(|q| -sign * q.phi))).map(f64::to_degrees),
         max_heel_deg: s[exec..]
@@ -174,20 +179,49 @@ pub fn turning(rec: &Record) -> Option<TurningMeasures> {
     })
 }
 
-/// The steady part of a held turn: after 360° heading change, or the last 180° of the turn if it
-/// turns less than 360°; `None` under 180° or with fewer than three samples.
+/// The least heading change of the steady part taken after 360° \[deg\] (a choice). A pull-out
+/// returns the rudder at 360°, so the hold runs a few samples past it: a circle fitted to that
+/// sliver of a measured track gave the Otello a "steady diameter" of 0.010 L against the 4.6 L
+/// of its rate and speed. Less than this after 360°, the last 180° of the hold are taken instead.
+pub const MIN_STEADY_ARC_DEG: f64 = 90.0;
+/// The fewest samples a steady part may have (a choice: a circle through a handful of noisy
+/// positions says nothing; a 90° arc sampled at 1 Hz has hundreds).
+pub const MIN_STEADY_SAMPLES: usize = 10;
+/// The largest factor between the fitted steady diameter and 2V/r of the same samples (a choice:
+/// they agree to 1 % on the simulated turns; a current, which drifts the circle over ground but
+/// not V/r, moves them apart by less than this at a current of a fifth of the speed).
+pub const MAX_FIT_TO_KINEMATIC: f64 = 1.5;
+
+/// The steady part of a held turn: after 360° heading change if it turns [`MIN_STEADY_ARC_DEG`]
+/// beyond, else the last 180° of the hold; `None` under 180° or with fewer than
+/// [`MIN_STEADY_SAMPLES`] samples.
 fn steady_part(hold: &[Sample], turned: impl Fn(&Sample) -> f64 + Copy) -> Option<&[Sample]> {
-    const MIN_SAMPLES: usize = 3;
     let last = turned(hold.last()?);
-    let start = if last >= TAU {
-        first_crossing(hold, 0, hold.len(), TAU, turned)?.index
+    let level = if last >= TAU + MIN_STEADY_ARC_DEG.to_radians() {
+        TAU
     } else if last >= PI {
-        first_crossing(hold, 0, hold.len(), last - PI, turned)?.index
+        last - PI
     } else {
         return None;
     };
+    let start = first_crossing(hold, 0, hold.len(), level, turned)?.index;
     let part = &hold[start..];
-    (part.len() >= MIN_SAMPLES).then_some(part)
+    (part.len() >= MIN_STEADY_SAMPLES).then_some(part)
+}
+
+/// The fitted steady diameter \[m\] if it agrees within a factor [`MAX_FIT_TO_KINEMATIC`] with
+/// the kinematic one, 2V/r from the mean speed and rate of turn (in the turn's sense) of the same
+/// samples: a steady turn's track radius is V/r, so a fit far from it fitted noise, not the turn.
+/// Without a positive speed and rate to check against, the fit stands.
+pub fn checked_diameter(fitted_m: Option<f64>, speed_mps: Option<f64>, rate_radps: Option<f64>) -> Option<f64> {
+    let fitted = fitted_m?;
+    match (speed_mps, rate_radps) {
+        (Some(v), Some(r)) if v > 0.0 && r.abs() > 0.0 => {
+            let ratio = fitted / (2.0 * v / r.abs());
+            (1.0 / MAX_FIT_TO_KINEMATIC..=MAX_FIT_TO_KINEMATIC).contains(&ratio).then_some(fitted)
+        }
+        _ => Some(fitted),
+    }
 }
 
 /// A fitted circle: centre (north, east) and radius \[m\].
@@ -395,6 +429,42 @@ mod tests {
         let rec = circle_record(0.0, -1.0, 5.0, 300f64.to_radians(), 0.0, |_| 0.0);
         let m = turning(&rec).expect("a turn");
         assert!(close(m.steady_diameter_m, 2.0 * R, 1e-6));
+    }
+
+    /// Deterministic noise in ±`amplitude`, different for each `i`.
+    fn noise(i: usize, amplitude: f64) -> f64 {
+        let h = (i as f64 * 12.9898).sin() * 43_758.545_3;
+        2.0 * amplitude * (h - h.floor() - 0.5)
+    }
+
+    #[test]
+    fn a_turn_held_just_past_360_fits_the_last_half_turn_not_the_sliver() {
+        // A pull-out returns the rudder at 360°: 1° of noisy track lies after it. Fitted alone,
+        // that sliver is no circle of radius R (the Otello's measured pull-out read 0.010 L).
+        let mut rec = circle_record(0.0, 1.0, 10.0, TAU + 1f64.to_radians(), 0.0, |_| 0.0);
+        for (i, s) in rec.samples.iter_mut().enumerate() {
+            s.x += noise(i, 0.5);
+            s.y += noise(i + 7919, 0.5);
+        }
+        let sliver: Vec<Sample> = rec.samples.iter().filter(|s| s.psi >= TAU).cloned().collect();
+        assert!(sliver.len() < MIN_STEADY_SAMPLES, "{} samples after 360°", sliver.len());
+        let garbage = circle_fit(&sliver).map(|c| 2.0 * c.radius);
+        assert!(!close(garbage, 2.0 * R, 0.2 * R), "the sliver alone fits {garbage:?}");
+        let m = turning(&rec).expect("a turn");
+        assert!(close(m.steady_diameter_m, 2.0 * R, 0.01 * R), "steady {:?}", m.steady_diameter_m);
+        assert!(close(m.steady_rate_degps, (U / R).to_degrees(), 1e-9));
+    }
+
+    #[test]
+    fn a_fitted_diameter_far_from_2v_over_r_is_refused() {
+        // The track is a circle of diameter 2R, but the recorded speed says 2V/r = 6R: one of
+        // them is wrong, and no steady diameter is given. Within the factor the fit stands.
+        let mut rec = circle_record(0.0, -1.0, 5.0, 3.0 * TAU, 0.0, |_| 0.0);
+        rec.samples.iter_mut().for_each(|s| s.speed *= 3.0);
+        assert_eq!(turning(&rec).expect("a turn").steady_diameter_m, None);
+        assert_eq!(checked_diameter(Some(1000.0), Some(5.0), Some(0.011)), Some(1000.0));
+        assert_eq!(checked_diameter(Some(1000.0), Some(5.0), Some(0.03)), None);
+        assert_eq!(checked_diameter(Some(1000.0), None, Some(0.03)), Some(1000.0));
     }
 
     #[test]
