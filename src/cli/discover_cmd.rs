@@ -90,7 +90,7 @@ pub struct DiscoverArgs {
     pub seed: u64,
     /// Refine the named effects by output error: at most N Levenberg–Marquardt iterations on
     /// the open-loop replays' heading and heel, kept only if significantly better (for clean
-    /// data such as tank tests; on noisy trials it fits the rudder noise) [default: 0, off]
+    /// data such as tank tests; on noisy trials it fits the rudder noise); 0 = off
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub output_error: usize,
     /// Screen the effects that act on the heel alone (roll damping, roll lever) by output
