@@ -160,6 +160,26 @@ fn finished_turn_screen() {
     snapshot("turn_finished", &a);
 }
 
+/// A pull-out still decaying at the end of its hold is marked so in full, in the label (the
+/// panel cut "(still decaying)" after the value off at both sizes): the 7 m KVLCC2 model's starboard
+/// pull-out after the default hold (0.17 °/s, not settled; MMG set, unstable to port).
+#[test]
+fn a_pullout_still_decaying_is_marked_in_full_on_a_small_screen() {
+    let mut a = app_with(|c, cfg| {
+        cfg.ship = c.embedded_ship("kvlcc2_model.toml").unwrap();
+        cfg.script = script_index(c, "pullout.rhai");
+        cfg.params = vec![("sides".into(), "starboard".into())];
+    });
+    finish(&mut a);
+    let r = a.run.as_ref().unwrap();
+    assert!(r.measures.pullouts.iter().any(|p| !p.settled), "{:?}", r.measures.pullouts);
+    let small = screen(&a, 80, 24);
+    assert!(small.contains("still decaying") && small.contains("0.17°/s") && !small.contains("(still"), "{small}");
+    a.update(Event::Resize(160, 48));
+    let large = screen(&a, 160, 48);
+    assert!(large.contains("still decaying") && !large.contains("residual rate"), "{large}");
+}
+
 #[test]
 fn help_overlay_lists_every_key() {
     let mut a = app();

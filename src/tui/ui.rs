@@ -626,10 +626,12 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
     // A turn's pull-outs (numbered when there is one to each side).
     let many = m.pullouts.len() > 1;
     for (i, p) in m.pullouts.iter().enumerate() {
-        let decaying = if p.settled { "" } else { " (still decaying)" };
+        // A rate still decaying is no residual: the label says so ("(still decaying)" after the
+        // value was cut off by the panel at both 80×24 and 160×48).
+        let name = if p.settled { "residual rate" } else { "still decaying" };
         let pp = pinned.and_then(|q| q.pullouts.get(i)).map(|q| format!("{:.2}°/s", q.residual_rate_degps));
-        let label = if many { format!("residual rate {}", i + 1) } else { "residual rate".into() };
-        rows.push((label, format!("{}{decaying}", with_pin(format!("{:.2}°/s", p.residual_rate_degps), pp))));
+        let label = if many { format!("{name} {}", i + 1) } else { name.into() };
+        rows.push((label, with_pin(format!("{:.2}°/s", p.residual_rate_degps), pp)));
     }
     if let Some(ra) = &m.rapid {
         let pr = pinned.and_then(|p| p.rapid.as_ref());
