@@ -86,7 +86,8 @@ pub fn detect_format(path: &Path) -> &'static str {
         .ok()
         .map(|b| String::from_utf8_lossy(&b[..b.len().min(200)]).into_owned())
         .unwrap_or_default();
-    if first.trim_start().starts_with("MARIN") { "marin" } else { "csv" }
+    // A byte-order mark is no content (the import strips it too).
+    if first.trim_start_matches('\u{feff}').trim_start().starts_with("MARIN") { "marin" } else { "csv" }
 }
 
 pub fn import_main(args: ImportArgs) -> Result<ExitCode> {

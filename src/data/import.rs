@@ -7,6 +7,14 @@
 //! [`Measured::repairs`]. Bad input is an [`DataError`] that names the file, the line and the
 //! column (channel) at fault.
 //!
+//! Every channel is checked for what a ship can do, beyond the record's own noise (estimated from
+//! its second differences) and the resolution its numbers are printed with: positions may not
+//! jump faster than 8 × the record's median speed (at least 10, at most 30 m/s), heel stays
+//! within 90° and rolls below 30 °/s, the rudder moves below 30 °/s, the propeller speed stays
+//! below 3 × its median (and the ship's approach rpm) without jumps, the yaw rate below
+//! |r| L/U = 3. A yaw- or roll-rate column must agree in sign and size with the rate of change of
+//! its angle, when the record turns enough to tell.
+//!
 //! Format file (TOML; see `formats/` for examples):
 //!
 //! ```toml
@@ -362,6 +370,26 @@ impl Delimiter {
         }
     }
 
+    /// The delimiter as a message shows it.
+    fn symbol(self) -> &'static str {
+        match self {
+            Delimiter::Comma => "`,`",
+            Delimiter::Semicolon => "`;`",
+            Delimiter::Tab => "tab",
+            Delimiter::Whitespace => "whitespace",
+        }
+    }
+
+    /// The delimiter of a header line read with `self`: a line without a comma that has
+    /// semicolons, or tabs, is separated by them (a header always has several columns).
+    fn detected(self, header: &str) -> Delimiter {
+        match self {
+            Delimiter::Comma if !header.contains(',') && header.contains(';') => Delimiter::Semicolon,
+            Delimiter::Comma if !header.contains(',') && header.contains('\t') => Delimiter::Tab,
+            d => d,
+        }
+    }
+
     fn split(self, line: &str) -> Vec<&str> {
         match self {
             Delimiter::Comma => line.split(',').map(str::trim).collect(),
@@ -395,6 +423,10 @@ pub struct Format {
     pub max_rudder_rad: Option<f64>,
     /// Channels not mapped are looked for among the header names.
     pub infer_from_header: bool,
+    /// A header without a comma but with semicolons (or tabs) sets the delimiter (the built-in
+    /// `csv`: spreadsheets in locales with a decimal comma separate fields by `;`).
+    #[serde(skip)]
+    pub detect_delimiter: bool,
     pub channels: BTreeMap<Channel, ChannelSpec>,
     /// Read the MARIN title line (line 2) for the manoeuvre and the ship.
     pub marin_title: bool,
@@ -444,6 +476,7 @@ impl Format {
             max_yaw_rate_radps: DEFAULT_MAX_YAW_RATE_DEGPS.to_radians(),
             max_rudder_rad: None,
             infer_from_header: false,
+            detect_delimiter: false,
             channels: BTreeMap::new(),
             marin_title: false,
             rudder_flip_note: None,
@@ -460,6 +493,7 @@ impl Format {
             "csv" => {
                 let mut f = Format::empty("csv");
                 f.infer_from_header = true;
+                f.detect_delimiter = true;
                 Some(f)
             }
             _ => None,
@@ -511,6 +545,11 @@ impl Format {
         f
     }
 
+    /// The built-in `csv` as it is (no format file, no `--map`).
+    fn is_plain_csv(&self) -> bool {
+        self.detect_delimiter && self.file.is_none() && self.channels.is_empty()
+    }
+
     /// `marin`, `csv`, or the path of a format file.
     pub fn resolve(spec: &str) -> Result<Format, DataError> {
         if let Some(f) = Format::builtin(spec) {
@@ -557,6 +596,7 @@ impl Format {
             (None, None) => {}
         }
         f.file = Some(file.to_string());
+        f.detect_delimiter = false;
         if let Some(d) = &raw.delimiter {
             f.delimiter = Delimiter::parse(d).ok_or_else(|| {
                 err(
@@ -777,26 +817,69 @@ pub struct ShipLimits {
     pub name: Option<String>,
     pub lpp_m: Option<f64>,
     pub max_rudder_rad: Option<f64>,
+    /// The ship file's approach propeller speed [rev/s], when it gives one: the record's
+    /// propeller speed must stay within a multiple of it.
+    pub approach_rps: Option<f64>,
+    /// The ship file's approach speed [m/s]: a record whose median speed is far from it is of
+    /// another scale (or ship), and is not held to the ship's rpm and length (`compare` names the
+    /// scale).
+    pub approach_mps: Option<f64>,
+    /// Whether the ship has a roll model; `None` without a ship. A record without a roll column
+    /// is refused for a ship that has one (its replay would compare the heel with zeros).
+    pub roll_model: Option<bool>,
 }
 
 impl ShipLimits {
     pub fn of(ship: &crate::model::Ship) -> ShipLimits {
-        ShipLimits { name: Some(ship.name.clone()), lpp_m: Some(ship.l), max_rudder_rad: Some(ship.rudder.max_rad) }
+        ShipLimits {
+            name: Some(ship.name.clone()),
+            lpp_m: Some(ship.l),
+            max_rudder_rad: Some(ship.rudder.max_rad),
+            approach_rps: ship.approach.rps,
+            approach_mps: Some(ship.approach.speed_mps),
+            roll_model: Some(ship.roll.is_some()),
+        }
     }
 }
 
 /// A column of the file as found: its display name, values (already `sign × raw + offset`) and the
 /// SI factor.
+#[derive(Clone)]
 struct Column {
     label: String,
     unit: &'static str,
     factor: f64,
     values: Vec<f64>,
+    /// The resolution each value is printed with, in the column's unit (after the sign): a
+    /// quantised value may step by it without moving.
+    resolution: Vec<f64>,
 }
 
 impl Column {
     fn si(&self) -> Vec<f64> {
         self.values.iter().map(|v| v * self.factor).collect()
+    }
+
+    /// The printed resolution of each value [SI], credited up to the column's typical one or 1 %
+    /// of the value (three significant digits), whichever is more: a spike printed as `1e9` is
+    /// not "within its resolution" of its neighbours.
+    fn resolution_si(&self) -> Vec<f64> {
+        let typical = median_of(&self.resolution);
+        self.resolution
+            .iter()
+            .zip(&self.values)
+            .map(|(r, v)| r.min(typical.max(0.01 * v.abs())) * self.factor)
+            .collect()
+    }
+
+    /// A value in the column's unit, rounded for a message.
+    fn show(&self, si: f64) -> String {
+        format!("{} {}", display_number(si / self.factor), self.unit)
+    }
+
+    /// A derived value (a median, a reference) in the column's unit, to four significant digits.
+    fn show_about(&self, si: f64) -> String {
+        format!("{} {}", significant(si / self.factor, 4), self.unit)
     }
 }
 
@@ -814,9 +897,24 @@ pub fn import(path: &Path, format: &Format, limits: &ShipLimits) -> Result<Measu
 
 /// Reads and validates measured-data text; `file` names it in errors.
 pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits) -> Result<Measured, DataError> {
+    // A UTF-8 byte-order mark (spreadsheet exports write one) is not part of the first name.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    // The plain CSV format given a MARIN file (the format guess of `compare` reads the first
+    // line as it is, byte-order mark and all): no CSV reading of it can succeed, so read it as
+    // what its first line says it is.
+    let marin;
+    let (format, read_as_marin) = if format.is_plain_csv() && text.trim_start().starts_with("MARIN") {
+        marin = Format::marin();
+        (&marin, true)
+    } else {
+        (format, false)
+    };
     let lines: Vec<&str> = text.lines().collect();
     let mut repairs = Vec::new();
     let mut notes = format.notes.clone();
+    if read_as_marin {
+        notes.push("read in the MARIN format: the first line starts with \"MARIN\"".into());
+    }
 
     // Title (MARIN line 2): the manoeuvre and the ship.
     let title =
@@ -829,7 +927,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     } else if format.max_rudder_rad.is_some() {
         "the format's validation.max_rudder_deg".to_string()
     } else {
-        format!("the default limit {DEFAULT_MAX_RUDDER_DEG}° (no ship given)")
+        "the default limit (no ship given)".to_string()
     };
     if let Some(t) = &title {
         if manoeuvre.is_none() {
@@ -852,6 +950,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     let mut idx = format.skip_lines.min(lines.len());
     let is_comment = |l: &str| format.comment.as_deref().is_some_and(|c| l.trim_start().starts_with(c));
     let mut header: Option<(usize, Vec<String>)> = None;
+    let mut delimiter = format.delimiter;
     if format.header {
         while idx < lines.len() && (lines[idx].trim().is_empty() || is_comment(lines[idx])) {
             idx += 1;
@@ -859,10 +958,43 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         let Some(line) = lines.get(idx) else {
             return Err(err(file, None, None, "no header line: the file has no lines after the skipped ones"));
         };
-        header = Some((
-            idx + 1,
-            format.delimiter.split(line).into_iter().map(|s| s.trim_matches('"').to_string()).collect(),
-        ));
+        if format.detect_delimiter {
+            delimiter = delimiter.detected(line);
+            if delimiter != format.delimiter {
+                notes.push(format!(
+                    "fields separated by {} (the header line {} has no comma)",
+                    delimiter.symbol(),
+                    idx + 1
+                ));
+            }
+        }
+        let names: Vec<String> = delimiter.split(line).into_iter().map(|s| s.trim_matches('"').to_string()).collect();
+        if let Some(other) = other_delimiter(&names, delimiter) {
+            return Err(err(
+                file,
+                Some(idx + 1),
+                None,
+                format!(
+                    "the header is one field when split at {}: are the fields separated by {} (`delimiter` in a format file)?",
+                    delimiter.symbol(),
+                    other.symbol()
+                ),
+            ));
+        }
+        if let Some((a, b)) = duplicated_name(&names) {
+            return Err(err(
+                file,
+                Some(idx + 1),
+                Some(format!("`{}`", names[a])),
+                format!(
+                    "the header names `{}` twice (fields {} and {}): which column is meant is ambiguous; rename one",
+                    names[a],
+                    a + 1,
+                    b + 1
+                ),
+            ));
+        }
+        header = Some((idx + 1, names));
         idx += 1;
     }
 
@@ -951,10 +1083,23 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
             err(file, header_line, Some(format!("`{name}` ({})", c.key())), why)
         })
     };
-    let required = [Channel::Heading, Channel::Roll, Channel::Rudder, Channel::Propeller];
+    let required = [Channel::Heading, Channel::Rudder, Channel::Propeller];
     for c in required.into_iter().chain((format.rebuild_dt_s.is_none()).then_some(Channel::Time)) {
         if !have(c) {
             return Err(misfit(c).unwrap_or_else(|| missing(c.key())));
+        }
+    }
+    // Roll may be missing (a trial without a heel sensor) unless the ship's replay would compare
+    // its heel with the zeros that stand in for it.
+    if !have(Channel::Roll) {
+        if let Some(e) = misfit(Channel::Roll) {
+            return Err(e);
+        }
+        if limits.roll_model == Some(true) {
+            let ship = limits.name.as_deref().unwrap_or("the ship file");
+            return Err(missing(&format!(
+                "roll ({ship} has a roll model, and a replay would compare its heel with a heel not measured)"
+            )));
         }
     }
     let positions_xy = have(Channel::X) && have(Channel::Y);
@@ -988,20 +1133,41 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     let mut columns: BTreeMap<Channel, Column> = mapping
         .iter()
         .map(|(&c, (_, label, _, _, _))| {
-            (c, Column { label: label.clone(), unit: units[&c].0, factor: units[&c].1, values: Vec::new() })
+            let (unit, factor) = units[&c];
+            (c, Column { label: label.clone(), unit, factor, values: Vec::new(), resolution: Vec::new() })
         })
         .collect();
     let mut row_lines: Vec<usize> = Vec::new();
     let mut blank: Vec<usize> = Vec::new();
+    // The fields a row may have: the header's, else the first data row's (trailing empty fields
+    // aside: loggers end rows with a delimiter).
+    let mut width: Option<(usize, String)> =
+        header.as_ref().map(|(l, names)| (filled_width(names), format!("the header (line {l})")));
     for (k, line) in lines.iter().enumerate().skip(idx) {
         let n = k + 1;
         if is_comment(line) {
             continue;
         }
-        let cells = format.delimiter.split(line);
+        let cells = delimiter.split(line);
         if cells.iter().all(|c| c.is_empty()) {
             blank.push(n);
             continue;
+        }
+        let filled = filled_width(&cells);
+        match &width {
+            Some((w, what)) if filled > *w => {
+                return Err(err(
+                    file,
+                    Some(n),
+                    Some(format!("{} (beyond the last column)", w + 1)),
+                    format!(
+                        "the row has {filled} fields, {what} {w}: an extra field (a stray {} or a decimal comma?)",
+                        if delimiter == Delimiter::Whitespace { "blank" } else { "delimiter" }
+                    ),
+                ));
+            }
+            Some(_) => {}
+            None => width = Some((filled, format!("the first data row (line {n})"))),
         }
         if let (Some(&first_blank), true) = (blank.first(), format.rebuild_dt_s.is_some()) {
             return Err(err(
@@ -1024,14 +1190,20 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                 };
                 return Err(err(file, Some(n), col(), why));
             }
-            let v: f64 = cell
-                .trim_matches('"')
-                .parse()
-                .map_err(|_| err(file, Some(n), col(), format!("`{cell}` is not a number")))?;
+            let v: f64 = cell.trim_matches('"').parse().map_err(|_| {
+                let hint = if cell.trim_matches('"').replacen(',', ".", 1).parse::<f64>().is_ok() {
+                    ": a decimal comma? helmsman reads decimal points only (export with `.` as the decimal separator)"
+                } else {
+                    ""
+                };
+                err(file, Some(n), col(), format!("`{cell}` is not a number{hint}"))
+            })?;
             if !v.is_finite() {
                 return Err(err(file, Some(n), col(), format!("`{cell}` is not a finite number (NaN or infinite)")));
             }
-            columns.get_mut(&c).expect("every mapped channel has a column").values.push(sign * v + offset);
+            let column = columns.get_mut(&c).expect("every mapped channel has a column");
+            column.values.push(sign * v + offset);
+            column.resolution.push(sign.abs() * printed_resolution(cell));
         }
         row_lines.push(n);
     }
@@ -1096,20 +1268,21 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         repairs.push(Repair::new("time_rebuilt", detail));
         median_dt = dt;
     } else {
-        t = columns[&Channel::Time].si();
+        let tc = &columns[&Channel::Time];
+        t = tc.si();
         for i in 1..rows {
             if !(t[i] > t[i - 1]) {
-                return Err(err(
-                    file,
-                    Some(row_lines[i]),
-                    col_name(Channel::Time),
+                let (line, before) = (row_lines[i], row_lines[i - 1]);
+                let message = if lines[line - 1].trim() == lines[before - 1].trim() {
+                    format!("duplicated row (same as line {before}): remove one of them")
+                } else {
                     format!(
-                        "time not increasing: {} s after {} s on line {} (if the column is rounded, set time.rebuild_dt_s in a format file)",
-                        t[i] / columns[&Channel::Time].factor,
-                        t[i - 1] / columns[&Channel::Time].factor,
-                        row_lines[i - 1]
-                    ),
-                ));
+                        "time not increasing: {} after {} on line {before} (if the column is rounded, set time.rebuild_dt_s in a format file)",
+                        tc.show(t[i]),
+                        tc.show(t[i - 1]),
+                    )
+                };
+                return Err(err(file, Some(line), col_name(Channel::Time), message));
             }
         }
         let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
@@ -1162,22 +1335,20 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         psi[i] = raw_psi[i] + shift;
     }
     let floor = HEADING_JUMP_FLOOR_DEG.to_radians();
-    for i in 1..rows {
+    if let Some(i) = first_jump(&t, &psi, &hc.resolution_si(), format.max_yaw_rate_radps, floor) {
         let (d, dt) = (psi[i] - psi[i - 1], t[i] - t[i - 1]);
-        if d.abs() > format.max_yaw_rate_radps * dt + floor {
-            return Err(err(
-                file,
-                Some(row_lines[i]),
-                col_name(Channel::Heading),
-                format!(
-                    "implausible value: the heading jumps {:.1}° in {dt:.3} s from line {} ({:.0} °/s; more than the {:.0} °/s a ship turns — validation.max_yaw_rate_degps)",
-                    d.to_degrees(),
-                    row_lines[i - 1],
-                    (d / dt).to_degrees().abs(),
-                    format.max_yaw_rate_radps.to_degrees()
-                ),
-            ));
-        }
+        return Err(err(
+            file,
+            Some(row_lines[i]),
+            col_name(Channel::Heading),
+            format!(
+                "implausible value: the heading jumps {:.1}° in {dt:.3} s from line {} ({:.0} °/s; more than the {:.0} °/s a ship turns — validation.max_yaw_rate_degps — and the record's noise)",
+                d.to_degrees(),
+                row_lines[i - 1],
+                (d / dt).to_degrees().abs(),
+                format.max_yaw_rate_radps.to_degrees()
+            ),
+        ));
     }
     if wraps > 0 {
         repairs.push(Repair::new(
@@ -1186,21 +1357,54 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         ));
     }
 
-    // Rudder.
+    // Rudder: within the limit by the indicator's accuracy and the record's own noise, and
+    // not faster than any steering gear.
     let rc = &columns[&Channel::Rudder];
     let delta = rc.si();
-    let limit = max_rudder + RUDDER_LIMIT_TOLERANCE_DEG.to_radians();
+    let tolerance = RUDDER_LIMIT_TOLERANCE_DEG.to_radians() + RANGE_NOISE_SIGMAS * sample_noise(&delta);
+    let limit = max_rudder + tolerance;
     if let Some(i) = delta.iter().position(|d| d.abs() > limit) {
         return Err(err(
             file,
             Some(row_lines[i]),
             col_name(Channel::Rudder),
             format!(
-                "implausible value: rudder {:.1}° is beyond {rudder_limit_source} of {:.1}° (by more than {RUDDER_LIMIT_TOLERANCE_DEG}°)",
+                "implausible value: rudder {:.1}° is beyond {rudder_limit_source} of {:.1}° (by more than {:.1}°: the indicator's {RUDDER_LIMIT_TOLERANCE_DEG}° and the record's noise)",
                 delta[i].to_degrees(),
-                max_rudder.to_degrees()
+                max_rudder.to_degrees(),
+                tolerance.to_degrees()
             ),
         ));
+    }
+    let rudder_rate = MAX_RUDDER_RATE_DEGPS.to_radians();
+    if let Some(i) = first_jump(&t, &delta, &rc.resolution_si(), rudder_rate, RUDDER_JUMP_FLOOR_DEG.to_radians()) {
+        let (d, dt) = (delta[i] - delta[i - 1], t[i] - t[i - 1]);
+        return Err(err(
+            file,
+            Some(row_lines[i]),
+            col_name(Channel::Rudder),
+            format!(
+                "implausible value: the rudder jumps {:.1}° in {dt:.3} s from line {} ({:.0} °/s; more than the {MAX_RUDDER_RATE_DEGPS} °/s of any steering gear and the record's noise)",
+                d.to_degrees(),
+                row_lines[i - 1],
+                (d / dt).to_degrees().abs()
+            ),
+        ));
+    }
+    if let Some(oc) = columns.get(&Channel::RudderOrder) {
+        let limit = max_rudder + RUDDER_LIMIT_TOLERANCE_DEG.to_radians();
+        if let Some(i) = oc.si().iter().position(|d| d.abs() > limit) {
+            return Err(err(
+                file,
+                Some(row_lines[i]),
+                col_name(Channel::RudderOrder),
+                format!(
+                    "implausible value: rudder order {} is beyond {rudder_limit_source} of {:.1}°",
+                    oc.show(oc.si()[i]),
+                    max_rudder.to_degrees()
+                ),
+            ));
+        }
     }
     if let Some(note) = &format.rudder_flip_note {
         repairs.push(Repair::new("rudder_sign_flipped", note.clone()));
@@ -1211,7 +1415,21 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         ));
     }
     let delta_order = columns.get(&Channel::RudderOrder).map(Column::si);
-    let phi = columns[&Channel::Roll].si();
+    let checks = Checks { file, t: &t, lines: &row_lines, columns: &columns };
+    let phi = match columns.get(&Channel::Roll) {
+        Some(rc) => {
+            let phi = rc.si();
+            checks.roll(rc, &phi)?;
+            phi
+        }
+        None => {
+            notes.push(
+                "roll not measured (no roll column): heel and roll rate are taken as 0, and the heel measures of these data are not measurements"
+                    .into(),
+            );
+            vec![0.0; rows]
+        }
+    };
     let n = columns[&Channel::Propeller].si();
     if let Some(i) = n.iter().position(|v| *v < 0.0) {
         return Err(err(
@@ -1250,10 +1468,25 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         ));
         (xs, ys)
     };
+    let position_resolution: Vec<f64> = if positions_xy {
+        let (a, b) = (columns[&Channel::X].resolution_si(), columns[&Channel::Y].resolution_si());
+        a.iter().zip(&b).map(|(a, b)| a.max(*b)).collect()
+    } else {
+        let (a, b) = (columns[&Channel::Lat].resolution_si(), columns[&Channel::Lon].resolution_si());
+        a.iter().zip(&b).map(|(a, b)| a.max(*b) * EARTH_RADIUS_M).collect()
+    };
+    let median_speed = median_chord_speed(&t, &x, &y);
+    let max_speed = checks.positions(&x, &y, &position_resolution, median_speed)?;
+    let ship_scale = at_ship_scale(median_speed, limits);
+    checks.propeller(&n, limits, ship_scale)?;
+    checks.speeds(max_speed)?;
+    // The ship's length sets the yaw-rate bound only for a record at its scale.
+    let bound_lpp = if ship_scale || limits.lpp_m.is_none() { lpp_m } else { None };
+    checks.rate_columns(bound_lpp, median_speed, format.max_yaw_rate_radps)?;
     // Rates and velocities the file lacks are differentiated; with the ship's length known, by
     // a local quadratic fit over ±0.1 L/U (a central difference of a GPS fix or a gyro at 10 Hz
     // is mostly noise: 0.4 m of position noise is ±3 m/s).
-    let half_width = lpp_m.and_then(|l| differentiation_half_width(&t, &x, &y, l));
+    let half_width = lpp_m.and_then(|l| median_speed.filter(|&u| u > 0.0).map(|u| 0.1 * l / u));
     let how = match half_width {
         Some(h) => format!("by a local quadratic fit over ±{h:.2} s (0.1 L/U)"),
         None => "by central differences (no ship length to set a smoothing width)".to_string(),
@@ -1267,9 +1500,20 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         differentiate(&psi)
     });
     let p: Vec<f64> = columns.get(&Channel::RollRate).map(Column::si).unwrap_or_else(|| {
+        if !have(Channel::Roll) {
+            return vec![0.0; rows];
+        }
         notes.push(format!("roll rate: differentiated from the roll angle {how} (no roll-rate column)"));
         differentiate(&phi)
     });
+    // Rate columns against the angles they are the rates of: a unit or a sign wrong in either.
+    let smoothing = consistency_half_width(&t, half_width);
+    if have(Channel::YawRate) {
+        checks.rate_matches_angle(Channel::YawRate, &r, Channel::Heading, &psi, smoothing, header_line)?;
+    }
+    if have(Channel::RollRate) && have(Channel::Roll) {
+        checks.rate_matches_angle(Channel::RollRate, &p, Channel::Roll, &phi, smoothing, header_line)?;
+    }
     // Velocity over ground of the sensor, earth-fixed.
     let ground: Option<(Vec<f64>, Vec<f64>, &str)> = if have(Channel::Vx) && have(Channel::Vy) {
         Some((columns[&Channel::Vx].si(), columns[&Channel::Vy].si(), "vx, vy"))
@@ -1404,8 +1648,490 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         repairs,
         notes,
         velocity_from_positions,
+        roll_measured: have(Channel::Roll),
         traces,
     })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Plausibility: bounds every channel must keep, and rates that must agree with their angles
+
+/// A step of a channel is a jump when it exceeds its physical rate by more than this many times
+/// the record's own step noise (besides a floor and the printed resolution): Gaussian noise never
+/// reaches 8σ in a record; a spike of a sensor or a transmission does.
+const NOISE_STEPS: f64 = 8.0;
+/// A value is beyond a bound when it exceeds it by more than this many times its sample noise.
+const RANGE_NOISE_SIGMAS: f64 = 6.0;
+/// No ship sails faster than this over ground [m/s] (58 kn; the fastest displacement ships in
+/// trials make about 35 kn, 18 m/s): a position step or a velocity beyond it is a jump.
+const MAX_SPEED_MPS: f64 = 30.0;
+/// Within a record, the speed over ground stays below this multiple of its median (a hard turn
+/// loses 60–70 % of the approach speed, so the approach speed may be 3.3 × a turning record's
+/// median; the synthetic turning circles reach 3.2 ×)…
+const SPEED_MEDIAN_FACTOR: f64 = 8.0;
+/// …or this [m/s], whichever is more (a stopping trial continued at rest has a median near 0).
+const SPEED_RELATIVE_FLOOR_MPS: f64 = 10.0;
+/// WGS 84 equatorial radius [m]: a printed latitude or longitude step as a distance.
+const EARTH_RADIUS_M: f64 = 6_378_137.0;
+/// Beyond this heel [deg] the ship has capsized: not a trial record.
+const MAX_HEEL_DEG: f64 = 90.0;
+/// No ship rolls faster than this [deg/s]: 15° of amplitude at a 3 s period, the short roll
+/// period of a Froude-scaled model (full-scale ships roll below 5 °/s in manoeuvres).
+const MAX_ROLL_RATE_DEGPS: f64 = 30.0;
+/// Roll steps up to this size are never jumps [deg].
+const ROLL_JUMP_FLOOR_DEG: f64 = 1.0;
+/// No steering gear moves the rudder faster than this [deg/s]: twice the 15.8 °/s of the
+/// Froude-scaled 7 m KVLCC2 model; full-scale gears move 2.3–7 °/s.
+const MAX_RUDDER_RATE_DEGPS: f64 = 30.0;
+/// Rudder steps up to this size are never jumps [deg].
+const RUDDER_JUMP_FLOOR_DEG: f64 = 2.0;
+/// The propeller speed stays below this multiple of its reference (the ship's approach rpm, or
+/// the record's median): an engine's maximum is 1.05 × its MCR speed, about 1.75 × an approach
+/// speed run at 60 % of it, and a load-limited engine's turn runs at 0.74 × the approach rpm (the
+/// synthetic Aida turning circles: maximum 1.35 × median). A unit read wrong is 60 ×.
+const RPM_FACTOR: f64 = 3.0;
+/// The propeller speed changes by at most this fraction of its reference per second, and by this
+/// fraction in any one step (the inertia of shaft and propeller; a governor changes 1 % per s).
+const RPM_RATE_FRACTION_PER_S: f64 = 0.5;
+const RPM_STEP_FRACTION: f64 = 0.1;
+/// A displacement ship does not turn at |r| L/U > 2 (L/R > 2: a path radius below L/2); with U
+/// the record's median speed, which a turn's speed loss puts below the speed at the highest
+/// rate, the bound is 3.
+const MAX_YAW_RATE_NONDIMENSIONAL: f64 = 3.0;
+/// The yaw-rate bound is at least this [deg/s] (a record at rest: thrusters turn a ship at
+/// about 0.5 °/s).
+const MIN_YAW_RATE_BOUND_DEGPS: f64 = 1.0;
+/// No trial is run in a wind above this [m/s] (hurricane force is 33 m/s).
+const MAX_WIND_SPEED_MPS: f64 = 75.0;
+/// A rate column agrees with its angle's rate of change when the two, smoothed alike, are
+/// correlated by at least this much (in sign) …
+const CONCLUSIVE_CORRELATION: f64 = 0.7;
+/// … and their RMS values are within this factor of each other (a unit read wrong is a factor
+/// of 57.3 or 60; noise on the angle makes the ratio less than 1, by 10 % at trial noise).
+const MAX_RATE_RATIO: f64 = 3.0;
+/// Fewer samples than this, or a record shorter than 4 smoothing widths, are not checked.
+const CONSISTENCY_MIN_SAMPLES: usize = 20;
+
+/// A record whose median speed is within this range of the ship's approach speed is at the
+/// ship's scale: a turning record runs at 0.3–0.5 of it, a trial at half or twice its service
+/// speed is ordinary, and a Froude-scaled model test differs by √λ = 4.5–10 (λ = 20–100).
+const SAME_SCALE_SPEED_RATIO: (f64, f64) = (0.2, 3.0);
+
+/// Whether the record's median speed says it is at the ship's scale (true without a ship or a
+/// speed to tell).
+fn at_ship_scale(median_speed: Option<f64>, limits: &ShipLimits) -> bool {
+    match (median_speed, limits.approach_mps.filter(|&u0| u0 > 0.0)) {
+        (Some(u), Some(u0)) => (SAME_SCALE_SPEED_RATIO.0..=SAME_SCALE_SPEED_RATIO.1).contains(&(u / u0)),
+        _ => true,
+    }
+}
+
+/// The number `v` as a message shows it: six decimals at most, trailing zeros dropped (the
+/// float noise of a parsed or converted value, 70.10000000000001, is not the file's).
+fn display_number(v: f64) -> String {
+    if v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e12) {
+        return format!("{v:.3e}");
+    }
+    let s = format!("{v:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.to_string() }
+}
+
+/// `v` rounded to `digits` significant digits, as a message shows it.
+fn significant(v: f64, digits: i32) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return display_number(v);
+    }
+    let scale = 10f64.powi(digits - 1 - v.abs().log10().floor() as i32);
+    let r = (v * scale).round() / scale;
+    if r.abs() >= 1e6 { format!("{r:.1e}") } else { display_number(r) }
+}
+
+/// One unit in the last printed digit of a number: `1.08E+03` → 10, `0.25` → 0.01, `12` → 1. A
+/// quantised channel (MARIN files have three significant digits) steps by it without moving.
+fn printed_resolution(cell: &str) -> f64 {
+    let s = cell.trim().trim_matches('"');
+    let (mantissa, exponent) = match s.find(['e', 'E']) {
+        Some(i) => (&s[..i], s[i + 1..].parse::<i32>().unwrap_or(0)),
+        None => (s, 0),
+    };
+    let decimals = mantissa.find('.').map_or(0, |d| mantissa.len() - d - 1) as i32;
+    10f64.powi(exponent - decimals)
+}
+
+/// The number of fields up to the last non-empty one.
+fn filled_width<S: AsRef<str>>(cells: &[S]) -> usize {
+    cells.iter().rposition(|c| !c.as_ref().trim().is_empty()).map_or(0, |i| i + 1)
+}
+
+/// The first two fields (0-based) of a header with the same non-empty name.
+fn duplicated_name(names: &[String]) -> Option<(usize, usize)> {
+    names
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| !n.is_empty())
+        .find_map(|(j, n)| names[..j].iter().position(|m| m == n).map(|i| (i, j)))
+}
+
+/// The delimiter that would split a header read as one field (a record has several channels, so
+/// a one-field header is read with the wrong delimiter).
+fn other_delimiter(names: &[String], delimiter: Delimiter) -> Option<Delimiter> {
+    if filled_width(names) != 1 {
+        return None;
+    }
+    [Delimiter::Semicolon, Delimiter::Tab, Delimiter::Comma]
+        .into_iter()
+        .find(|&d| d != delimiter && d.split(&names[0]).len() > 1)
+}
+
+/// Median of `v` (0 for none).
+fn median_of(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[s.len() / 2]
+}
+
+/// Robust standard deviation of the step-to-step noise of `v`, from the median absolute second
+/// difference (white noise σ: second differences √6 σ, steps √2 σ): a spike or a manoeuvre's few
+/// corners do not raise it, and a quantised channel that mostly holds has none.
+fn step_noise(v: &[f64]) -> f64 {
+    if v.len() < 3 {
+        return 0.0;
+    }
+    let d2: Vec<f64> = v.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs()).collect();
+    1.4826 * median_of(&d2) / 3f64.sqrt()
+}
+
+/// Robust standard deviation of the sample noise of `v` (white noise: steps are √2 of it).
+fn sample_noise(v: &[f64]) -> f64 {
+    step_noise(v) / 2f64.sqrt()
+}
+
+/// The first step of `v` larger than `rate` × its time step plus `floor`, both values' printed
+/// resolution `res` and [`NOISE_STEPS`] × the record's step noise; the index after the step.
+fn first_jump(t: &[f64], v: &[f64], res: &[f64], rate: f64, floor: f64) -> Option<usize> {
+    let slack = floor + NOISE_STEPS * step_noise(v);
+    (1..v.len()).find(|&i| (v[i] - v[i - 1]).abs() > rate * (t[i] - t[i - 1]) + slack + res[i] + res[i - 1])
+}
+
+/// The least-squares slope of `v` over ±`h` of each sample (at least 2 samples either side), by
+/// running sums: the same differentiating filter for both sides of a comparison.
+fn windowed_slope(t: &[f64], v: &[f64], h: f64) -> Vec<f64> {
+    let n = v.len();
+    let t0 = t[0];
+    let mut sums = vec![[0.0f64; 5]; n + 1];
+    for i in 0..n {
+        let s = t[i] - t0;
+        let p = sums[i];
+        sums[i + 1] = [p[0] + 1.0, p[1] + s, p[2] + v[i], p[3] + s * s, p[4] + s * v[i]];
+    }
+    let (mut lo, mut hi) = (0, 0);
+    (0..n)
+        .map(|i| {
+            while t[lo] < t[i] - h {
+                lo += 1;
+            }
+            while hi < n && t[hi] <= t[i] + h {
+                hi += 1;
+            }
+            let (a, b) = (lo.min(i.saturating_sub(2)), hi.max((i + 3).min(n)));
+            let w: Vec<f64> = (0..5).map(|k| sums[b][k] - sums[a][k]).collect();
+            let det = w[0] * w[3] - w[1] * w[1];
+            if det > 0.0 { (w[0] * w[4] - w[1] * w[2]) / det } else { 0.0 }
+        })
+        .collect()
+}
+
+/// Half-width [s] of the smoothing for the rate-against-angle checks: twice the
+/// differentiation's (0.1 L/U) when known, at least 2 s and 10 steps (so that a trial's heading
+/// noise at 10 Hz, differentiated, stays well below a manoeuvre's rates).
+fn consistency_half_width(t: &[f64], differentiation: Option<f64>) -> f64 {
+    let steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    (2.0 * differentiation.unwrap_or(0.0)).max(2.0).max(10.0 * median_of(&steps))
+}
+
+/// What a rate that is `ratio` × its angle's rate of change suggests.
+fn ratio_hint(ratio: f64, rate: &Column, angle: &Column) -> String {
+    let near = |x: f64| (ratio / x - 1.0).abs() < 0.2;
+    let deg = 180.0 / PI;
+    let rate_is = |u: &str| rate.unit == u;
+    if near(1.0 / deg) && rate_is("deg/s") {
+        format!(": is `{}` in rad/s (it is read as deg/s)?", rate.label)
+    } else if near(deg) && rate_is("rad/s") {
+        format!(": is `{}` in deg/s (it is read as rad/s)?", rate.label)
+    } else if near(1.0 / deg) || near(deg) {
+        format!(
+            ": a factor of 180/π — a column in degrees read as radians or the other way (`{}` is read as {}, `{}` as {})",
+            rate.label, rate.unit, angle.label, angle.unit
+        )
+    } else if near(60.0) || near(1.0 / 60.0) {
+        format!(": a factor of 60 — is `{}` per minute or per second (it is read as {})?", rate.label, rate.unit)
+    } else {
+        format!(": check the units of `{}` ({}) and `{}` ({})", rate.label, rate.unit, angle.label, angle.unit)
+    }
+}
+
+/// The record as read, for the plausibility checks' messages.
+struct Checks<'a> {
+    file: &'a str,
+    t: &'a [f64],
+    /// File line of each row.
+    lines: &'a [usize],
+    columns: &'a BTreeMap<Channel, Column>,
+}
+
+impl Checks<'_> {
+    fn col(&self, c: Channel) -> Option<String> {
+        self.columns.get(&c).map(|k| format!("`{}` ({})", k.label, c.key()))
+    }
+
+    fn at(&self, i: usize, c: Channel, message: String) -> DataError {
+        err(self.file, Some(self.lines[i]), self.col(c), message)
+    }
+
+    /// Heel within ±90° and no faster than any ship rolls.
+    fn roll(&self, rc: &Column, phi: &[f64]) -> Result<(), DataError> {
+        if let Some(i) = phi.iter().position(|a| a.abs() > MAX_HEEL_DEG.to_radians()) {
+            return Err(self.at(
+                i,
+                Channel::Roll,
+                format!(
+                    "implausible value: heel {} is beyond {MAX_HEEL_DEG}° (a capsized ship is not a trial record: a spike, or the roll in another unit?)",
+                    rc.show(phi[i])
+                ),
+            ));
+        }
+        let floor = ROLL_JUMP_FLOOR_DEG.to_radians();
+        if let Some(i) = first_jump(self.t, phi, &rc.resolution_si(), MAX_ROLL_RATE_DEGPS.to_radians(), floor) {
+            let (d, dt) = (phi[i] - phi[i - 1], self.t[i] - self.t[i - 1]);
+            return Err(self.at(
+                i,
+                Channel::Roll,
+                format!(
+                    "implausible value: the heel jumps {:.1}° in {dt:.3} s from line {} ({:.0} °/s; more than the {MAX_ROLL_RATE_DEGPS} °/s a ship rolls and the record's noise)",
+                    d.to_degrees(),
+                    self.lines[i - 1],
+                    (d / dt).to_degrees().abs()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Propeller speed without spikes or jumps against the record's own median, and below
+    /// [`RPM_FACTOR`] × the ship's approach rpm when the record is at the ship's scale.
+    fn propeller(&self, n: &[f64], limits: &ShipLimits, ship_scale: bool) -> Result<(), DataError> {
+        let pc = &self.columns[&Channel::Propeller];
+        let median = median_of(n);
+        let noise = RANGE_NOISE_SIGMAS * sample_noise(n);
+        if median > 0.0 {
+            let what = format!("the record's median ({})", pc.show_about(median));
+            if let Some(i) = n.iter().position(|&v| v > RPM_FACTOR * median + noise) {
+                return Err(self.at(
+                    i,
+                    Channel::Propeller,
+                    format!(
+                        "implausible value: propeller speed {} is {}× {what}, more than {RPM_FACTOR}× (a spike?)",
+                        pc.show(n[i]),
+                        significant(n[i] / median, 2)
+                    ),
+                ));
+            }
+            let rate = RPM_RATE_FRACTION_PER_S * median;
+            if let Some(i) = first_jump(self.t, n, &pc.resolution_si(), rate, RPM_STEP_FRACTION * median) {
+                let dt = self.t[i] - self.t[i - 1];
+                return Err(self.at(
+                    i,
+                    Channel::Propeller,
+                    format!(
+                        "implausible value: the propeller speed jumps from {} to {} in {dt:.3} s from line {} (more than {RPM_STEP_FRACTION} + {RPM_RATE_FRACTION_PER_S} per second of {what}, beyond the record's noise: a shaft and propeller do not change speed so fast)",
+                        pc.show(n[i - 1]),
+                        pc.show(n[i]),
+                        self.lines[i - 1]
+                    ),
+                ));
+            }
+        }
+        let Some(approach) = limits.approach_rps.filter(|&a| a > 0.0 && ship_scale) else { return Ok(()) };
+        if let Some(i) = n.iter().position(|&v| v > RPM_FACTOR * approach + noise) {
+            return Err(self.at(
+                i,
+                Channel::Propeller,
+                format!(
+                    "implausible value: propeller speed {} is {}× the approach propeller speed of {} ({}), more than {RPM_FACTOR}× at the speed the record runs at: is the propeller speed in another unit (rev/s read as rpm is 1/60, rpm read as rev/s 60×)?",
+                    pc.show(n[i]),
+                    significant(n[i] / approach, 2),
+                    limits.name.as_deref().unwrap_or("the ship"),
+                    pc.show_about(approach)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// No position jump implies a speed beyond what a ship does; the speed bound [m/s].
+    fn positions(&self, x: &[f64], y: &[f64], res: &[f64], median_speed: Option<f64>) -> Result<f64, DataError> {
+        let (cx, cy) = if self.columns.contains_key(&Channel::X) {
+            (Channel::X, Channel::Y)
+        } else {
+            (Channel::Lat, Channel::Lon)
+        };
+        let u = median_speed.unwrap_or(0.0);
+        if u > MAX_SPEED_MPS {
+            return Err(err(
+                self.file,
+                self.lines.first().copied(),
+                self.col(cx),
+                format!(
+                    "implausible value: the positions move at a median {} m/s, more than any ship's {MAX_SPEED_MPS} m/s: are they in another unit?",
+                    display_number(u.round())
+                ),
+            ));
+        }
+        let bound = (SPEED_MEDIAN_FACTOR * u).clamp(SPEED_RELATIVE_FLOOR_MPS, MAX_SPEED_MPS);
+        let slack = NOISE_STEPS * step_noise(x).hypot(step_noise(y));
+        for i in 1..x.len() {
+            let (dx, dy, dt) = (x[i] - x[i - 1], y[i] - y[i - 1], self.t[i] - self.t[i - 1]);
+            let d = dx.hypot(dy);
+            if d > bound * dt + slack + res[i] + res[i - 1] {
+                return Err(self.at(
+                    i,
+                    if dx.abs() >= dy.abs() { cx } else { cy },
+                    format!(
+                        "implausible value: the position jumps {} m in {dt:.3} s from line {} ({} m/s; more than the {bound:.1} m/s a ship makes here — {SPEED_MEDIAN_FACTOR}× the record's median speed {u:.2} m/s, at least {SPEED_RELATIVE_FLOOR_MPS} and at most {MAX_SPEED_MPS} m/s — and the record's noise)",
+                        significant(d, 4),
+                        self.lines[i - 1],
+                        significant(d / dt, 3)
+                    ),
+                ));
+            }
+        }
+        Ok(bound)
+    }
+
+    /// Velocity columns within the speed bound, the wind within any trial's.
+    fn speeds(&self, max_speed: f64) -> Result<(), DataError> {
+        let channels = [Channel::Sog, Channel::Vx, Channel::Vy, Channel::U, Channel::V, Channel::WindSpeed];
+        for c in channels {
+            let Some(col) = self.columns.get(&c) else { continue };
+            let v = col.si();
+            let limit = if c == Channel::WindSpeed { MAX_WIND_SPEED_MPS } else { max_speed };
+            let res = col.resolution_si();
+            let slack = RANGE_NOISE_SIGMAS * sample_noise(&v);
+            if let Some(i) = (0..v.len()).find(|&i| v[i].abs() > limit + slack + res[i]) {
+                let what = if c == Channel::WindSpeed { "any trial's wind" } else { "the speed a ship makes here" };
+                return Err(self.at(
+                    i,
+                    c,
+                    format!(
+                        "implausible value: {} is more than {what} ({} m/s; a spike, or another unit?)",
+                        col.show(v[i]),
+                        display_number(limit)
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Yaw and roll rate columns within what a ship does.
+    fn rate_columns(&self, lpp_m: Option<f64>, median_speed: Option<f64>, max_yaw: f64) -> Result<(), DataError> {
+        if let Some(col) = self.columns.get(&Channel::YawRate) {
+            let r = col.si();
+            let (bound, why) = match (lpp_m, median_speed) {
+                (Some(l), Some(u)) if u > 0.0 => (
+                    (MAX_YAW_RATE_NONDIMENSIONAL * u / l).max(MIN_YAW_RATE_BOUND_DEGPS.to_radians()),
+                    format!(
+                        "|r| L/U = {MAX_YAW_RATE_NONDIMENSIONAL} with L = {l} m and the record's median speed U = {u:.2} m/s, or at least {MIN_YAW_RATE_BOUND_DEGPS} °/s (a displacement ship turns at |r| L/U < 2; or is L of another scale than the record?)"
+                    ),
+                ),
+                _ => (max_yaw, "the limit a ship turns at (validation.max_yaw_rate_degps)".to_string()),
+            };
+            let (res, slack) = (col.resolution_si(), RANGE_NOISE_SIGMAS * sample_noise(&r));
+            if let Some(i) = (0..r.len()).find(|&i| r[i].abs() > bound + slack + res[i]) {
+                return Err(self.at(
+                    i,
+                    Channel::YawRate,
+                    format!(
+                        "implausible value: yaw rate {} is beyond {:.2} °/s, {why}: a spike, or the rate in another unit?",
+                        col.show(r[i]),
+                        bound.to_degrees()
+                    ),
+                ));
+            }
+        }
+        if let Some(col) = self.columns.get(&Channel::RollRate) {
+            let p = col.si();
+            let (res, slack) = (col.resolution_si(), RANGE_NOISE_SIGMAS * sample_noise(&p));
+            let bound = MAX_ROLL_RATE_DEGPS.to_radians();
+            if let Some(i) = (0..p.len()).find(|&i| p[i].abs() > bound + slack + res[i]) {
+                return Err(self.at(
+                    i,
+                    Channel::RollRate,
+                    format!(
+                        "implausible value: roll rate {} is beyond the {MAX_ROLL_RATE_DEGPS} °/s a ship rolls: a spike, or the rate in another unit?",
+                        col.show(p[i])
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// A rate column against the rate of change of its angle: both smoothed by one filter (the
+    /// rate integrated, then both differentiated over ±`h`), they must agree in sign and size
+    /// wherever the angle changes enough to tell (their correlation is high). A record too short
+    /// or too quiet to tell is not judged.
+    fn rate_matches_angle(
+        &self,
+        rate_c: Channel,
+        rate: &[f64],
+        angle_c: Channel,
+        angle: &[f64],
+        h: f64,
+        header_line: Option<usize>,
+    ) -> Result<(), DataError> {
+        let (t, n) = (self.t, rate.len());
+        if n < CONSISTENCY_MIN_SAMPLES || t[n - 1] - t[0] < 4.0 * h {
+            return Ok(());
+        }
+        let mut integral = vec![0.0; n];
+        for i in 1..n {
+            integral[i] = integral[i - 1] + 0.5 * (rate[i] + rate[i - 1]) * (t[i] - t[i - 1]);
+        }
+        let (a, b) = (windowed_slope(t, &integral, h), windowed_slope(t, angle, h));
+        let (ab, aa, bb) =
+            a.iter().zip(&b).fold((0.0, 0.0, 0.0), |(s, p, q), (x, y)| (s + x * y, p + x * x, q + y * y));
+        if !(aa > 0.0 && bb > 0.0) {
+            return Ok(());
+        }
+        let (correlation, ratio) = (ab / (aa * bb).sqrt(), (aa / bb).sqrt());
+        let (rc, ac) = (&self.columns[&rate_c], &self.columns[&angle_c]);
+        let (rate_name, angle_name) = (rate_c.key().replace('_', " "), angle_c.key());
+        let whole = format!("over the record, smoothed over ±{h:.1} s");
+        let message = if correlation <= -CONCLUSIVE_CORRELATION {
+            format!(
+                "the {rate_name} has the opposite sign of the {angle_name}'s rate of change (correlation {correlation:.2} {whole}): one of `{}` and `{}` has its sign flipped (`sign` in a format file or --map)",
+                rc.label, ac.label
+            )
+        } else if correlation >= CONCLUSIVE_CORRELATION && !(1.0 / MAX_RATE_RATIO..=MAX_RATE_RATIO).contains(&ratio) {
+            let size = if ratio >= 1.0 {
+                format!("{}×", significant(ratio, 2))
+            } else {
+                format!("1/{} of", significant(1.0 / ratio, 2))
+            };
+            format!(
+                "the {rate_name} is about {size} the {angle_name}'s rate of change (RMS {whole}, correlation {correlation:.2}){}",
+                ratio_hint(ratio, rc, ac)
+            )
+        } else {
+            return Ok(());
+        };
+        Err(err(self.file, header_line, self.col(rate_c), message))
+    }
 }
 
 /// Half a unit in the last place of `v` printed with `digits` significant digits.
@@ -1449,10 +2175,11 @@ pub fn local_tangent_plane(lat0: f64, lon0: f64, lat: f64, lon: f64) -> (f64, f6
     (north, east)
 }
 
-/// Half-width of the differentiation [s]: 0.1 L/U (a choice: short against a manoeuvre's
-/// time scale of several L/U, long against the 0.1 s of a fix), U the median speed over ground
-/// of 1 s chords (robust to the noise of single fixes); `None` for a record that does not move.
-fn differentiation_half_width(t: &[f64], x: &[f64], y: &[f64], lpp_m: f64) -> Option<f64> {
+/// The record's median speed over ground [m/s], of 1 s chords (robust to the noise of single
+/// fixes and to a spike); `None` for a record shorter than 1 s. The half-width of the
+/// differentiation is 0.1 L/U with it (a choice: short against a manoeuvre's time scale of several
+/// L/U, long against the 0.1 s of a fix).
+fn median_chord_speed(t: &[f64], x: &[f64], y: &[f64]) -> Option<f64> {
     let mut speeds = Vec::new();
     let mut j = 0;
     for i in 0..t.len() {
@@ -1464,8 +2191,7 @@ fn differentiation_half_width(t: &[f64], x: &[f64], y: &[f64], lpp_m: f64) -> Op
         }
     }
     speeds.sort_by(f64::total_cmp);
-    let u = *speeds.get(speeds.len() / 2)?;
-    (u > 0.0).then(|| 0.1 * lpp_m / u)
+    speeds.get(speeds.len() / 2).copied()
 }
 
 /// The slope of a least-squares quadratic through the samples within ±`half_width` of each one
@@ -1567,6 +2293,91 @@ mod tests {
         // At heading 358° the antenna is 50 m ahead, almost due north: midship lies south of it.
         assert!(m.traces.x.iter().all(|x| x.is_finite()));
         assert!((m.traces.x[0]).abs() < 1e-12);
+    }
+
+    #[test]
+    fn printed_resolution_is_one_unit_of_the_last_digit() {
+        assert_eq!(printed_resolution("1.08E+03"), 10.0);
+        assert!((printed_resolution("-2.80E-03") - 1e-5).abs() < 1e-18);
+        assert!((printed_resolution("0.25") - 0.01).abs() < 1e-15);
+        assert_eq!(printed_resolution("12"), 1.0);
+        assert_eq!(printed_resolution("1e9"), 1e9);
+    }
+
+    #[test]
+    fn a_spike_printed_coarsely_gets_no_credit_for_its_resolution() {
+        // `1e9` prints with a resolution of 1e9; credited at most the column's typical one or
+        // 1 % of the value, it is not within its resolution of its neighbours.
+        let c = Column {
+            label: "x_m".into(),
+            unit: "m",
+            factor: 1.0,
+            values: vec![1.0, 2.0, 1e9, 4.0],
+            resolution: vec![0.1, 0.1, 1e9, 0.1],
+        };
+        assert_eq!(c.resolution_si()[2], 1e7);
+        assert_eq!(c.resolution_si()[0], 0.1);
+    }
+
+    #[test]
+    fn numbers_in_messages_have_no_float_noise() {
+        assert_eq!(display_number(70.10000000000001), "70.1");
+        assert_eq!(display_number(70.0), "70");
+        assert_eq!(display_number(-0.0000001), "-1.000e-7");
+        assert_eq!(significant(12172806.5, 2), "1.2e7");
+        assert_eq!(significant(82.150324, 4), "82.15");
+    }
+
+    #[test]
+    fn step_noise_ignores_a_spike_and_a_quantised_hold() {
+        let mut v: Vec<f64> = (0..200).map(|i| if i % 2 == 0 { 0.1 } else { -0.1 }).collect();
+        let clean = step_noise(&v);
+        v[100] = 1e9;
+        assert!((step_noise(&v) - clean).abs() < 0.05 * clean, "{} vs {clean}", step_noise(&v));
+        assert_eq!(step_noise(&[5.0; 50]), 0.0);
+    }
+
+    #[test]
+    fn delimiters_are_detected_from_a_header_without_commas() {
+        assert_eq!(Delimiter::Comma.detected("t_s;x_m;y_m"), Delimiter::Semicolon);
+        assert_eq!(Delimiter::Comma.detected("t_s\tx_m\ty_m"), Delimiter::Tab);
+        assert_eq!(Delimiter::Comma.detected("t_s,x_m;a"), Delimiter::Comma);
+        assert_eq!(other_delimiter(&["t_s;x_m".into()], Delimiter::Comma), Some(Delimiter::Semicolon));
+        assert_eq!(other_delimiter(&["t_s".into(), "x_m".into()], Delimiter::Comma), None);
+    }
+
+    #[test]
+    fn a_rate_in_another_unit_than_its_angle_is_named() {
+        // r = 0.5 °/s written in rad/s but read as deg/s, against a heading turning at 0.5 °/s.
+        let t: Vec<f64> = (0..400).map(|i| 0.1 * i as f64).collect();
+        let psi: Vec<f64> = t.iter().map(|&t| (10.0 * (t / 10.0).sin()).to_radians()).collect();
+        let r_file: Vec<f64> = t.iter().map(|&t| (t / 10.0).cos().to_radians()).collect();
+        let rate = |values: Vec<f64>| Column {
+            label: "r_degps".into(),
+            unit: "deg/s",
+            factor: PI / 180.0,
+            resolution: vec![1e-6; values.len()],
+            values,
+        };
+        let heading = Column {
+            label: "heading_deg".into(),
+            unit: "deg",
+            factor: PI / 180.0,
+            values: psi.iter().map(|p| p.to_degrees()).collect(),
+            resolution: vec![1e-6; 400],
+        };
+        let lines: Vec<usize> = (2..402).collect();
+        let check = |r: Column| {
+            let r_si = r.si();
+            let columns = BTreeMap::from([(Channel::YawRate, r), (Channel::Heading, heading.clone())]);
+            let c = Checks { file: "mem.csv", t: &t, lines: &lines, columns: &columns };
+            c.rate_matches_angle(Channel::YawRate, &r_si, Channel::Heading, &psi, 2.0, Some(1))
+        };
+        let e = check(rate(r_file.clone())).expect_err("1/57").to_string();
+        assert!(e.contains("about 1/57 of the heading's rate of change") && e.contains("in rad/s"), "{e}");
+        assert!(check(rate(r_file.iter().map(|r| r.to_degrees()).collect())).is_ok());
+        let e = check(rate(r_file.iter().map(|r| -r.to_degrees()).collect())).expect_err("sign").to_string();
+        assert!(e.contains("opposite sign"), "{e}");
     }
 
     #[test]

@@ -206,6 +206,9 @@ pub struct Measured {
     /// columns): at the first sample one noisy difference, so a replay starts from a fit over
     /// the first stretch instead (see `compare::initial_state`).
     pub velocity_from_positions: bool,
+    /// The file has a roll column; without one the heel and roll rate are zeros standing in for
+    /// a heel not measured (accepted only without a ship or for a ship without a roll model).
+    pub roll_measured: bool,
     #[serde(skip)]
     pub traces: Traces,
 }
