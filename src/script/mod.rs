@@ -202,9 +202,10 @@ impl RecordedInputs {
     }
 
     /// Reads a CSV with a header: the first column is the time (`t`, `t_s`, `time` or `time_s`),
-    /// every other column a channel named by its header.
+    /// every other column a channel named by its header. Lines starting with `#` are comments
+    /// (`synth` writes the ship and the noise there, so its files are recorded inputs as they are).
     pub fn from_csv(text: &str) -> Result<RecordedInputs, String> {
-        let mut rd = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
+        let mut rd = csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(text.as_bytes());
         let headers = rd.headers().map_err(|e| e.to_string())?.clone();
         let first = headers.get(0).unwrap_or("");
         if !matches!(first.to_ascii_lowercase().as_str(), "t" | "t_s" | "time" | "time_s") {
@@ -215,7 +216,7 @@ impl RecordedInputs {
             RecordedInputs { t: Vec::new(), channels: names.iter().map(|n| (n.clone(), Vec::new())).collect() };
         for (row, rec) in rd.records().enumerate() {
             let rec = rec.map_err(|e| e.to_string())?;
-            let line = row + 2;
+            let line = rec.position().map_or(row + 2, |p| p.line() as usize);
             let num = |i: usize| -> Result<f64, String> {
                 let cell = rec.get(i).unwrap_or("");
                 cell.parse::<f64>()
@@ -255,6 +256,17 @@ pub fn standard_script(name: &str) -> Option<&'static str> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A `synth` file is recorded inputs as it is: its `#` comment lines are skipped, and a bad
+    /// cell is named at its line in the file.
+    #[test]
+    fn comment_lines_are_skipped_and_lines_counted_in_the_file() {
+        let text = "# ship M/V Otello, lpp_m 135\n# noise nominal\nt_s,rudder_deg\n0,0\n1,5\n";
+        let r = RecordedInputs::from_csv(text).expect("read");
+        assert_eq!(r.t, vec![0.0, 1.0]);
+        let e = RecordedInputs::from_csv("# c\nt_s,rudder_deg\n0,0\n1,x\n").expect_err("bad cell");
+        assert!(e.starts_with("line 4, column 2"), "{e}");
+    }
 
     #[test]
     fn inputs_interpolate_and_hold() {
