@@ -627,3 +627,21 @@ fn compare_reports_the_floor_the_start_state_leaves() {
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert!(json["channels"][0]["start_floor"].is_null() && json["replay"]["initial_v_sigma_mps"].is_null());
 }
+
+/// Measured-record measures follow the kind of manoeuvre, as `run` classifies it: a direct
+/// spiral's first step used to be compared as a turning circle (advance, tactical diameter).
+#[test]
+fn record_measures_follow_the_kind_of_manoeuvre() {
+    use helmsman::script::{ScriptHelmsman, standard_script};
+    let s = ship("ships/otello_ballast.toml");
+    let params = vec![("steps".to_string(), "10,5,0".to_string()), ("back".to_string(), "false".to_string())];
+    let mut h = ScriptHelmsman::compile("spiral.rhai", standard_script("spiral.rhai").unwrap(), &params, None).unwrap();
+    let rec = run(&s, &mut h, &RunConfig { duration_s: 20_000.0, ..Default::default() }).unwrap();
+    assert_eq!(helmsman::measures::summary::kind(&rec), helmsman::measures::summary::Kind::Spiral);
+    assert!(helmsman::measures::turning(&rec).is_some_and(|t| t.advance_m.is_some()), "a turn's measures exist");
+    let m = RecordMeasures::of(&rec);
+    assert!(m.turning.is_none() && m.zigzag.is_none() && m.pullouts.is_empty(), "{m:?}");
+    let zz = import_marin("zz_10");
+    let mz = measures(&zz);
+    assert!(mz.zigzag.is_some() && mz.turning.is_none());
+}

@@ -595,9 +595,21 @@ pub struct RecordMeasures {
 }
 
 impl RecordMeasures {
+    /// The measures of the kind of manoeuvre the record's orders describe
+    /// ([`crate::measures::summary::kind`], as `run` classifies): a zig-zag has no advance and a
+    /// turn no overshoots, and a spiral or a rapid rudder action neither (a spiral's first step
+    /// used to be compared as a turning circle). A record of no recognised kind keeps both.
     pub fn of(rec: &Record) -> RecordMeasures {
-        let turning = crate::measures::turning(rec).filter(|t| t.advance_m.is_some());
-        let zigzag = crate::measures::zigzag(rec).filter(|z| z.execute_times_s.len() >= 2);
-        RecordMeasures { turning, zigzag, pullouts: crate::measures::pullouts(rec) }
+        use crate::measures::summary::{Kind, kind};
+        let k = kind(rec);
+        let turning = matches!(k, Kind::Turning | Kind::Other)
+            .then(|| crate::measures::turning(rec).filter(|t| t.advance_m.is_some()))
+            .flatten();
+        let zigzag = matches!(k, Kind::Zigzag | Kind::Other)
+            .then(|| crate::measures::zigzag(rec).filter(|z| z.execute_times_s.len() >= 2))
+            .flatten();
+        let pullouts =
+            if matches!(k, Kind::Turning | Kind::Other) { crate::measures::pullouts(rec) } else { Vec::new() };
+        RecordMeasures { turning, zigzag, pullouts }
     }
 }
