@@ -51,6 +51,53 @@ fn plot(x: f64, y: f64) -> P {
     (x, -y)
 }
 
+/// Where to print text labels in a pane of `width` × `height` cells showing `x` × `y` so that no
+/// label overwrites another: each at its point if its cells are free, else one row above or
+/// below it, else not at all (its point is still drawn). `fixed` labels (the turn's geometry)
+/// are placed first, where they are. Returns the print position of each of `labels`, in order.
+/// (At 80×24 the KVLCC2's pull-out printed "pullout" over "starboard" as "spulloutd".)
+pub fn place_labels(
+    fixed: &[(P, &str)],
+    labels: &[(P, &str)],
+    x: [f64; 2],
+    y: [f64; 2],
+    width: u16,
+    height: u16,
+) -> Vec<Option<P>> {
+    // The cell a label lands in, as ratatui's canvas computes it (over width − 1 columns and
+    // height − 1 rows, truncated).
+    let (w, h) = (f64::from(width.max(2) - 1), f64::from(height.max(2) - 1));
+    let cell_h = (y[1] - y[0]) / h;
+    let cell = |p: P| {
+        let col = ((p.0 - x[0]) * w / (x[1] - x[0])) as i64;
+        let row = ((y[1] - p.1) * h / (y[1] - y[0])) as i64;
+        (row, col)
+    };
+    let mut taken: Vec<(i64, i64, i64)> = Vec::new();
+    let span = |p: P, text: &str| {
+        let (row, col) = cell(p);
+        // One blank cell after each label, so that two never read as one word.
+        (row, col, col + text.chars().count() as i64 + 1)
+    };
+    let free = |taken: &[(i64, i64, i64)], (row, a, b): (i64, i64, i64)| {
+        taken.iter().all(|&(r, c0, c1)| r != row || b <= c0 || a >= c1)
+    };
+    for (p, text) in fixed {
+        taken.push(span(*p, text));
+    }
+    labels
+        .iter()
+        .map(|(p, text)| {
+            let at =
+                [0.0, cell_h, -cell_h].into_iter().map(|dy| (p.0, p.1 + dy)).find(|&q| free(&taken, span(q, text)));
+            if let Some(q) = at {
+                taken.push(span(q, text));
+            }
+            at
+        })
+        .collect()
+}
+
 /// The outline of a ship of length `l` and beam `b` with its midship point at (x, y) and heading
 /// `psi`: a parallel body to 0.3 L forward of midship, then a pointed bow.
 pub fn outline(x: f64, y: f64, psi: f64, l: f64, b: f64) -> Vec<P> {
@@ -249,5 +296,25 @@ mod tests {
         assert_eq!(t.first(), Some(&(0.0, 0.0)));
         assert_eq!(t.last(), pts.last());
         assert!(t.len() <= 12);
+    }
+
+    /// Two labels on the same cells: the second moves a row up; a third on the same spot a row
+    /// down; a fourth finds no room and is not printed. A label clear of the others stays.
+    #[test]
+    fn labels_never_overwrite_each_other() {
+        // 81 × 25 cells over 80 × 24 units: one unit per cell.
+        let (x, y) = ([0.0, 80.0], [0.0, 24.0]);
+        let at = (10.5, 12.5);
+        let labels =
+            [(at, "starboard"), ((12.5, 12.5), "pullout"), (at, "third"), (at, "fourth"), ((60.5, 3.5), "far")];
+        let placed = place_labels(&[], &labels, x, y, 81, 25);
+        assert_eq!(placed[0], Some(at));
+        assert_eq!(placed[1], Some((12.5, 13.5)));
+        assert_eq!(placed[2], Some((10.5, 11.5)));
+        assert_eq!(placed[3], None);
+        assert_eq!(placed[4], Some((60.5, 3.5)));
+        // A fixed label (the turn's "TD") is never moved; a mark on it moves.
+        let placed = place_labels(&[(at, "TD")], &[(at, "pullout")], x, y, 81, 25);
+        assert_eq!(placed[0], Some((10.5, 13.5)));
     }
 }

@@ -262,13 +262,22 @@ fn track_pane(app: &App, f: &mut Frame, area: Rect) {
                     ctx.draw(&CLine::new(g.from.0, g.from.1, g.to.0, g.to.1, t.series(Series::Geometry)));
                 }
                 ctx.layer();
-                for g in d.geometry.iter().filter(|g| !g.label.is_empty()) {
-                    let (x, y) = (0.5 * (g.from.0 + g.to.0), 0.5 * (g.from.1 + g.to.1));
-                    ctx.print(x, y, Span::styled(g.label, t.series_style(Series::Geometry)));
+                let geometry: Vec<(track::P, &str)> = d
+                    .geometry
+                    .iter()
+                    .filter(|g| !g.label.is_empty())
+                    .map(|g| ((0.5 * (g.from.0 + g.to.0), 0.5 * (g.from.1 + g.to.1)), g.label))
+                    .collect();
+                for (p, label) in &geometry {
+                    ctx.print(p.0, p.1, Span::styled(*label, t.series_style(Series::Geometry)));
                 }
-                for (p, label) in &d.marks {
+                let marks: Vec<(track::P, &str)> = d.marks.iter().map(|(p, l)| (*p, l.as_str())).collect();
+                let placed = track::place_labels(&geometry, &marks, d.x, d.y, inner.width, inner.height);
+                for ((p, label), at) in marks.iter().zip(placed) {
                     ctx.draw(&Points { coords: &[*p], color: t.series(Series::Mark) });
-                    ctx.print(p.0, p.1, Span::styled(label.clone(), t.series_style(Series::Mark)));
+                    if let Some(q) = at {
+                        ctx.print(q.0, q.1, Span::styled(label.to_string(), t.series_style(Series::Mark)));
+                    }
                 }
                 for (n, w) in &d.disagree {
                     if let Some(p) = w.first() {
