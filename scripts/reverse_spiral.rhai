@@ -11,10 +11,11 @@
 // (measures::reverse_spiral averages them from the record between the marks "rate <deg/s>" that
 // start each rate); it is steady when the mean rudder of the two halves of that tail differ by at
 // most 0.1° (or 1 %), and their r' = r L/U0 by at most 0.002 per L/U0 between them: the
-// measure's own test, so a point the script settles is a point the measure keeps. (The script keeps block means of 1/50 of `hold`, not every
-// sample, and asks for 80 % of the measure's tolerances to allow for the blocks.) A fixed hold of 25 L/U0 is not enough after the hard-over rates:
-// the speed lost there comes back slowly, and the Aida's 0.63 deg/s read 29.2° of rudder against
-// 8.2° to port. The script logs each point's mean rudder.
+// measure's own test, so a point the script settles is a point the measure keeps. (The script
+// keeps block means of 1/50 of `hold`, not every sample, and asks for 80 % of the measure's
+// tolerances to allow for the blocks.) A fixed hold of 25 L/U0 is not enough after the hard-over
+// rates: the speed lost there comes back slowly, and the Aida's 0.63 deg/s read 29.2° of rudder
+// against 8.2° to port. The script logs each point's mean rudder.
 //
 // Parameters (--param K=V):
 //   rates      commanded rates of turn [deg/s], comma-separated, from starboard (+) to port (−);

@@ -765,6 +765,23 @@ fn reverse_spiral_points_after_the_hard_over_rates_match_their_mirror() {
     }
 }
 
+/// The reverse spiral script's copies of the measure's steadiness constants are the measure's.
+#[test]
+fn reverse_spiral_script_tests_steadiness_as_the_measure_does() {
+    use helmsman::measures::spiral::{
+        STEADY_FRACTION, STEADY_RATE_ND_PER_L_PER_U, STEADY_RUDDER_DEG, STEADY_RUDDER_RELATIVE,
+    };
+    let src = standard_script("reverse_spiral.rhai").unwrap();
+    for (name, value) in [
+        ("STEADY_RUDDER_DEG", STEADY_RUDDER_DEG),
+        ("STEADY_RUDDER_RELATIVE", STEADY_RUDDER_RELATIVE),
+        ("STEADY_RATE_ND_PER_L_PER_U", STEADY_RATE_ND_PER_L_PER_U),
+        ("STEADY_FRACTION", STEADY_FRACTION),
+    ] {
+        assert!(src.contains(&format!("const {name} = {value};")), "{name} = {value} in the script");
+    }
+}
+
 /// A hold too short to settle gives no points: each is counted as not steady.
 #[test]
 fn reverse_spiral_held_too_short_gives_no_steady_points() {

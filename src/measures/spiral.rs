@@ -16,7 +16,7 @@ use serde::Serialize;
 pub const REVERSE_SPIRAL_MARK: &str = "rate";
 
 /// The last fraction of each segment averaged as "steady" (the brief's 20 %).
-const STEADY_FRACTION: f64 = 0.2;
+pub const STEADY_FRACTION: f64 = 0.2;
 /// Orders closer than this \[rad\] are the same order (scripted orders are exact values).
 const SAME_ORDER_RAD: f64 = 1e-6;
 /// A segment needs at least this many samples to give a point.
