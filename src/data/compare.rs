@@ -7,7 +7,10 @@
 //! the measures of both records side by side, computed by the same functions with the same rudder
 //! orders.
 
-use super::{Measured, RecordMeasures, RudderOrders, apply_orders, initial_slope, interpolate};
+use super::{
+    Measured, RecordMeasures, RudderOrders, apply_orders, initial_fit_samples, initial_slope, interpolate,
+    quadratic_slope_sigma,
+};
 use crate::model::Ship;
 use crate::model::file::Formulation;
 use crate::sim::actuator::Series;
@@ -215,52 +218,35 @@ pub fn initial_velocity(ship: &Ship, m: &Measured) -> (f64, f64) {
     if !(m.velocity_from_positions && tr.len() > 2) {
         return (tr.u[0], tr.v[0]);
     }
-    let start = |(x, y): (&f64, &f64)| (x - tr.x[0]).hypot(y - tr.y[0]) >= INITIAL_FIT_L * ship.l;
-    let travelled = tr.x.iter().zip(&tr.y).position(start);
-    let window = travelled.map_or(tr.t[tr.len() - 1] - tr.t[0], |k| tr.t[k] - tr.t[0]);
+    let window = initial_fit_window_s(ship, m);
     let (vx, vy) = (initial_slope(&tr.t, &tr.x, window), initial_slope(&tr.t, &tr.y, window));
     let (s, c) = tr.psi[0].sin_cos();
     (vx * c + vy * s, -vx * s + vy * c)
 }
 
-/// The standard error [m/s] of the start's sway velocity when it is fitted from positions
-/// ([`initial_velocity`]), `None` when the file gives velocities. From each coordinate's
-/// quadratic fit: the residual variance, inflated by (1 + ρ)/(1 − ρ) for its lag-1
-/// autocorrelation ρ (a GPS's error wanders), times the slope's element of (XᵀX)⁻¹.
-pub fn initial_sway_sigma(ship: &Ship, m: &Measured) -> Option<f64> {
+/// The time the record takes to run [`INITIAL_FIT_L`] ship lengths from its first position
+/// (its whole span if it runs less) [s]: the window of the initial velocity fit.
+fn initial_fit_window_s(ship: &Ship, m: &Measured) -> f64 {
     let tr = &m.traces;
-    if !(m.velocity_from_positions && tr.len() > 5) {
-        return None;
-    }
     let start = |(x, y): (&f64, &f64)| (x - tr.x[0]).hypot(y - tr.y[0]) >= INITIAL_FIT_L * ship.l;
-    let travelled = tr.x.iter().zip(&tr.y).position(start).unwrap_or(tr.len());
-    let k = travelled.max(6).min(tr.len());
-    let (sx, sy) = (slope_sigma(&tr.t[..k], &tr.x[..k])?, slope_sigma(&tr.t[..k], &tr.y[..k])?);
-    let (s, c) = tr.psi[0].sin_cos();
-    Some((s * s * sx * sx + c * c * sy * sy).sqrt())
+    let travelled = tr.x.iter().zip(&tr.y).position(start);
+    travelled.map_or(tr.t[tr.len() - 1] - tr.t[0], |k| tr.t[k] - tr.t[0])
 }
 
-/// The standard error of the slope at `t[0]` of the least-squares quadratic through (t, y).
-fn slope_sigma(t: &[f64], y: &[f64]) -> Option<f64> {
-    let n = t.len();
-    let scale = (t[n - 1] - t[0]).max(f64::MIN_POSITIVE);
-    let rows: Vec<nalgebra::Vector3<f64>> = t
-        .iter()
-        .map(|ti| {
-            let x = (ti - t[0]) / scale;
-            nalgebra::Vector3::new(1.0, x, x * x)
-        })
-        .collect();
-    let ata = rows.iter().fold(nalgebra::Matrix3::zeros(), |a, r| a + r * r.transpose());
-    let atb = rows.iter().zip(y).fold(nalgebra::Vector3::zeros(), |a, (r, yi)| a + r * *yi);
-    let inv = ata.try_inverse()?;
-    let coef = inv * atb;
-    let e: Vec<f64> = rows.iter().zip(y).map(|(r, yi)| yi - coef.dot(r)).collect();
-    let var = e.iter().map(|v| v * v).sum::<f64>() / (n as f64 - 3.0);
-    let c0: f64 = e.iter().map(|v| v * v).sum();
-    let rho = if c0 > 0.0 { (e.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / c0).clamp(0.0, 0.95) } else { 0.0 };
-    let sigma = (var * (1.0 + rho) / (1.0 - rho) * inv[(1, 1)]).sqrt() / scale;
-    sigma.is_finite().then_some(sigma)
+/// The standard error [m/s] of the start's sway velocity when it is fitted from positions
+/// ([`initial_velocity`], over the same samples), `None` when the file gives velocities: each
+/// coordinate's [`quadratic_slope_sigma`], turned into the body's sway.
+pub fn initial_sway_sigma(ship: &Ship, m: &Measured) -> Option<f64> {
+    let tr = &m.traces;
+    if !(m.velocity_from_positions && tr.len() > 2) {
+        return None;
+    }
+    let k = initial_fit_samples(&tr.t, initial_fit_window_s(ship, m));
+    let t0 = tr.t[0];
+    let sx = quadratic_slope_sigma(&tr.t[..k], &tr.x[..k], t0)?;
+    let sy = quadratic_slope_sigma(&tr.t[..k], &tr.y[..k], t0)?;
+    let (s, c) = tr.psi[0].sin_cos();
+    Some((s * s * sx * sx + c * c * sy * sy).sqrt())
 }
 
 /// The start state's sway velocity is moved by this many standard errors either way for the

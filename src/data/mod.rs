@@ -153,12 +153,9 @@ pub fn interpolate(t: &[f64], v: &[f64], tq: f64) -> f64 {
     v[i] + f * (v[i + 1] - v[i])
 }
 
-/// The slope at `at` of the least-squares quadratic through the samples (`t`, `v`); `None` for
-/// fewer than three samples or a singular fit. Time is scaled by the span for conditioning.
-pub fn quadratic_slope(t: &[f64], v: &[f64], at: f64) -> Option<f64> {
-    if t.len() < 3 {
-        return None;
-    }
+/// The normal equations (XᵀX, Xᵀv) of the least-squares quadratic v ≈ c₀ + c₁ s + c₂ s² through
+/// the samples, s = (t − `at`)/span (time scaled by the span for conditioning), and the span.
+fn quadratic_normal_equations(t: &[f64], v: &[f64], at: f64) -> (nalgebra::Matrix3<f64>, nalgebra::Vector3<f64>, f64) {
     let scale = (t[t.len() - 1] - t[0]).max(f64::MIN_POSITIVE);
     let mut ata = nalgebra::Matrix3::<f64>::zeros();
     let mut atb = nalgebra::Vector3::<f64>::zeros();
@@ -168,14 +165,56 @@ pub fn quadratic_slope(t: &[f64], v: &[f64], at: f64) -> Option<f64> {
         ata += row * row.transpose();
         atb += row * *vi;
     }
+    (ata, atb, scale)
+}
+
+/// The slope at `at` of the least-squares quadratic through the samples (`t`, `v`); `None` for
+/// fewer than three samples or a singular fit.
+pub fn quadratic_slope(t: &[f64], v: &[f64], at: f64) -> Option<f64> {
+    if t.len() < 3 {
+        return None;
+    }
+    let (ata, atb, scale) = quadratic_normal_equations(t, v, at);
     ata.lu().solve(&atb).map(|c| c[1] / scale)
 }
 
-/// The slope at `t[0]` of a least-squares quadratic through the samples up to `t[0] + window`
-/// (the first 5 if fewer are that early): the derivative at the start of a noisy record, whose
-/// one-sided difference there is as noisy as two samples.
+/// The standard error of [`quadratic_slope`]: the residual variance, inflated by (1 + ρ)/(1 − ρ)
+/// for its lag-1 autocorrelation ρ (a GPS's error wanders), times the slope's element of
+/// (XᵀX)⁻¹. `None` for fewer than four samples or a singular fit.
+pub fn quadratic_slope_sigma(t: &[f64], v: &[f64], at: f64) -> Option<f64> {
+    let n = t.len();
+    if n < 4 {
+        return None;
+    }
+    let (ata, atb, scale) = quadratic_normal_equations(t, v, at);
+    let inv = ata.try_inverse()?;
+    let c = inv * atb;
+    let e: Vec<f64> = t
+        .iter()
+        .zip(v)
+        .map(|(ti, vi)| {
+            let s = (ti - at) / scale;
+            vi - (c[0] + c[1] * s + c[2] * s * s)
+        })
+        .collect();
+    let c0: f64 = e.iter().map(|x| x * x).sum();
+    let rho = if c0 > 0.0 { (e.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / c0).clamp(0.0, 0.95) } else { 0.0 };
+    let var = c0 / (n as f64 - 3.0);
+    let sigma = (var * (1.0 + rho) / (1.0 - rho) * inv[(1, 1)]).sqrt() / scale;
+    sigma.is_finite().then_some(sigma)
+}
+
+/// How many samples from the start the initial fit takes: those up to `t[0] + window`, at least
+/// the first 5.
+pub fn initial_fit_samples(t: &[f64], window: f64) -> usize {
+    t.partition_point(|&s| s <= t[0] + window).max(5).min(t.len())
+}
+
+/// The slope at `t[0]` of a least-squares quadratic through the [`initial_fit_samples`] up to
+/// `t[0] + window`: the derivative at the start of a noisy record, whose one-sided difference
+/// there is as noisy as two samples.
 pub fn initial_slope(t: &[f64], y: &[f64], window: f64) -> f64 {
-    let k = t.partition_point(|&s| s <= t[0] + window).max(5).min(t.len());
+    let k = initial_fit_samples(t, window);
     quadratic_slope(&t[..k], &y[..k], t[0])
         .unwrap_or_else(|| if t.len() > 1 { (y[1] - y[0]) / (t[1] - t[0]) } else { 0.0 })
 }
