@@ -326,6 +326,13 @@ fn an_rpm_beyond_the_engine_is_refused_or_said_to_be_capped() {
     let report: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("JSON");
     let logs = report["log"].as_array().expect("the log");
     assert_eq!(logs.iter().filter(|l| l["text"].as_str().is_some_and(|t| t.contains("capped"))).count(), 1, "{logs:?}");
+    assert_eq!(report["rpm_capped"]["t_s"], 0.0, "{}", report["rpm_capped"]);
+    assert!(
+        report["rpm_capped"]["text"].as_str().is_some_and(|t| t.contains("capped at the engine's limit 110.25 rpm"))
+    );
+    let o = helmsman(&["run", "--ship", "otello_ballast.toml", "--script", "zigzag.rhai", "--json"]);
+    let report: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("JSON");
+    assert!(report["rpm_capped"].is_null(), "{}", report["rpm_capped"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -212,6 +212,7 @@ pub fn run_json(ship: &Ship, script: &str, params: &[(String, String)], rec: &Re
         "log": rec.logs.iter().map(|e| json!({"t_s": e.t_s, "text": e.label})).collect::<Vec<_>>(),
         "measures": summary(rec),
         "slip_clamped": rec.slip_clamped,
+        "rpm_capped": rec.rpm_capped.as_ref().map(|e| json!({"t_s": e.t_s, "text": e.label})),
     })
 }
 
@@ -275,7 +276,7 @@ fn human_summary(ship: &Ship, script: &str, rec: &Record) -> String {
     if ship.roll.is_none() {
         let _ = writeln!(s, "  {:<26} — (no roll model: the ship file has no [roll])", "heel");
     }
-    if let Some(capped) = rec.logs.iter().find(|e| e.label.starts_with(crate::sim::RPM_CAPPED_LOG)) {
+    if let Some(capped) = &rec.rpm_capped {
         let _ = writeln!(s, "  note: at {:.1} s the {}", capped.t_s, capped.label);
     }
     if rec.slip_clamped {

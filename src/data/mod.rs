@@ -220,7 +220,7 @@ pub fn initial_slope(t: &[f64], y: &[f64], window: f64) -> f64 {
 }
 
 /// An imported measured run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct Measured {
     /// The measured file as given.
     pub file: String,
@@ -596,6 +596,7 @@ impl Measured {
             orders: orders.changes(|t| interpolate(&tr.t, &tr.n, t)),
             end: End { reason: EndReason::Duration, t_s: t_end, message: "end of the measured record".into() },
             slip_clamped: false,
+            rpm_capped: None,
         }
     }
 }

@@ -235,6 +235,7 @@ pub(crate) mod testing {
             orders: Vec::new(),
             end: End { reason: EndReason::Duration, t_s: t_end, message: String::new() },
             slip_clamped: false,
+            rpm_capped: None,
         }
     }
 

@@ -215,9 +215,6 @@ pub fn engineless_rpm_error(ship: &Ship, n_rps: f64, approach_rps: f64) -> Optio
     })
 }
 
-/// How the log entry of a script's rpm order capped at the engine's limit starts (once a run).
-pub const RPM_CAPPED_LOG: &str = "rpm order";
-
 /// Whether an `at` instant lies in `window` (the last control step, re-integrated, and the
 /// next), up to rounding: the script layer and the core judge it alike.
 pub fn within_order_window(at_s: f64, window: (f64, f64)) -> bool {
@@ -336,8 +333,6 @@ pub struct Simulation<'a> {
     prescribed_rudder: Option<Series>,
     prescribed_rps: Option<Series>,
     n_c: f64,
-    /// A script's rpm order has been capped at the engine's limit (logged once).
-    rpm_capped: bool,
     /// (n, P_lim(n)) at the last order the governor saw: the limit there is asked every control
     /// step and changes only with the order.
     limit_at_order: (f64, f64),
@@ -405,6 +400,7 @@ impl<'a> Simulation<'a> {
             orders: Vec::new(),
             end: End { reason: EndReason::Duration, t_s: 0.0, message: String::new() },
             slip_clamped: false,
+            rpm_capped: None,
         };
         let mut sim = Simulation {
             ship,
@@ -421,7 +417,6 @@ impl<'a> Simulation<'a> {
             prescribed_rudder: cfg.prescribed_rudder.clone(),
             prescribed_rps: cfg.prescribed_rps.clone(),
             n_c,
-            rpm_capped: false,
             limit_at_order: (f64::NAN, f64::NAN),
             psi0: init.psi,
             current: (ForceBreakdown::default(), State::default()),
@@ -608,17 +603,18 @@ impl<'a> Simulation<'a> {
                 Some(e) if n > e.max_rps() => {
                     // Capped, as an engine telegraph is at full ahead, and said once in the log
                     // (the record's rpm order column shows the capped value).
-                    if !self.rpm_capped {
-                        self.rpm_capped = true;
-                        self.record.logs.push(Event {
+                    if self.record.rpm_capped.is_none() {
+                        let event = Event {
                             t_s: t,
                             label: format!(
-                                "{RPM_CAPPED_LOG} {:.2} capped at the engine's limit {:.2} rpm ({} × MCR)",
+                                "rpm order {:.2} capped at the engine's limit {:.2} rpm ({} × MCR)",
                                 n * 60.0,
                                 e.max_rps() * 60.0,
                                 crate::model::engine::NU_MAX
                             ),
-                        });
+                        };
+                        self.record.logs.push(event.clone());
+                        self.record.rpm_capped = Some(event);
                     }
                     e.max_rps()
                 }

@@ -131,6 +131,8 @@ pub struct Record {
     pub end: End,
     /// The thesis slip clamp s ∈ [0, 0.95] was active at some sample (MODEL.md §6 guard).
     pub slip_clamped: bool,
+    /// The first rpm order of the helmsman that the engine's limit capped (also in `logs`).
+    pub rpm_capped: Option<Event>,
 }
 
 impl Record {
