@@ -409,6 +409,32 @@ fn an_effect_whose_interval_holds_no_change_is_not_named() {
     honest_sets(&d);
 }
 
+/// The estimator's bias includes what the sensor noise does to it. In the protocol's KVLCC2
+/// N'_v × 1.3 case, seed 1, N'_v alone is fitted at 1.296, but the selection adds N'_r, and the
+/// pair, fitted through states estimated from noisy positions and heading (errors in the
+/// variables), comes out at N'_v 1.165 and N'_r 0.842 in every seed, the same tilt along the
+/// direction the two barely tell apart; on noise-free data the pair fit is exact. The bias
+/// measured on noise-free replays (the smoother's alone) moved them by 0.007. Measured on the
+/// replays with fresh noise of the runs' own noise models, it takes the pair back to about
+/// (1.3, 1.0); N'_r's interval then holds its baseline, the interval rule drops it, and N'_v is
+/// named alone, within 10 % and inside its interval.
+#[test]
+fn the_noise_part_of_the_estimator_bias_is_taken_off() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    let r = protocol_runs(file, "hull.corrections.n_v", "large", 1);
+    let opt = Options { seed: 1, resimulate: false, ..Options::default() };
+    let d = discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"));
+    let names: Vec<&str> = d.named.iter().map(|n| n.effect.as_str()).collect();
+    assert_eq!(names, ["hull.corrections.n_v"]);
+    let f = d.named[0].params["factor"].as_f64().unwrap();
+    assert!((f - 1.3).abs() <= 0.1 * 1.3, "N'_v factor {f}");
+    let ci = &d.named[0].ci95["factor"];
+    assert!(ci[0].as_f64().unwrap() <= 1.3 && 1.3 <= ci[1].as_f64().unwrap(), "interval {ci}");
+    let dropped = d.report["rejected_by_interval"].as_array().expect("the rule's list");
+    assert!(dropped.iter().any(|x| x["effect"] == "hull.corrections.n_r"), "{dropped:?}");
+    honest_sets(&d);
+}
+
 /// The look does not hand another effect's residual to a steady bias. In the protocol's
 /// Otello N'_v × 1.1 case, seed 2, the selection finds N'_v (ΔBIC 114) but its set's inclusion
 /// is 0.74, so it is not kept. Through the wider smoother a rudder offset then has ΔBIC 35. When
@@ -519,6 +545,13 @@ fn real_data_names_nothing_that_steers_worse() {
     for r in d["rejected_by_replay"].as_array().unwrap() {
         assert!(r["replay_steering_cost"].as_f64().unwrap() > 2.0, "{r}");
     }
+    // Why the inverse dynamics' best steers worse: Y'_r wins its selection step on the heel
+    // equation, where the ship file's assumed roll data miss MARIN's heel, through the heel
+    // lever z_H Y_H, while it makes the sway equation, its own, much worse.
+    let selected = d["selected"].as_array().unwrap();
+    let y_r = selected.iter().find(|s| s["effect"] == "hull.corrections.y_r").expect("Y'_r selected");
+    let change = |c: &str| y_r["channel_rss_change"][c].as_f64().unwrap();
+    assert!(change("K") < -0.5 && change("Y") > 0.5, "{}", y_r["channel_rss_change"]);
 }
 
 #[test]

@@ -1,18 +1,30 @@
-//! Correction of the inverse-dynamics fit for the smoother's bias, by simulation (indirect
+//! Correction of the inverse-dynamics fit for the estimator's bias, by simulation (indirect
 //! inference).
 //!
-//! The residual sees the states through a smoother whose kernel for the accelerations is not the
-//! one for the values and the rudder, so a fast effect comes out biased: a 2 s steering delay
-//! of the Otello is fitted at 2.2–2.4 s on clean and on noisy data alike. That bias belongs to the
-//! estimator, not to the data, so it can be measured: the fitted ship replays the fit runs
-//! (their measured rudder and rpm), the replays are written and read as measured data without
-//! noise, and the same estimator is fitted to them from the fitted values. The shift it finds
-//! there, θ_sim − θ̂, is the estimator's bias near θ̂; the corrected value is θ̂ − (θ_sim − θ̂).
-//! To first order in the bias this removes it; the noise of θ̂ is unchanged. (Indirect
-//! inference: Gouriéroux, Monfort and Renault, J. Applied Econometrics 8, 1993; here with one
-//! noise-free simulation, the first-order bias correction of an estimator by its own
-//! simulated bias.)
+//! The fitted values are biased for two reasons that belong to the estimator, not to the data:
+//! - the residual sees the states through a smoother whose kernel for the accelerations is not
+//!   the one for the values and the rudder, so a fast effect comes out biased: a 2 s steering
+//!   delay of the Otello is fitted at 2.2–2.4 s on clean and on noisy data alike;
+//! - the states are estimated from noisy positions and heading, so the regressors of the fit
+//!   carry noise (errors in the variables). Along a direction the data barely resolve this bias
+//!   is large and has the same sign in every seed: the KVLCC2 model's N'_v × 1.3, fitted
+//!   together with N'_r, comes out at (1.165, 0.842) in four seeds of five, where noise-free data
+//!   give (1.300, 1.000).
+//!
+//! Both can be measured: the fitted ship replays the fit runs (their measured rudder and rpm),
+//! the replays are written and read as measured data, fresh noise drawn from each run's own noise
+//! model (fitted to its floor, see `noise`) is added in a fixed number of seeded replicates, and
+//! the same estimator is fitted to each from the fitted values. The mean shift it finds there,
+//! θ_sim − θ̂, is the estimator's bias near θ̂; the corrected value is θ̂ − (θ_sim − θ̂). To first
+//! order in the bias this removes it; the correction adds the replicates' spread over their
+//! count to the variance of θ̂. (Indirect inference: Gouriéroux, Monfort and Renault,
+//! J. Applied Econometrics 8, 1993; here the first-order bias correction of an estimator by its
+//! own simulated bias.) Without replicates the replays are refitted noise-free, which measures
+//! the smoother's part alone (moving the KVLCC2 pair by 0.007).
 
+use super::add_sensor_noise;
+use super::noise::NoiseModel;
+use super::rng::Rng;
 use super::synth::{self, NoiseLevel};
 use crate::data::compare::replay;
 use crate::data::{Format, Measured, ShipLimits, import::import_text};
@@ -33,6 +45,45 @@ pub fn simulated_runs(ship: &Ship, base: &Ship, fit: &[Measured]) -> Option<Vec<
         .collect()
 }
 
+/// The mean, over `replicates` copies of `runs` each with fresh noise drawn from the runs' noise
+/// `models` (seeded streams), of what `refit` finds on them; with no replicates, what it finds on
+/// `runs` as they are (noise-free: the smoother's bias alone). `None` if a refit fails.
+pub fn refit_mean(
+    runs: &[Measured],
+    models: &[[NoiseModel; 6]],
+    replicates: usize,
+    seed: u64,
+    refit: impl Fn(&[Measured]) -> Option<Vec<Vec<f64>>>,
+) -> Option<Vec<Vec<f64>>> {
+    if replicates == 0 {
+        return refit(runs);
+    }
+    let mut sum: Option<Vec<Vec<f64>>> = None;
+    for rep in 0..replicates {
+        let noisy: Vec<Measured> = runs
+            .iter()
+            .zip(models)
+            .enumerate()
+            .map(|(ri, (m, model))| {
+                let mut m = m.clone();
+                add_sensor_noise(&mut m.traces, model, &mut Rng::stream(seed ^ BIAS_STREAM, (ri * 64 + rep) as u64));
+                m
+            })
+            .collect();
+        let x = refit(&noisy)?;
+        match &mut sum {
+            None => sum = Some(x),
+            Some(s) => s.iter_mut().flatten().zip(x.iter().flatten()).for_each(|(a, b)| *a += b),
+        }
+    }
+    let mut mean = sum?;
+    mean.iter_mut().flatten().for_each(|v| *v /= replicates as f64);
+    Some(mean)
+}
+
+/// Seed offset of the bias replicates' noise streams (apart from the whitening's).
+const BIAS_STREAM: u64 = 0xB1A5;
+
 /// θ̂ − (θ_sim − θ̂), each value clamped to its range `[lo, hi]`.
 pub fn corrected(fitted: &[f64], refitted: &[f64], bounds: &[(f64, f64)]) -> Vec<f64> {
     fitted.iter().zip(refitted).zip(bounds).map(|((f, r), (lo, hi))| (2.0 * f - r).clamp(*lo, *hi)).collect()
@@ -41,6 +92,41 @@ pub fn corrected(fitted: &[f64], refitted: &[f64], bounds: &[(f64, f64)]) -> Vec
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn run(x: &[f64]) -> Measured {
+        let mut m = Measured::default();
+        m.traces.t = (0..x.len()).map(|i| i as f64).collect();
+        m.traces.x = x.to_vec();
+        for c in [&mut m.traces.y, &mut m.traces.psi, &mut m.traces.phi, &mut m.traces.delta, &mut m.traces.n] {
+            *c = vec![0.0; x.len()];
+        }
+        m
+    }
+
+    /// The "estimator" of these tests: the mean of the runs' x samples.
+    fn mean_x(runs: &[Measured]) -> Option<Vec<Vec<f64>>> {
+        let xs: Vec<f64> = runs.iter().flat_map(|m| m.traces.x.iter().copied()).collect();
+        Some(vec![vec![xs.iter().sum::<f64>() / xs.len() as f64]])
+    }
+
+    #[test]
+    fn refits_noisy_replicates_and_averages_them() {
+        let runs = vec![run(&[1.0; 400]), run(&[3.0; 400])];
+        let quiet = [NoiseModel::NONE; 6];
+        let mut noisy = quiet;
+        noisy[0] = NoiseModel { white_var: 1.0, ar_var: 0.0, ar_coef: 0.0 };
+        // No replicates: the runs as they are; noise-free models: every replicate the same.
+        assert_eq!(refit_mean(&runs, &[noisy, noisy], 0, 1, mean_x), Some(vec![vec![2.0]]));
+        assert_eq!(refit_mean(&runs, &[quiet, quiet], 3, 1, mean_x), Some(vec![vec![2.0]]));
+        // With noise: each replicate moves, their mean by about 1/√(800 · 4) = 0.018, seeded.
+        let once = refit_mean(&runs, &[noisy, noisy], 1, 1, mean_x).unwrap()[0][0];
+        let four = refit_mean(&runs, &[noisy, noisy], 4, 1, mean_x).unwrap()[0][0];
+        assert!(once != 2.0 && (four - 2.0).abs() < 0.08, "{once} {four}");
+        assert_eq!(refit_mean(&runs, &[noisy, noisy], 4, 1, mean_x).unwrap()[0][0], four);
+        assert_ne!(refit_mean(&runs, &[noisy, noisy], 4, 2, mean_x).unwrap()[0][0], four);
+        // A failed refit fails the mean.
+        assert_eq!(refit_mean(&runs, &[noisy, noisy], 2, 1, |_| None), None);
+    }
 
     #[test]
     fn removes_the_shift_the_estimator_makes() {

@@ -56,8 +56,11 @@ pub struct Options {
     /// Levenberg–Marquardt iterations of the output-error screen of the heel effects
     /// (`output_error::HEEL_EFFECTS`, see [`output_error::screen`]); 0 turns the screen off.
     pub output_error_screen_iterations: usize,
-    /// Take the smoother's bias off the inverse-dynamics values (see [`bias`]).
+    /// Take the estimator's bias off the inverse-dynamics values (see [`bias`]).
     pub bias_correction: bool,
+    /// Noisy replicates of the fitted ship's replays the bias is measured on (0: one replay
+    /// without noise, which measures the smoother's bias alone).
+    pub bias_replicates: usize,
     /// Look again for a steady bias through a wider smoother (see [`steady`]).
     pub steady_bias_look: bool,
     /// Monte-Carlo replicates of the noise propagation (the whitening).
@@ -80,6 +83,7 @@ impl Default for Options {
             output_error_iterations: 0,
             output_error_screen_iterations: 4,
             bias_correction: true,
+            bias_replicates: BIAS_REPLICATES,
             steady_bias_look: true,
             noise_replicates: 2,
             half_width_s: None,
@@ -162,6 +166,22 @@ pub fn separating_manoeuvre(set: &[String]) -> Option<String> {
     Some(text.to_string())
 }
 
+/// Relative change of each equation's residual sum of squares from `before` to `after` (stacked
+/// X, Y, N, K per sample): −0.8 is 80 % less. Zero for an equation without residual (the heel
+/// without a roll model). A selection step is judged on all four together, so an effect can win
+/// on one equation while it makes another worse; this shows it.
+fn channel_change(before: &[f64], after: &[f64]) -> [f64; 4] {
+    let per_channel = |v: &[f64]| {
+        let mut a = [0.0; 4];
+        for (i, x) in v.iter().enumerate() {
+            a[i % 4] += x * x;
+        }
+        a
+    };
+    let (b, a) = (per_channel(before), per_channel(after));
+    std::array::from_fn(|c| if b[c] > 0.0 { a[c] / b[c] - 1.0 } else { 0.0 })
+}
+
 fn rms(v: &[f64]) -> f64 {
     if v.is_empty() { 0.0 } else { (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() }
 }
@@ -207,9 +227,34 @@ pub fn check_run(ship: &Ship, m: &Measured, half_width_s: f64) -> Result<(), Str
     Ok(())
 }
 
+/// The measured channels' noise as [`noise_sigma`] finds it.
+pub(crate) struct SensorNoise {
+    /// Noise standard deviation of each residual channel (X, Y, N, K): the whitening.
+    pub sigma: [f64; 4],
+    /// RMS of each run's floor (raw − smoothed) in the measured channels x, y, heading, heel,
+    /// rudder and propeller speed, in this order.
+    pub floors: Vec<[f64; 6]>,
+    /// Each run's noise model of those channels.
+    pub models: Vec<[noise::NoiseModel; 6]>,
+}
+
+/// Adds fresh noise drawn from `models` (x, y, heading, heel, rudder, propeller speed, as in
+/// [`SensorNoise`]) to `traces`.
+pub(crate) fn add_sensor_noise(traces: &mut crate::data::Traces, models: &[noise::NoiseModel; 6], rng: &mut Rng) {
+    let len = traces.len();
+    let t = traces;
+    for (series, model) in [&mut t.x, &mut t.y, &mut t.psi, &mut t.phi, &mut t.delta, &mut t.n].into_iter().zip(models)
+    {
+        for (v, n) in series.iter_mut().zip(model.sample(rng, len)) {
+            *v += n;
+        }
+    }
+}
+
 /// Noise standard deviations of the residual channels, by Monte Carlo: each measured channel's
 /// noise is modelled from its high-frequency floor (raw − smoothed; see [`noise`]), drawn afresh,
-/// added to the smoothed signals and the residual recomputed. Also returns each run's floors.
+/// added to the smoothed signals and the residual recomputed. Also returns each run's floors and
+/// noise models.
 fn noise_sigma(
     ship: &Ship,
     prop: Propulsion,
@@ -218,16 +263,16 @@ fn noise_sigma(
     h: f64,
     replicates: usize,
     seed: u64,
-) -> ([f64; 4], Vec<[f64; 6]>) {
+) -> SensorNoise {
     let mut acc = [0.0; 4];
     let mut count = 0usize;
     let mut floors = Vec::new();
+    let mut all_models = Vec::new();
     let rudder_models = rudder_noise(ship, runs, ests, h);
     for (ri, (m, e)) in runs.iter().zip(ests).enumerate() {
         let tr = &m.traces;
         let sf = &e.smooth_full;
         let (nsm, _, _) = estimate::local_cubic(&tr.t, &tr.n, h);
-        let len = tr.len();
         let dt = sample_interval(&tr.t);
         let h_roll = estimate::roll_half_width(ship, h);
         // Per channel: the raw series, its smoothed series, and the smoother's half-width.
@@ -253,6 +298,7 @@ fn noise_sigma(
                 hw,
             )
         });
+        all_models.push(models);
         let mut clean = m.clone();
         clean.traces.x = sf.x.clone();
         clean.traces.y = sf.y.clone();
@@ -265,14 +311,7 @@ fn noise_sigma(
         for rep in 0..replicates {
             let mut rng = Rng::stream(seed ^ 0x5EED, (ri * 16 + rep) as u64);
             let mut noisy = clean.clone();
-            let t = &mut noisy.traces;
-            for (series, model) in
-                [&mut t.x, &mut t.y, &mut t.psi, &mut t.phi, &mut t.delta, &mut t.n].into_iter().zip(&models)
-            {
-                for (v, n) in series.iter_mut().zip(model.sample(&mut rng, len)) {
-                    *v += n;
-                }
-            }
+            add_sensor_noise(&mut noisy.traces, &models, &mut rng);
             let e_n = estimate(ship, &noisy, h);
             let r_n = library::residual(ship, prop, &e_n);
             for (a, b) in r_n.iter().zip(&r_clean) {
@@ -291,7 +330,7 @@ fn noise_sigma(
             *s = if ship.roll.is_some() { max.max(1e-12) } else { 0.0 };
         }
     }
-    (sigma, floors)
+    SensorNoise { sigma, floors, models: all_models }
 }
 
 /// Index of the rudder among the measured channels of [`noise_sigma`].
@@ -499,7 +538,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     }
     let prop = Propulsion::of(base)?;
     let ests: Vec<Estimate> = fit.iter().map(|m| estimate(base, m, h)).collect();
-    let (sigma, floors) = noise_sigma(base, prop, fit, &ests, h, opt.noise_replicates, opt.seed);
+    let SensorNoise { sigma, floors, models: noise_models } =
+        noise_sigma(base, prop, fit, &ests, h, opt.noise_replicates, opt.seed);
     let pb = Problem { ests: &ests, prop, sigma };
     let starts = pb.run_starts();
     let all_rows: Vec<usize> = (0..pb.samples()).collect();
@@ -542,15 +582,17 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let mut z_cur = z_base.clone();
     let mut g_cur = g0.clone();
     let mut dbic: Vec<f64> = Vec::new();
+    // Each selected effect's change of every equation's residual sum of squares at its step.
+    let mut sel_change: Vec<[f64; 4]> = Vec::new();
     let mut first_bic = Vec::new();
     let mut jac_final: Vec<Vec<f64>> = Vec::new();
     for round in 0..opt.max_effects {
         // Linearised at the current fit: the residual z_cur plus what the selected effects now
         // explain is what the baseline leaves; test adding each remaining effect.
         let allowed: Vec<bool> = (0..cands.len()).map(|i| !sel.contains(&i)).collect();
-        let mut best: Option<(usize, f64)> = None;
+        let mut best: Option<(usize, f64, [f64; 4])> = None;
         let cols_sel: Vec<&Vec<f64>> = sel.iter().flat_map(|&s| g_cur[s].iter()).collect();
-        let (_, rss_sel, _) = analysis::lstsq(&cols_sel, &z_cur, &all_rows);
+        let (_, rss_sel, res_sel) = analysis::lstsq(&cols_sel, &z_cur, &all_rows);
         let n = all_rows.len() * 4;
         let mut bics = vec![f64::NAN; cands.len()];
         for e in 0..cands.len() {
@@ -563,16 +605,17 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             let ne = analysis::n_eff(n, rho);
             let d = analysis::delta_bic(ne, rss_sel, rss, g_cur[e].len());
             bics[e] = d;
-            if d.is_finite() && best.is_none_or(|b| d > b.1) {
-                best = Some((e, d));
+            if d.is_finite() && best.as_ref().is_none_or(|b| d > b.1) {
+                best = Some((e, d, channel_change(&res_sel, &res)));
             }
         }
         if round == 0 {
             first_bic = bics.clone();
         }
-        let Some((e, d)) = best.filter(|b| b.1 > analysis::DELTA_BIC_MIN) else { break };
+        let Some((e, d, change)) = best.filter(|b| b.1 > analysis::DELTA_BIC_MIN) else { break };
         sel.push(e);
         dbic.push(d);
+        sel_change.push(change);
         let set: Vec<&Candidate> = sel.iter().map(|&i| &cands[i]).collect();
         let x0: Vec<Vec<f64>> = sel.iter().map(|&i| vals[i].clone()).collect();
         let (x, z, j) = analysis::lm_fit(&pb, base, &set, &x0, opt.lm_iterations);
@@ -650,7 +693,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // An effect whose 95 % interval holds its baseline value in every parameter is not named (see
     // [`drop_unclear`]); checked again whenever the consistency check has changed the set.
     let interval_rule = |kept: &mut Vec<usize>, exempt: &[usize], fitted: &mut (_, _, _, _)| {
-        drop_unclear(&pb, base, &cands, &base_vals, &z_base, opt, block, kept, exempt, fitted)
+        drop_unclear(&pb, base, &cands, &base_vals, &z_base, opt, block, kept, exempt, fitted, usize::MAX)
     };
     let mut fitted = (vals, ship_cur, z_cur, jac_final);
     let mut rejected_by_interval = interval_rule(&mut kept, &[], &mut fitted);
@@ -753,17 +796,13 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // Cross-equation consistency (see `consistency`): each kept one-parameter effect without a
     // confusable partner is fitted on each equation alone, against the same on the fitted ship's
     // noise-free replays. An effect the equations contradict stands in for something outside the
-    // library: it is dropped and the rest refitted. The replays are the ones the bias correction
-    // then uses.
-    let estimates_of_replays = |ship: &Ship| -> Option<Vec<Estimate>> {
-        let runs = bias::simulated_runs(ship, base, fit)?;
-        let ests: Vec<Estimate> = runs.iter().map(|m| estimate(base, m, h)).collect();
-        ests.iter().all(|x| x.len() > 2).then_some(ests)
-    };
-    let mut replay_ests = None;
+    // library: it is dropped and the rest refitted.
     let mut consistency_checks = Vec::new();
     if rescued_by_replay.is_none() && !kept.is_empty() {
-        replay_ests = estimates_of_replays(&ship_cur);
+        let replay_ests = bias::simulated_runs(&ship_cur, base, fit).and_then(|runs| {
+            let ests: Vec<Estimate> = runs.iter().map(|m| estimate(base, m, h)).collect();
+            ests.iter().all(|x| x.len() > 2).then_some(ests)
+        });
         if let Some(ests_sim) = &replay_ests {
             let pb_sim = Problem { ests: ests_sim, prop, sigma };
             let z_sim = pb_sim.whitened(&ship_cur);
@@ -798,32 +837,51 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         let exempt: Vec<usize> = steady_named.iter().map(|s| s.0).collect();
         rejected_by_interval.extend(interval_rule(&mut kept, &exempt, &mut fitted));
         (vals, ship_cur, z_cur, jac_final) = fitted;
-        replay_ests = if kept.is_empty() { None } else { estimates_of_replays(&ship_cur) };
     }
 
-    // The smoother's bias of the inverse-dynamics values, measured by refitting the fitted
-    // ship's own noise-free replays of the fit runs and taken off (see `bias`).
+    // The estimator's bias of the inverse-dynamics values, measured on the fitted ship's own
+    // replays of the fit runs, each with fresh noise of the measured runs' noise models, and taken
+    // off (see `bias`); an effect the corrected values no longer tell from its baseline is then
+    // dropped by the interval rule and the rest refitted and corrected again.
     let mut bias_report = Vec::new();
-    if opt.bias_correction
-        && rescued_by_replay.is_none()
-        && !kept.is_empty()
-        && let Some(ests_sim) = &replay_ests
-    {
-        let pb_sim = Problem { ests: ests_sim, prop, sigma };
-        let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
-        let x0: Vec<Vec<f64>> = kept.iter().map(|&i| vals[i].clone()).collect();
-        let (x_sim, _, _) = analysis::lm_fit(&pb_sim, base, &set, &x0, opt.lm_iterations);
-        ship_cur = base.clone();
-        for (k, &i) in kept.iter().enumerate() {
-            let bounds: Vec<(f64, f64)> = cands[i].params.iter().map(|p| (p.lo, p.hi)).collect();
-            let fixed = bias::corrected(&vals[i], &x_sim[k], &bounds);
-            bias_report.push(
-                json!({"effect": keys[i], "fitted": vals[i], "refitted_on_own_replays": x_sim[k], "corrected": fixed}),
-            );
-            vals[i] = fixed;
-            cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
+    if opt.bias_correction && rescued_by_replay.is_none() {
+        let exempt: Vec<usize> = steady_named.iter().map(|s| s.0).collect();
+        // Each pass corrects the set and drops at most one effect, so this ends.
+        for _ in 0..=kept.len() {
+            if kept.is_empty() {
+                break;
+            }
+            let Some(sim_runs) = bias::simulated_runs(&ship_cur, base, fit) else { break };
+            let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
+            let x0: Vec<Vec<f64>> = kept.iter().map(|&i| vals[i].clone()).collect();
+            let Some(x_sim) = bias::refit_mean(&sim_runs, &noise_models, opt.bias_replicates, opt.seed, |runs| {
+                let ests: Vec<Estimate> = runs.iter().map(|m| estimate(base, m, h)).collect();
+                if ests.iter().any(|x| x.len() <= 2) {
+                    return None;
+                }
+                Some(analysis::lm_fit(&Problem { ests: &ests, prop, sigma }, base, &set, &x0, BIAS_LM_ITERATIONS).0)
+            }) else {
+                break;
+            };
+            ship_cur = base.clone();
+            bias_report.clear();
+            for (k, &i) in kept.iter().enumerate() {
+                let bounds: Vec<(f64, f64)> = cands[i].params.iter().map(|p| (p.lo, p.hi)).collect();
+                let fixed = bias::corrected(&vals[i], &x_sim[k], &bounds);
+                bias_report.push(json!({"effect": keys[i], "fitted": vals[i], "refitted_on_own_replays": x_sim[k], "replicates": opt.bias_replicates, "corrected": fixed}));
+                vals[i] = fixed;
+                cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
+            }
+            z_cur = pb.whitened(&ship_cur);
+            let mut fitted = (vals, ship_cur, z_cur, jac_final);
+            let dropped =
+                drop_unclear(&pb, base, &cands, &base_vals, &z_base, opt, block, &mut kept, &exempt, &mut fitted, 1);
+            (vals, ship_cur, z_cur, jac_final) = fitted;
+            if dropped.is_empty() {
+                break;
+            }
+            rejected_by_interval.extend(dropped);
         }
-        z_cur = pb.whitened(&ship_cur);
     }
 
     // Output-error refinement of what was kept (see `output_error`): kept only if the replays
@@ -1097,8 +1155,12 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         "selected".into(),
         json!(
             sel.iter()
-                .zip(&dbic)
-                .map(|(&i, d)| json!({"effect": keys[i], "delta_bic": d, "inclusion": inclusion[i], "set_inclusion": set_inclusion[i]}))
+                .zip(dbic.iter().zip(&sel_change))
+                .map(|(&i, (d, change))| {
+                    let change: Map<String, Value> =
+                        CHANNELS.iter().zip(change).map(|(c, v)| (c.to_string(), json!(v))).collect();
+                    json!({"effect": keys[i], "delta_bic": d, "inclusion": inclusion[i], "set_inclusion": set_inclusion[i], "channel_rss_change": change})
+                })
                 .collect::<Vec<_>>()
         ),
     );
@@ -1228,10 +1290,11 @@ fn drop_unclear(
     kept: &mut Vec<usize>,
     exempt: &[usize],
     fitted: &mut (Vec<Vec<f64>>, Ship, Vec<f64>, Vec<Vec<f64>>),
+    max_drops: usize,
 ) -> Vec<Value> {
     let starts = pb.run_starts();
     let mut dropped = Vec::new();
-    while !kept.is_empty() {
+    while !kept.is_empty() && dropped.len() < max_drops {
         let (vals, _, z, jac) = &*fitted;
         let offsets = analysis::interval_offsets(jac, z, &starts, block, opt.seed, opt.ci_resamples);
         let widths: Vec<usize> = kept.iter().map(|&i| cands[i].params.len()).collect();
@@ -1306,6 +1369,15 @@ fn refit_from_base(
     }
     (vals, ship, z, j)
 }
+
+/// Noisy replicates the estimator's bias is measured on by default (see [`bias`]): a count, so
+/// that the result never depends on the machine; the correction's own noise is then a third of
+/// the estimate's spread (1/√8).
+pub const BIAS_REPLICATES: usize = 8;
+
+/// Levenberg–Marquardt iterations of each bias replicate's refit: it starts at the fitted
+/// values, which the estimator's bias moves by a few per cent, so a few iterations converge.
+pub const BIAS_LM_ITERATIONS: usize = 5;
 
 /// The largest [`replay_steering_cost`] a named set may have: twice the baseline's mean square
 /// (about 40 % more RMS) — a choice, not from DISCOVERY.md. Not less: an open-loop replay of a noisy run wanders with the rudder

@@ -57,10 +57,11 @@ pub fn to_text(d: &Discovery) -> String {
     for x in r["rejected_by_replay"].as_array().into_iter().flatten() {
         let _ = writeln!(
             s,
-            "not named: {} — selected from the inverse dynamics, but the fit runs' replays then steer worse (heading and yaw-rate cost {} × the baseline's, limit {})",
+            "not named: {} — selected from the inverse dynamics, but the fit runs' replays then steer worse (heading and yaw-rate cost {} × the baseline's, limit {}){}",
             x["effect"].as_str().unwrap_or(""),
             f(&x["replay_steering_cost"]),
-            f(&x["limit"])
+            f(&x["limit"]),
+            selection_change(r, &x["effect"])
         );
     }
     for x in r["rejected_by_interval"].as_array().into_iter().flatten() {
@@ -106,9 +107,13 @@ pub fn to_text(d: &Discovery) -> String {
         }
         let list = |v: &Value| v.as_array().into_iter().flatten().map(f).collect::<Vec<_>>().join(", ");
         for b in r["bias_correction"].as_array().into_iter().flatten().filter(|b| b["effect"] == n.effect) {
+            let replays = match b["replicates"].as_u64() {
+                Some(0) | None => "its own noise-free replays".to_string(),
+                Some(k) => format!("its own replays with fresh noise (mean of {k})"),
+            };
             let _ = writeln!(
                 s,
-                "       smoother bias taken off (fit units): inverse dynamics {}, their refit of its own replays {}, corrected {}",
+                "       estimator bias taken off (fit units): inverse dynamics {}, their refit of {replays} {}, corrected {}",
                 list(&b["fitted"]),
                 list(&b["refitted_on_own_replays"]),
                 list(&b["corrected"])
@@ -232,4 +237,24 @@ pub fn write_report(dir: &Path, base: &Ship, d: &Discovery, fit: &[Measured], fo
         }
     }
     Ok(())
+}
+
+/// "; at its selection step the equations' residual sums of squares changed by X −1 %, …" for
+/// a selected effect (empty if the report has no such entry): where an effect wins, and where
+/// it makes the fit worse.
+fn selection_change(r: &Value, effect: &Value) -> String {
+    let Some(change) = r["selected"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .find(|x| x["effect"] == *effect)
+        .and_then(|x| x["channel_rss_change"].as_object())
+    else {
+        return String::new();
+    };
+    let parts: Vec<String> = crate::discover::library::CHANNELS
+        .iter()
+        .filter_map(|c| change.get(*c).and_then(Value::as_f64).map(|v| format!("{c} {:+.0} %", 100.0 * v)))
+        .collect();
+    format!("; at its selection step the equations' residual sums of squares changed by {}", parts.join(", "))
 }

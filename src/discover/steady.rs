@@ -82,7 +82,7 @@ pub fn look(
         return (None, json!({"half_width_s": hw, "skipped": e}));
     }
     let ests: Vec<Estimate> = fit.iter().map(|m| estimate(base, m, hw)).collect();
-    let (sigma, _) = noise_sigma(base, prop, fit, &ests, hw, opt.noise_replicates, opt.seed);
+    let sigma = noise_sigma(base, prop, fit, &ests, hw, opt.noise_replicates, opt.seed).sigma;
     let pb = Problem { ests: &ests, prop, sigma };
     let starts = pb.run_starts();
     let rows: Vec<usize> = (0..pb.samples()).collect();
