@@ -17,7 +17,7 @@
 //! the same estimator is fitted to each from the fitted values. The mean shift it finds there,
 //! θ_sim − θ̂, is the estimator's bias near θ̂; the corrected value is θ̂ − (θ_sim − θ̂). To first
 //! order in the bias this removes it; the correction adds the replicates' spread over their
-//! count to the variance of θ̂. (Indirect inference: Gouriéroux, Monfort and Renault,
+//! count to the variance of θ̂, and the intervals are widened for it ([`interval_scale`]). (Indirect inference: Gouriéroux, Monfort and Renault,
 //! J. Applied Econometrics 8, 1993; here the first-order bias correction of an estimator by its
 //! own simulated bias.) Without replicates the replays are refitted noise-free, which measures
 //! the smoother's part alone (moving the KVLCC2 pair by 0.007).
@@ -81,6 +81,14 @@ pub fn refit_mean(
     Some(mean)
 }
 
+/// The factor on a corrected value's interval half-widths: √(1 + 1/R) with R replicates. The
+/// correction θ̂ − (θ̄_sim − θ̂) carries the noise of the replicates' mean θ̄_sim, whose variance is
+/// that of θ̂ over R (each replicate is the same estimator on data of the same noise), to first
+/// order in the bias' slope. Noise-free replays (R = 0) add nothing.
+pub fn interval_scale(replicates: usize) -> f64 {
+    if replicates == 0 { 1.0 } else { (1.0 + 1.0 / replicates as f64).sqrt() }
+}
+
 /// Seed offset of the bias replicates' noise streams (apart from the whitening's).
 const BIAS_STREAM: u64 = 0xB1A5;
 
@@ -126,6 +134,14 @@ mod tests {
         assert_ne!(refit_mean(&runs, &[noisy, noisy], 4, 2, mean_x).unwrap()[0][0], four);
         // A failed refit fails the mean.
         assert_eq!(refit_mean(&runs, &[noisy, noisy], 2, 1, |_| None), None);
+    }
+
+    #[test]
+    fn widens_intervals_by_the_replicates_share_of_the_variance() {
+        assert_eq!(interval_scale(0), 1.0);
+        assert!((interval_scale(1) - 2f64.sqrt()).abs() < 1e-15);
+        assert!((interval_scale(8) - 1.125f64.sqrt()).abs() < 1e-15);
+        assert!(interval_scale(1000) > 1.0 && interval_scale(1000) < 1.001);
     }
 
     #[test]

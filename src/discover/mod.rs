@@ -693,7 +693,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // An effect whose 95 % interval holds its baseline value in every parameter is not named (see
     // [`drop_unclear`]); checked again whenever the consistency check has changed the set.
     let interval_rule = |kept: &mut Vec<usize>, exempt: &[usize], fitted: &mut (_, _, _, _)| {
-        drop_unclear(&pb, base, &cands, &base_vals, &z_base, opt, block, kept, exempt, fitted, usize::MAX)
+        drop_unclear(&pb, base, &cands, &base_vals, &z_base, opt, block, kept, exempt, fitted, usize::MAX, 1.0)
     };
     let mut fitted = (vals, ship_cur, z_cur, jac_final);
     let mut rejected_by_interval = interval_rule(&mut kept, &[], &mut fitted);
@@ -844,6 +844,9 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // off (see `bias`); an effect the corrected values no longer tell from its baseline is then
     // dropped by the interval rule and the rest refitted and corrected again.
     let mut bias_report = Vec::new();
+    // The corrected values carry the replicates' noise too (see `bias::interval_scale`).
+    let mut bias_corrected: Vec<usize> = Vec::new();
+    let widen = bias::interval_scale(opt.bias_replicates);
     if opt.bias_correction && rescued_by_replay.is_none() {
         let exempt: Vec<usize> = steady_named.iter().map(|s| s.0).collect();
         // Each pass corrects the set and drops at most one effect, so this ends.
@@ -874,10 +877,23 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             }
             z_cur = pb.whitened(&ship_cur);
             let mut fitted = (vals, ship_cur, z_cur, jac_final);
-            let dropped =
-                drop_unclear(&pb, base, &cands, &base_vals, &z_base, opt, block, &mut kept, &exempt, &mut fitted, 1);
+            let dropped = drop_unclear(
+                &pb,
+                base,
+                &cands,
+                &base_vals,
+                &z_base,
+                opt,
+                block,
+                &mut kept,
+                &exempt,
+                &mut fitted,
+                1,
+                widen,
+            );
             (vals, ship_cur, z_cur, jac_final) = fitted;
             if dropped.is_empty() {
+                bias_corrected.clone_from(&kept);
                 break;
             }
             rejected_by_interval.extend(dropped);
@@ -977,8 +993,9 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         let c = &cands[i];
         let np = c.params.len();
         let mut lo_hi = Vec::new();
+        let scale = if bias_corrected.contains(&i) { widen } else { 1.0 };
         for j in 0..np {
-            let (to_lo, to_hi) = offsets.get(col + j).copied().unwrap_or((0.0, 0.0));
+            let (to_lo, to_hi) = offsets.get(col + j).map_or((0.0, 0.0), |&(lo, hi)| (scale * lo, scale * hi));
             let (mut lo, mut hi) = (vals[i][j] + to_lo, vals[i][j] + to_hi);
             // After an output-error refinement the interval also covers the refinement's own
             // (autocorrelation-inflated) Gauss–Newton interval: the bootstrap saw only the
@@ -1276,8 +1293,8 @@ fn same_record(a: &Measured, b: &Measured) -> bool {
 /// the KVLCC2 model's N'_v × 1.3, an N'_rrr × 0.81 with the interval 0.45 … 1.31 next to a split
 /// N'_v + N'_r). One at a time, the least clear first, because a confusable partner left in the
 /// fit widens the other's interval. The intervals are those the report gives
-/// ([`analysis::interval_offsets`]); `exempt` effects are not judged. Returns what was dropped,
-/// for the report.
+/// ([`analysis::interval_offsets`], each offset × `interval_scale`); `exempt` effects are not
+/// judged; at most `max_drops` are dropped. Returns what was dropped, for the report.
 #[allow(clippy::too_many_arguments)]
 fn drop_unclear(
     pb: &Problem,
@@ -1291,12 +1308,16 @@ fn drop_unclear(
     exempt: &[usize],
     fitted: &mut (Vec<Vec<f64>>, Ship, Vec<f64>, Vec<Vec<f64>>),
     max_drops: usize,
+    interval_scale: f64,
 ) -> Vec<Value> {
     let starts = pb.run_starts();
     let mut dropped = Vec::new();
     while !kept.is_empty() && dropped.len() < max_drops {
         let (vals, _, z, jac) = &*fitted;
-        let offsets = analysis::interval_offsets(jac, z, &starts, block, opt.seed, opt.ci_resamples);
+        let offsets: Vec<(f64, f64)> = analysis::interval_offsets(jac, z, &starts, block, opt.seed, opt.ci_resamples)
+            .into_iter()
+            .map(|(lo, hi)| (interval_scale * lo, interval_scale * hi))
+            .collect();
         let widths: Vec<usize> = kept.iter().map(|&i| cands[i].params.len()).collect();
         if offsets.len() != widths.iter().sum::<usize>() {
             break;
