@@ -691,13 +691,21 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     }
 
     // An effect whose 95 % interval holds its baseline value in every parameter is not named (see
-    // [`drop_unclear`]); checked again whenever the consistency check has changed the set.
+    // [`drop_unclear`]). The rule judges the values the estimator's bias has been taken off, so
+    // with the bias correction it is applied there, one effect at a time; without it, here, and
+    // again whenever the consistency check has changed the set. (Judged on the uncorrected
+    // values, the KVLCC2 model's N'_v × 1.1, selected with N'_r, was dropped in three seeds of
+    // five as N'_v 1.03 next to N'_r 0.90, the noise's tilt along the pair's steady-turn
+    // direction, and the N'_r left alone was named in its place.)
     let interval_rule = |kept: &mut Vec<usize>, exempt: &[usize], fitted: &mut (_, _, _, _)| {
         drop_unclear(&pb, base, &cands, &base_vals, &z_base, opt, block, kept, exempt, fitted, usize::MAX, 1.0)
     };
-    let mut fitted = (vals, ship_cur, z_cur, jac_final);
-    let mut rejected_by_interval = interval_rule(&mut kept, &[], &mut fitted);
-    (vals, ship_cur, z_cur, jac_final) = fitted;
+    let mut rejected_by_interval = Vec::new();
+    if !opt.bias_correction {
+        let mut fitted = (vals, ship_cur, z_cur, jac_final);
+        rejected_by_interval = interval_rule(&mut kept, &[], &mut fitted);
+        (vals, ship_cur, z_cur, jac_final) = fitted;
+    }
 
     // A second look for a steady bias through a wider smoother (see `steady`), before the
     // replay guard, which then judges it as the last effect named.
@@ -834,8 +842,10 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         // Without the rejected effect, another may no longer be told from no change (on the
         // KVLCC2 model's N'_v × 1.3, an N'_rrr next to the rejected rudder lift). The steady
         // look's effect is judged by its own, wider smoother.
-        let exempt: Vec<usize> = steady_named.iter().map(|s| s.0).collect();
-        rejected_by_interval.extend(interval_rule(&mut kept, &exempt, &mut fitted));
+        if !opt.bias_correction {
+            let exempt: Vec<usize> = steady_named.iter().map(|s| s.0).collect();
+            rejected_by_interval.extend(interval_rule(&mut kept, &exempt, &mut fitted));
+        }
         (vals, ship_cur, z_cur, jac_final) = fitted;
     }
 
@@ -847,8 +857,9 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // The corrected values carry the replicates' noise too (see `bias::interval_scale`).
     let mut bias_corrected: Vec<usize> = Vec::new();
     let widen = bias::interval_scale(opt.bias_replicates);
+    let exempt: Vec<usize> = steady_named.iter().map(|s| s.0).collect();
+    let mut corrected_once = false;
     if opt.bias_correction && rescued_by_replay.is_none() {
-        let exempt: Vec<usize> = steady_named.iter().map(|s| s.0).collect();
         // Each pass corrects the set and drops at most one effect, so this ends.
         for _ in 0..=kept.len() {
             if kept.is_empty() {
@@ -868,6 +879,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             };
             ship_cur = base.clone();
             bias_report.clear();
+            corrected_once = true;
             for (k, &i) in kept.iter().enumerate() {
                 let bounds: Vec<(f64, f64)> = cands[i].params.iter().map(|p| (p.lo, p.hi)).collect();
                 let fixed = bias::corrected(&vals[i], &x_sim[k], &bounds);
@@ -898,6 +910,13 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             }
             rejected_by_interval.extend(dropped);
         }
+    }
+    // The correction could not be made (a replay failed) on a set the rescue has not judged: the
+    // rule on the values as fitted.
+    if opt.bias_correction && !corrected_once && rescued_by_replay.is_none() && !kept.is_empty() {
+        let mut fitted = (vals, ship_cur, z_cur, jac_final);
+        rejected_by_interval.extend(interval_rule(&mut kept, &exempt, &mut fitted));
+        (vals, ship_cur, z_cur, jac_final) = fitted;
     }
 
     // Output-error refinement of what was kept (see `output_error`): kept only if the replays
