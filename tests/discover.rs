@@ -417,19 +417,33 @@ fn an_effect_whose_interval_holds_no_change_is_not_named() {
 /// measured on noise-free replays (the smoother's alone) moved them by 0.007. Measured on the
 /// replays with fresh noise of the runs' own noise models, it takes the pair back to about
 /// (1.3, 1.0); N'_r's interval then holds its baseline, the interval rule drops it, and N'_v is
-/// named alone, within 10 % and inside its interval.
+/// named alone, within a tenth of the change (stricter than the protocol's 10 % of the value,
+/// which the baseline itself nearly passes at × 1.1) and inside its interval.
 #[test]
 fn the_noise_part_of_the_estimator_bias_is_taken_off() {
+    n_v_is_named_alone_on_the_kvlcc2("large", 1.3);
+}
+
+/// The interval rule judges the bias-corrected values. In the protocol's KVLCC2 N'_v × 1.1
+/// case, seed 1, the selection finds N'_r and N'_v; fitted, the pair is N'_v 0.99 (interval
+/// 0.95 … 1.05) next to N'_r about 0.88, and judged on those values N'_v was dropped and N'_r
+/// × 0.88 named in its place. Corrected, N'_r holds its baseline and is dropped instead.
+#[test]
+fn the_interval_rule_judges_the_corrected_values() {
+    n_v_is_named_alone_on_the_kvlcc2("small", 1.1);
+}
+
+fn n_v_is_named_alone_on_the_kvlcc2(size: &str, truth: f64) {
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
-    let r = protocol_runs(file, "hull.corrections.n_v", "large", 1);
+    let r = protocol_runs(file, "hull.corrections.n_v", size, 1);
     let opt = Options { seed: 1, resimulate: false, ..Options::default() };
     let d = discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"));
     let names: Vec<&str> = d.named.iter().map(|n| n.effect.as_str()).collect();
     assert_eq!(names, ["hull.corrections.n_v"]);
     let f = d.named[0].params["factor"].as_f64().unwrap();
-    assert!((f - 1.3).abs() <= 0.1 * 1.3, "N'_v factor {f}");
+    assert!((f - truth).abs() <= 0.1 * (truth - 1.0), "N'_v factor {f}");
     let ci = &d.named[0].ci95["factor"];
-    assert!(ci[0].as_f64().unwrap() <= 1.3 && 1.3 <= ci[1].as_f64().unwrap(), "interval {ci}");
+    assert!(ci[0].as_f64().unwrap() <= truth && truth <= ci[1].as_f64().unwrap(), "interval {ci}");
     let dropped = d.report["rejected_by_interval"].as_array().expect("the rule's list");
     assert!(dropped.iter().any(|x| x["effect"] == "hull.corrections.n_r"), "{dropped:?}");
     honest_sets(&d);

@@ -695,8 +695,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // with the bias correction it is applied there, one effect at a time; without it, here, and
     // again whenever the consistency check has changed the set. (Judged on the uncorrected
     // values, the KVLCC2 model's N'_v × 1.1, selected with N'_r, was dropped in three seeds of
-    // five as N'_v 1.03 next to N'_r 0.90, the noise's tilt along the pair's steady-turn
-    // direction, and the N'_r left alone was named in its place.)
+    // five as N'_v 0.96–0.99 next to N'_r about 0.88, the noise's tilt along the pair's
+    // steady-turn direction, and the N'_r left alone was named in its place.)
     let interval_rule = |kept: &mut Vec<usize>, exempt: &[usize], fitted: &mut (_, _, _, _)| {
         drop_unclear(&pb, base, &cands, &base_vals, &z_base, opt, block, kept, exempt, fitted, usize::MAX, 1.0)
     };
