@@ -858,7 +858,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let mut bias_corrected: Vec<usize> = Vec::new();
     let widen = bias::interval_scale(opt.bias_replicates);
     let exempt: Vec<usize> = steady_named.iter().map(|s| s.0).collect();
-    let mut corrected_once = false;
+    // Whether the values now held are corrected ones (a drop refits them from the baseline).
+    let mut corrected = false;
     if opt.bias_correction && rescued_by_replay.is_none() {
         // Each pass corrects the set and drops at most one effect, so this ends.
         for _ in 0..=kept.len() {
@@ -879,7 +880,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             };
             ship_cur = base.clone();
             bias_report.clear();
-            corrected_once = true;
+            corrected = true;
             for (k, &i) in kept.iter().enumerate() {
                 let bounds: Vec<(f64, f64)> = cands[i].params.iter().map(|p| (p.lo, p.hi)).collect();
                 let fixed = bias::corrected(&vals[i], &x_sim[k], &bounds);
@@ -909,11 +910,12 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 break;
             }
             rejected_by_interval.extend(dropped);
+            corrected = false;
         }
     }
-    // The correction could not be made (a replay failed) on a set the rescue has not judged: the
-    // rule on the values as fitted.
-    if opt.bias_correction && !corrected_once && rescued_by_replay.is_none() && !kept.is_empty() {
+    // The correction could not be made (a replay or a refit failed) on a set the rescue has not
+    // judged: the rule on the values as fitted.
+    if opt.bias_correction && !corrected && rescued_by_replay.is_none() && !kept.is_empty() {
         let mut fitted = (vals, ship_cur, z_cur, jac_final);
         rejected_by_interval.extend(interval_rule(&mut kept, &exempt, &mut fitted));
         (vals, ship_cur, z_cur, jac_final) = fitted;
