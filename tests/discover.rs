@@ -500,6 +500,23 @@ fn outside_the_library_leaves_an_unexplained_residual() {
     assert!(!d.named.iter().any(|n| n.effect == "test_roll_rate_yaw"));
 }
 
+/// The heel screen is not run when the yaw equation is left unexplained. In the protocol's
+/// out-of-library case on the Otello, seed 2, the replays of the baseline miss the turns the
+/// roll-rate yaw moment makes, and so the heel they drive; screened on those replays, roll
+/// damping × 2.66 was named. The case where roll damping is the truth still names it (test
+/// `large_roll_damping`).
+#[test]
+fn the_heel_screen_does_not_fit_a_heel_effect_to_a_missed_turn() {
+    let r = protocol_runs(OTELLO, "outside_library", "-", 2);
+    let opt = Options { seed: 2, resimulate: false, ..Options::default() };
+    let d = discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"));
+    let screen = &d.report["output_error_screen"];
+    assert_eq!(screen["skipped_for_unexplained"], "N", "{screen}");
+    assert!(d.named.is_empty(), "named {:?}", d.named.iter().map(|n| &n.effect).collect::<Vec<_>>());
+    let text = helmsman::discover::report::to_text(&d);
+    assert!(text.contains("heel effects not screened on the replays: the N equation"), "{text}");
+}
+
 #[test]
 fn thesis_as_truth() {
     // Data from otello_ballast with Y'_vvv × −1 and rudder lift 1.3; the loop starts from the raw

@@ -182,6 +182,38 @@ fn channel_change(before: &[f64], after: &[f64]) -> [f64; 4] {
     std::array::from_fn(|c| if b[c] > 0.0 { a[c] / b[c] - 1.0 } else { 0.0 })
 }
 
+/// Equation `c` (0..4: X, Y, N, K) of a residual stacked per sample.
+fn channel_of(z: &[f64], c: usize) -> Vec<f64> {
+    z.iter().skip(c).step_by(4).copied().collect()
+}
+
+/// A whitened residual channel that is not noise (DISCOVERY.md step 3, "Detect").
+struct ResidualGap {
+    whitened_rms: f64,
+    mean: f64,
+    /// Ljung–Box Q and its p-value, when the channel is long enough for the test.
+    ljung_box: Option<(f64, f64)>,
+}
+
+/// The channel `z` as a gap, if it is one: its whitened RMS above 1.2, its mean beyond three
+/// standard errors (on the effective sample count with lag-one autocorrelation `rho`), or not
+/// white by Ljung–Box (samples `thin` apart, 10 lags, p < 0.01). `None` for noise and for a
+/// channel without residual (all zero).
+fn residual_gap(z: &[f64], rho: f64, thin: usize) -> Option<ResidualGap> {
+    if z.iter().all(|v| *v == 0.0) {
+        return None;
+    }
+    let ljung_box = analysis::ljung_box(z, thin, 10);
+    let mean = z.iter().sum::<f64>() / z.len() as f64;
+    let se = 1.0 / analysis::n_eff(z.len(), rho).sqrt();
+    let whitened_rms = rms(z);
+    (whitened_rms > 1.2 || mean.abs() > 3.0 * se || ljung_box.is_some_and(|(_, p)| p < 0.01)).then_some(ResidualGap {
+        whitened_rms,
+        mean,
+        ljung_box,
+    })
+}
+
 fn rms(v: &[f64]) -> f64 {
     if v.is_empty() { 0.0 } else { (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() }
 }
@@ -958,9 +990,23 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // with what is named; the best one whose replay ΔBIC and inclusion pass the selection's
     // thresholds is named too. Its interval is the refinement's Gauss–Newton one on the
     // effective sample count (`Refinement::covariance_on_n_eff`).
+    //
+    // Not when the inverse dynamics leave the sway or yaw equation unexplained: the replays then
+    // miss the turn, and so the heel it drives, and a heel effect would be fitted to that miss
+    // (the protocol's out-of-library roll-rate yaw moment on the Otello, seed 2, had roll damping
+    // × 2.66 named, with the yaw equation's whitened RMS at 1.66; in the cases with a real heel
+    // effect nothing is left unexplained).
     let mut oe_named: Vec<(usize, f64)> = Vec::new();
     let mut screen_report = Vec::new();
-    if opt.output_error_screen_iterations > 0 && base.roll.is_some() {
+    let thin = ((2.0 * h / dt_grid).round() as usize).max(1);
+    let steering_gap = {
+        let rho = analysis::ar1(&z_cur, &starts);
+        ["Y", "N"].into_iter().find(|ch| {
+            let c = CHANNELS.iter().position(|x| x == ch).expect("a channel");
+            residual_gap(&channel_of(&z_cur, c), rho, thin).is_some()
+        })
+    };
+    if opt.output_error_screen_iterations > 0 && base.roll.is_some() && steering_gap.is_none() {
         let mut best: Option<(usize, output_error::Screened)> = None;
         for (i, c) in cands.iter().enumerate() {
             if !output_error::HEEL_EFFECTS.contains(&c.key.as_str()) || kept.contains(&i) {
@@ -1102,20 +1148,11 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let mut unexplained = Vec::new();
     let mut residual_rms = Vec::new();
     for c in 0..4 {
-        let before: Vec<f64> = (0..z_base.len() / 4).map(|i| z_base[i * 4 + c]).collect();
-        let after: Vec<f64> = (0..z_cur.len() / 4).map(|i| z_cur[i * 4 + c]).collect();
+        let (before, after) = (channel_of(&z_base, c), channel_of(&z_cur, c));
         residual_rms.push(
             json!({"channel": CHANNELS[c], "whitened_rms_before": rms(&before), "whitened_rms_after": rms(&after)}),
         );
-        if after.iter().all(|v| *v == 0.0) {
-            continue;
-        }
-        let thin = ((2.0 * h / dt_grid).round() as usize).max(1);
-        let lb = analysis::ljung_box(&after, thin, 10);
-        let mean = after.iter().sum::<f64>() / after.len() as f64;
-        let se = 1.0 / analysis::n_eff(after.len(), rho_after).sqrt();
-        let wr = rms(&after);
-        if wr > 1.2 || mean.abs() > 3.0 * se || lb.is_some_and(|(_, p)| p < 0.01) {
+        if let Some(ResidualGap { whitened_rms: wr, mean, ljung_box: lb }) = residual_gap(&after, rho_after, thin) {
             let (sig, cs) = signature(&ests, &z_cur, c, base.l);
             let mut windows = Vec::new();
             for (k, (m, e)) in fit.iter().zip(&ests).enumerate() {
@@ -1222,7 +1259,11 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     report.insert("steady_bias_look".into(), steady_report);
     report.insert(
         "output_error_screen".into(),
-        json!({"effects": screen_report, "named": oe_named.iter().map(|(i, _)| keys[*i].clone()).collect::<Vec<_>>()}),
+        json!({
+            "effects": screen_report,
+            "named": oe_named.iter().map(|(i, _)| keys[*i].clone()).collect::<Vec<_>>(),
+            "skipped_for_unexplained": steering_gap,
+        }),
     );
     if let Some((before, after)) = rescued_by_replay {
         report.insert(

@@ -132,6 +132,12 @@ pub fn to_text(d: &Discovery) -> String {
             u["signature"].as_str().unwrap_or("")
         );
     }
+    if let Some(ch) = r["output_error_screen"]["skipped_for_unexplained"].as_str() {
+        let _ = writeln!(
+            s,
+            "heel effects not screened on the replays: the {ch} equation is left unexplained, so the replays miss the turn that drives the heel"
+        );
+    }
     let table = |s: &mut String, part: &Value, label: &str| {
         if let Some(b) = part["rms_before"].as_object() {
             for (run, ch) in b {
