@@ -327,6 +327,14 @@ fn noise_free_data_of_the_unchanged_ship_name_nothing() {
 
 /// A case of the full protocol (`discover::protocol`) at one seed, its runs as the protocol makes
 /// them.
+/// The discovery of a protocol case at a seed, with the protocol's options (no re-simulation of
+/// the improved ship's measures, which these tests do not look at).
+fn discover_protocol_case(ship_file: &str, label: &str, size: &str, seed: u64) -> helmsman::discover::Discovery {
+    let r = protocol_runs(ship_file, label, size, seed);
+    let opt = Options { seed, resimulate: false, ..Options::default() };
+    discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"))
+}
+
 fn protocol_runs(ship_file: &str, label: &str, size: &str, seed: u64) -> helmsman::discover::protocol::CaseRuns {
     use helmsman::discover::protocol::{case_runs, find_case};
     find_case(ship_file, label, size).and_then(|c| case_runs(&c, seed)).unwrap_or_else(|e| panic!("{e}"))
@@ -384,9 +392,7 @@ fn small_rudder_offset_is_found_by_the_steady_bias_look() {
 #[test]
 fn an_effect_whose_interval_holds_no_change_is_not_named() {
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
-    let r = protocol_runs(file, "hull.corrections.n_v", "large", 4);
-    let opt = Options { seed: 4, resimulate: false, ..Options::default() };
-    let d = discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"));
+    let d = discover_protocol_case(file, "hull.corrections.n_v", "large", 4);
     let dropped = d.report["rejected_by_interval"].as_array().expect("the rule's list");
     assert!(dropped.iter().any(|x| x["effect"] == "hull.corrections.n_rrr"), "{dropped:?}");
     for x in dropped {
@@ -435,9 +441,7 @@ fn the_interval_rule_judges_the_corrected_values() {
 
 fn n_v_is_named_alone_on_the_kvlcc2(size: &str, truth: f64) {
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
-    let r = protocol_runs(file, "hull.corrections.n_v", size, 1);
-    let opt = Options { seed: 1, resimulate: false, ..Options::default() };
-    let d = discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"));
+    let d = discover_protocol_case(file, "hull.corrections.n_v", size, 1);
     let names: Vec<&str> = d.named.iter().map(|n| n.effect.as_str()).collect();
     assert_eq!(names, ["hull.corrections.n_v"]);
     let f = d.named[0].params["factor"].as_f64().unwrap();
@@ -456,9 +460,7 @@ fn n_v_is_named_alone_on_the_kvlcc2(size: &str, truth: f64) {
 /// inclusion 1.0). With the whole library in them, N'_v takes them.
 #[test]
 fn the_steady_bias_look_does_not_stand_in_for_another_effect() {
-    let r = protocol_runs(OTELLO, "hull.corrections.n_v", "small", 2);
-    let opt = Options { seed: 2, resimulate: false, ..Options::default() };
-    let d = discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"));
+    let d = discover_protocol_case(OTELLO, "hull.corrections.n_v", "small", 2);
     let look = &d.report["steady_bias_look"];
     assert!(look["delta_bic"][0]["delta_bic"].as_f64().expect("the look ran") > 10.0, "{look}");
     assert!(look["inclusion"].as_f64().expect("resampled") < 0.8, "{look}");
@@ -507,9 +509,7 @@ fn outside_the_library_leaves_an_unexplained_residual() {
 /// `large_roll_damping`).
 #[test]
 fn the_heel_screen_does_not_fit_a_heel_effect_to_a_missed_turn() {
-    let r = protocol_runs(OTELLO, "outside_library", "-", 2);
-    let opt = Options { seed: 2, resimulate: false, ..Options::default() };
-    let d = discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"));
+    let d = discover_protocol_case(OTELLO, "outside_library", "-", 2);
     let screen = &d.report["output_error_screen"];
     assert_eq!(screen["skipped_for_unexplained"], "N", "{screen}");
     assert!(d.named.is_empty(), "named {:?}", d.named.iter().map(|n| &n.effect).collect::<Vec<_>>());
