@@ -9,7 +9,7 @@
 //! rudder lift explains in N (−0.17 on the Otello) while Y and K ask for no change at all.
 //!
 //! The per-equation estimates are compared after taking off what the estimator does by itself:
-//! the same estimates on the fitted ship's own noise-free replays of the fit runs (as in `bias`),
+//! the same estimates on the fitted ship's own noise-free replays of the fit runs (`bias::simulated_runs`),
 //! whose smoother bias differs between the equations for a fast effect (a 2 s steering delay
 //! reads 5.5 s in X and 1.9 s in K). The statistic is the χ² of the corrected estimates about
 //! their weighted mean, each equation's variance from a block bootstrap of the measured runs'
