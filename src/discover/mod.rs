@@ -999,14 +999,17 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let mut oe_named: Vec<(usize, f64)> = Vec::new();
     let mut screen_report = Vec::new();
     let thin = ((2.0 * h / dt_grid).round() as usize).max(1);
-    let steering_gap = {
-        let rho = analysis::ar1(&z_cur, &starts);
-        ["Y", "N"].into_iter().find(|ch| {
-            let c = CHANNELS.iter().position(|x| x == ch).expect("a channel");
-            residual_gap(&channel_of(&z_cur, c), rho, thin).is_some()
+    let screen_on = opt.output_error_screen_iterations > 0 && base.roll.is_some();
+    let steering_gap = screen_on
+        .then(|| {
+            let rho = analysis::ar1(&z_cur, &starts);
+            ["Y", "N"].into_iter().find(|ch| {
+                let c = CHANNELS.iter().position(|x| x == ch).expect("a channel");
+                residual_gap(&channel_of(&z_cur, c), rho, thin).is_some()
+            })
         })
-    };
-    if opt.output_error_screen_iterations > 0 && base.roll.is_some() && steering_gap.is_none() {
+        .flatten();
+    if screen_on && steering_gap.is_none() {
         let mut best: Option<(usize, output_error::Screened)> = None;
         for (i, c) in cands.iter().enumerate() {
             if !output_error::HEEL_EFFECTS.contains(&c.key.as_str()) || kept.contains(&i) {
