@@ -58,6 +58,7 @@ pub fn refit_mean(
     if replicates == 0 {
         return refit(runs);
     }
+    assert!(replicates <= STREAMS_PER_RUN, "at most {STREAMS_PER_RUN} bias replicates (each run's noise streams)");
     let mut sum: Option<Vec<Vec<f64>>> = None;
     for rep in 0..replicates {
         let noisy: Vec<Measured> = runs
@@ -66,7 +67,11 @@ pub fn refit_mean(
             .enumerate()
             .map(|(ri, (m, model))| {
                 let mut m = m.clone();
-                add_sensor_noise(&mut m.traces, model, &mut Rng::stream(seed ^ BIAS_STREAM, (ri * 64 + rep) as u64));
+                add_sensor_noise(
+                    &mut m.traces,
+                    model,
+                    &mut Rng::stream(seed ^ BIAS_STREAM, (ri * STREAMS_PER_RUN + rep) as u64),
+                );
                 m
             })
             .collect();
@@ -91,6 +96,10 @@ pub fn interval_scale(replicates: usize) -> f64 {
 
 /// Seed offset of the bias replicates' noise streams (apart from the whitening's).
 const BIAS_STREAM: u64 = 0xB1A5;
+
+/// Noise streams set aside for each run, one per replicate: run `ri`, replicate `rep` draws
+/// stream `ri · STREAMS_PER_RUN + rep`, so no two draw the same one.
+const STREAMS_PER_RUN: usize = 64;
 
 /// θ̂ − (θ_sim − θ̂), each value clamped to its range `[lo, hi]`.
 pub fn corrected(fitted: &[f64], refitted: &[f64], bounds: &[(f64, f64)]) -> Vec<f64> {

@@ -58,8 +58,8 @@ pub struct Options {
     pub output_error_screen_iterations: usize,
     /// Take the estimator's bias off the inverse-dynamics values (see [`bias`]).
     pub bias_correction: bool,
-    /// Noisy replicates of the fitted ship's replays the bias is measured on (0: one replay
-    /// without noise, which measures the smoother's bias alone).
+    /// Noisy replicates of the fitted ship's replays the bias is measured on, at most 64 (0: one
+    /// replay without noise, which measures the smoother's bias alone).
     pub bias_replicates: usize,
     /// Look again for a steady bias through a wider smoother (see [`steady`]).
     pub steady_bias_look: bool,
@@ -837,12 +837,14 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // confusable partner is fitted on each equation alone, against the same on the fitted ship's
     // noise-free replays. An effect the equations contradict stands in for something outside the
     // library: it is dropped and the rest refitted.
+    // The state estimates of simulated runs (replays), if every run is long enough to give some.
+    let estimates_of = |runs: &[Measured]| -> Option<Vec<Estimate>> {
+        let ests: Vec<Estimate> = runs.iter().map(|m| estimate(base, m, h)).collect();
+        ests.iter().all(|x| x.len() > 2).then_some(ests)
+    };
     let mut consistency_checks = Vec::new();
     if rescued_by_replay.is_none() && !kept.is_empty() {
-        let replay_ests = bias::simulated_runs(&ship_cur, base, fit).and_then(|runs| {
-            let ests: Vec<Estimate> = runs.iter().map(|m| estimate(base, m, h)).collect();
-            ests.iter().all(|x| x.len() > 2).then_some(ests)
-        });
+        let replay_ests = bias::simulated_runs(&ship_cur, base, fit).and_then(|runs| estimates_of(&runs));
         if let Some(ests_sim) = &replay_ests {
             let pb_sim = Problem { ests: ests_sim, prop, sigma };
             let z_sim = pb_sim.whitened(&ship_cur);
@@ -902,10 +904,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
             let x0: Vec<Vec<f64>> = kept.iter().map(|&i| vals[i].clone()).collect();
             let Some(x_sim) = bias::refit_mean(&sim_runs, &noise_models, opt.bias_replicates, opt.seed, |runs| {
-                let ests: Vec<Estimate> = runs.iter().map(|m| estimate(base, m, h)).collect();
-                if ests.iter().any(|x| x.len() <= 2) {
-                    return None;
-                }
+                let ests = estimates_of(runs)?;
                 Some(analysis::lm_fit(&Problem { ests: &ests, prop, sigma }, base, &set, &x0, BIAS_LM_ITERATIONS).0)
             }) else {
                 break;
@@ -1003,10 +1002,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let steering_gap = screen_on
         .then(|| {
             let rho = analysis::ar1(&z_cur, &starts);
-            ["Y", "N"].into_iter().find(|ch| {
-                let c = CHANNELS.iter().position(|x| x == ch).expect("a channel");
-                residual_gap(&channel_of(&z_cur, c), rho, thin).is_some()
-            })
+            // The sway and yaw equations (CHANNELS: X, Y, N, K).
+            [1, 2].into_iter().find(|&c| residual_gap(&channel_of(&z_cur, c), rho, thin).is_some()).map(|c| CHANNELS[c])
         })
         .flatten();
     if screen_on && steering_gap.is_none() {
