@@ -325,8 +325,6 @@ fn noise_free_data_of_the_unchanged_ship_name_nothing() {
     }
 }
 
-/// A case of the full protocol (`discover::protocol`) at one seed, its runs as the protocol makes
-/// them.
 /// The discovery of a protocol case at a seed, with the protocol's options (no re-simulation of
 /// the improved ship's measures, which these tests do not look at).
 fn discover_protocol_case(ship_file: &str, label: &str, size: &str, seed: u64) -> helmsman::discover::Discovery {
@@ -335,6 +333,8 @@ fn discover_protocol_case(ship_file: &str, label: &str, size: &str, seed: u64) -
     discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// A case of the full protocol (`discover::protocol`) at one seed, its runs as the protocol makes
+/// them.
 fn protocol_runs(ship_file: &str, label: &str, size: &str, seed: u64) -> helmsman::discover::protocol::CaseRuns {
     use helmsman::discover::protocol::{case_runs, find_case};
     find_case(ship_file, label, size).and_then(|c| case_runs(&c, seed)).unwrap_or_else(|e| panic!("{e}"))
