@@ -36,6 +36,7 @@
 use helmsman::data::Measured;
 use helmsman::data::compare::{Quantity, compare};
 use helmsman::data::import::{Format, ShipLimits, import};
+use helmsman::discover::analysis;
 use helmsman::discover::estimate::{default_half_width, estimate, smoothed_measured, trimmed};
 use helmsman::discover::protocol::{case_runs, find_case};
 use helmsman::model::Ship;
@@ -151,8 +152,8 @@ fn evidence(ship: &Ship, changed: &Ship, runs: &[Measured], segment_s: f64) -> S
         }
     }
     let rho = (num / den.max(1e-300)).clamp(0.0, 0.999);
-    let n_eff = kept as f64 * (1.0 - rho) / (1.0 + rho);
-    let delta_bic = n_eff * (cost0 / cost1).ln() - n_eff.ln();
+    let n_eff = analysis::n_eff(kept, rho);
+    let delta_bic = analysis::delta_bic(n_eff, cost0, cost1, 1);
     format!(
         "{} | cost {cost0:.1} → {cost1:.1}, lag-1 {rho:.3}, n_eff {n_eff:.1}, ΔBIC {delta_bic:.1}",
         per_run.join(" ")

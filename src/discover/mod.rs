@@ -999,13 +999,13 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let mut screen_report = Vec::new();
     let thin = ((2.0 * h / dt_grid).round() as usize).max(1);
     let screen_on = opt.output_error_screen_iterations > 0 && base.roll.is_some();
-    let steering_gap = screen_on
-        .then(|| {
-            let rho = analysis::ar1(&z_cur, &starts);
-            // The sway and yaw equations (CHANNELS: X, Y, N, K).
-            [1, 2].into_iter().find(|&c| residual_gap(&channel_of(&z_cur, c), rho, thin).is_some()).map(|c| CHANNELS[c])
-        })
-        .flatten();
+    let steering_gap = if screen_on {
+        let rho = analysis::ar1(&z_cur, &starts);
+        // The sway and yaw equations (CHANNELS: X, Y, N, K).
+        [1, 2].into_iter().find(|&c| residual_gap(&channel_of(&z_cur, c), rho, thin).is_some()).map(|c| CHANNELS[c])
+    } else {
+        None
+    };
     if screen_on && steering_gap.is_none() {
         let mut best: Option<(usize, output_error::Screened)> = None;
         for (i, c) in cands.iter().enumerate() {
