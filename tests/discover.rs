@@ -325,8 +325,6 @@ fn noise_free_data_of_the_unchanged_ship_name_nothing() {
     }
 }
 
-/// A case of the full protocol (`discover::protocol`) at one seed, its runs as the protocol makes
-/// them.
 /// The discovery of a protocol case at a seed, with the protocol's options (no re-simulation of
 /// the improved ship's measures, which these tests do not look at).
 fn discover_protocol_case(ship_file: &str, label: &str, size: &str, seed: u64) -> helmsman::discover::Discovery {
@@ -335,9 +333,52 @@ fn discover_protocol_case(ship_file: &str, label: &str, size: &str, seed: u64) -
     discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// A case of the full protocol (`discover::protocol`) at one seed, its runs as the protocol makes
+/// them.
 fn protocol_runs(ship_file: &str, label: &str, size: &str, seed: u64) -> helmsman::discover::protocol::CaseRuns {
     use helmsman::discover::protocol::{case_runs, find_case};
     find_case(ship_file, label, size).and_then(|c| case_runs(&c, seed)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Where a run records the yaw rate (`synth` writes it, with 0.02 °/s of noise), the state
+/// estimator takes r and ṙ from it, not from the heading differentiated once and twice. On a
+/// noisy Otello zig-zag that leaves r and ṙ with under a fifth of the error, against the same run
+/// without noise; a bias of the rate sensor is taken off; the heel and roll rate still come from
+/// the heel (see `discover::estimate` for why).
+#[test]
+fn the_yaw_rate_and_its_slope_come_from_the_recorded_yaw_rate() {
+    use helmsman::discover::estimate::{default_half_width, estimate};
+    let otello = ship(&[]);
+    let params = [("rudder", "10")];
+    let noisy = trial(&otello, &otello, "zigzag.rhai", &params, 1000, "zz");
+    let clean = synthetic_trial(NoiseLevel::None, &otello, &otello, "zigzag.rhai", &params, 1000, "zz").unwrap();
+    assert!(noisy.yaw_rate_measured);
+    let h = default_half_width(&otello, noisy.traces.u[0].hypot(noisy.traces.v[0]));
+    let heading_only = |m: &Measured| {
+        let mut m = m.clone();
+        m.yaw_rate_measured = false;
+        m
+    };
+    // Each way against itself on the noise-free run: the error is the noise's alone.
+    let (truth_rate, with_rate) = (estimate(&otello, &clean, h), estimate(&otello, &noisy, h));
+    let (truth_heading, without) =
+        (estimate(&otello, &heading_only(&clean), h), estimate(&otello, &heading_only(&noisy), h));
+    let rms_error =
+        |a: &[f64], b: &[f64]| (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
+    for (name, a, b, c, d) in [
+        ("r", &with_rate.r, &truth_rate.r, &without.r, &truth_heading.r),
+        ("ṙ", &with_rate.dr, &truth_rate.dr, &without.dr, &truth_heading.dr),
+    ] {
+        let (from_rate, from_heading) = (rms_error(a, b), rms_error(c, d));
+        eprintln!("{name}: error {from_rate:.2e} from the yaw rate, {from_heading:.2e} from the heading");
+        assert!(from_rate < 0.2 * from_heading, "{name}: {from_rate:.2e} against {from_heading:.2e}");
+    }
+    assert_eq!((&with_rate.p, &with_rate.dp), (&without.p, &without.dp));
+    // A bias of 0.5 °/s changes the estimates only in their last digits.
+    let mut biased = noisy.clone();
+    biased.traces.r.iter_mut().for_each(|r| *r += 0.5f64.to_radians());
+    let b = estimate(&otello, &biased, h);
+    assert!(rms_error(&b.r, &with_rate.r) < 1e-12 && rms_error(&b.dr, &with_rate.dr) < 1e-12);
 }
 
 /// Every protocol case builds its ships and runs (a case whose truth sets a key its baseline

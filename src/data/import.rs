@@ -1649,6 +1649,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         notes,
         velocity_from_positions,
         roll_measured: have(Channel::Roll),
+        yaw_rate_measured: have(Channel::YawRate),
         traces,
     })
 }

@@ -248,6 +248,9 @@ pub struct Measured {
     /// The file has a roll column; without one the heel and roll rate are zeros standing in for
     /// a heel not measured (accepted only without a ship or for a ship without a roll model).
     pub roll_measured: bool,
+    /// The file has a yaw-rate column: `traces.r` is a rate sensor's signal, not the heading's
+    /// derivative (the state estimator then takes r and ṙ from it, see `discover::estimate`).
+    pub yaw_rate_measured: bool,
     #[serde(skip)]
     pub traces: Traces,
 }

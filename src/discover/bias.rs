@@ -22,10 +22,10 @@
 //! own simulated bias.) Without replicates the replays are refitted noise-free, which measures
 //! the smoother's part alone (moving the KVLCC2 pair by 0.007).
 
-use super::add_sensor_noise;
 use super::noise::NoiseModel;
 use super::rng::Rng;
 use super::synth::{self, NoiseLevel};
+use super::{SENSOR_CHANNELS, add_sensor_noise};
 use crate::data::compare::replay;
 use crate::data::{Format, Measured, ShipLimits, import::import_text};
 use crate::model::Ship;
@@ -50,7 +50,7 @@ pub fn simulated_runs(ship: &Ship, base: &Ship, fit: &[Measured]) -> Option<Vec<
 /// `runs` as they are (noise-free: the smoother's bias alone). `None` if a refit fails.
 pub fn refit_mean(
     runs: &[Measured],
-    models: &[[NoiseModel; 6]],
+    models: &[[NoiseModel; SENSOR_CHANNELS]],
     replicates: usize,
     seed: u64,
     refit: impl Fn(&[Measured]) -> Option<Vec<Vec<f64>>>,
@@ -114,7 +114,14 @@ mod tests {
         let mut m = Measured::default();
         m.traces.t = (0..x.len()).map(|i| i as f64).collect();
         m.traces.x = x.to_vec();
-        for c in [&mut m.traces.y, &mut m.traces.psi, &mut m.traces.phi, &mut m.traces.delta, &mut m.traces.n] {
+        for c in [
+            &mut m.traces.y,
+            &mut m.traces.psi,
+            &mut m.traces.phi,
+            &mut m.traces.delta,
+            &mut m.traces.n,
+            &mut m.traces.r,
+        ] {
             *c = vec![0.0; x.len()];
         }
         m
@@ -129,7 +136,7 @@ mod tests {
     #[test]
     fn refits_noisy_replicates_and_averages_them() {
         let runs = vec![run(&[1.0; 400]), run(&[3.0; 400])];
-        let quiet = [NoiseModel::NONE; 6];
+        let quiet = [NoiseModel::NONE; SENSOR_CHANNELS];
         let mut noisy = quiet;
         noisy[0] = NoiseModel { white_var: 1.0, ar_var: 0.0, ar_coef: 0.0 };
         // No replicates: the runs as they are; noise-free models: every replicate the same.

@@ -7,6 +7,24 @@
 //! inputs filtered like the states: the inverse-dynamics residual is then, to first order, the
 //! same filter applied to the true residual (the argument of weak-form identification), and the
 //! filter's own bias largely cancels.
+//!
+//! Where a run records the yaw rate (a rate-of-turn indicator: the MARIN files, `synth`'s output),
+//! r and ṙ come from it, not from the heading differentiated once and twice. A rate sensor's
+//! noise is white and small where the heading's is partly correlated, and one differentiation
+//! fewer amplifies it far less: on the protocol's Otello runs (heading noise 0.25°, rate noise
+//! 0.02 °/s) the errors of r and ṙ fall about tenfold (test
+//! `the_yaw_rate_and_its_slope_come_from_the_recorded_yaw_rate`), and the yaw equation's residual
+//! noise threefold (sixteenth session). The
+//! rate, less its bias ([`unbiased_rate`]: a rate sensor's bias would enter the forces as a
+//! false yaw rate), is integrated and smoothed with the very kernel the heading would be, so
+//! that r and ṙ are filtered exactly as the velocities and their slopes are.
+//!
+//! The roll rate is not used so, on purpose. Taking p and ṗ from it (the same way, measured in
+//! the sixteenth session's full protocol) made ṗ's noise 5–18 times smaller, and the heel
+//! equation then showed the KVLCC2 model's misfit of filtering in it (its hull and rudder forces
+//! come smoothed over the yaw's half-width, its heel over a fifth of a roll period) as signal:
+//! Y'_v × 1.04–1.05 was named beside the truth in two cases, roll lever × 1.15 in 3 seeds of 5
+//! instead of 5, and no roll-damping case was gained.
 
 use crate::data::Measured;
 use crate::model::Ship;
@@ -76,6 +94,10 @@ pub struct Estimate {
     pub r: Vec<f64>,
     pub p: Vec<f64>,
     pub phi: Vec<f64>,
+    /// The heel smoothed like the yaw (half-width `half_width_s`, not [`roll_half_width`]): what
+    /// the surge, sway and yaw equations see of it (a heel-induced yaw moment is then filtered
+    /// like the yaw acceleration it is compared with).
+    pub phi_yaw: Vec<f64>,
     pub psi: Vec<f64>,
     pub du: Vec<f64>,
     pub dv: Vec<f64>,
@@ -181,9 +203,18 @@ pub fn estimate(ship: &Ship, m: &Measured, half_width_s: f64) -> Estimate {
     let t = &tr.t;
     let (x, dx, ddx) = local_cubic(t, &tr.x, half_width_s);
     let (y, dy, ddy) = local_cubic(t, &tr.y, half_width_s);
-    let (psi, r, dr) = local_cubic(t, &tr.psi, half_width_s);
+    let (psi, r_heading, dr_heading) = local_cubic(t, &tr.psi, half_width_s);
     let h_roll = roll_half_width(ship, half_width_s);
     let (phi, p, dp) = local_cubic(t, &tr.phi, h_roll);
+    let phi_yaw = if h_roll < half_width_s { local_cubic(t, &tr.phi, half_width_s).0 } else { phi.clone() };
+    // The yaw rate and its slope from a rate sensor where the run has one: its signal, less its
+    // bias, integrated and smoothed like the heading (see the module's note).
+    let (r, dr) = if m.yaw_rate_measured {
+        let (_, slope, curvature) = local_cubic(t, &integrated(t, &unbiased_rate(&tr.r, &r_heading)), half_width_s);
+        (slope, curvature)
+    } else {
+        (r_heading, dr_heading)
+    };
     let (delta, delta_rate, _) = local_cubic(t, &tr.delta, half_width_s);
     // The heel answers the rudder's heeling moment within a roll period: smoothed over the
     // yaw's half-width, the rudder would reach the heel equation late and spread, and that
@@ -229,6 +260,7 @@ pub fn estimate(ship: &Ship, m: &Measured, half_width_s: f64) -> Estimate {
         e.r.push(r[i]);
         e.p.push(p[i]);
         e.phi.push(phi[i]);
+        e.phi_yaw.push(phi_yaw[i]);
         e.psi.push(psi[i]);
         e.du.push(dum);
         e.dv.push(dvm + x_o * dr[i]);
@@ -245,6 +277,29 @@ pub fn estimate(ship: &Ship, m: &Measured, half_width_s: f64) -> Estimate {
     e.delta_roll_full = delta_roll;
     e.smooth_full = sf;
     e
+}
+
+/// A rate sensor's signal less its bias: the mean, over the run, of its difference from the
+/// slope of the angle it is the rate of. The angle has no bias that grows (a heading offset
+/// differentiates away), and over a run the noise of its slope averages out: on the protocol's
+/// runs the mean heading slope is known to a few 1e-4 °/s.
+fn unbiased_rate(rate: &[f64], angle_slope: &[f64]) -> Vec<f64> {
+    let n = rate.len().min(angle_slope.len()).max(1) as f64;
+    let bias = rate.iter().zip(angle_slope).map(|(a, b)| a - b).sum::<f64>() / n;
+    rate.iter().map(|x| x - bias).collect()
+}
+
+/// The running integral of `rate` over `t` (trapezoidal, from 0 at the first sample).
+fn integrated(t: &[f64], rate: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(rate.len());
+    let mut sum = 0.0;
+    for i in 0..rate.len() {
+        if i > 0 {
+            sum += 0.5 * (rate[i] + rate[i - 1]) * (t[i] - t[i - 1]);
+        }
+        out.push(sum);
+    }
+    out
 }
 
 /// The measured run with its velocities and rates replaced by the smoothed estimates (positions,

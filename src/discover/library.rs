@@ -298,18 +298,21 @@ pub fn residual(ship: &Ship, prop: Propulsion, est: &Estimate) -> Vec<[f64; 4]> 
                 if t == est.t[i] { est.delta[i] } else { est.delta_at(t) }
             });
             let c = Controls { delta_rad: delta, n_rps: est.n[i], c_tp: prop.c_tp, c_q: prop.c_q };
-            let f = forces(ship, &s, &c).total();
-            let d = state_derivative(ship, &mm, &s, &f);
+            // Surge, sway and yaw with the heel smoothed like the yaw (Estimate::phi_yaw).
+            let s_yaw = State { phi: if roll_on { est.phi_yaw[i] } else { 0.0 }, ..s };
+            let f = forces(ship, &s_yaw, &c).total();
+            let d = state_derivative(ship, &mm, &s_yaw, &f);
             let du_w = est.du[i] - r * cb_v;
             let dv_w = est.dv[i] + r * cb_u;
-            // The heel equation with the rudder smoothed like the heel (Estimate::delta_roll).
+            // The heel equation with the heel and the rudder smoothed like the heel
+            // (Estimate::delta_roll).
             let dp_model = if !roll_on {
                 0.0
             } else {
                 let delta_roll = hydrodynamic_rudder(&ship.effects, est.t[i], |t| {
                     if t == est.t[i] { est.delta_roll[i] } else { est.delta_roll_at(t) }
                 });
-                if delta_roll == delta {
+                if delta_roll == delta && s_yaw.phi == s.phi {
                     d.p
                 } else {
                     let f = forces(ship, &s, &Controls { delta_rad: delta_roll, ..c }).total();

@@ -266,17 +266,25 @@ pub(crate) struct SensorNoise {
     /// RMS of each run's floor (raw − smoothed) in the measured channels x, y, heading, heel,
     /// rudder and propeller speed, in this order.
     pub floors: Vec<[f64; 6]>,
-    /// Each run's noise model of those channels.
-    pub models: Vec<[noise::NoiseModel; 6]>,
+    /// Each run's noise model of those channels and of the yaw and roll rates
+    /// ([`SENSOR_CHANNELS`]; a rate the run does not record has none).
+    pub models: Vec<[noise::NoiseModel; SENSOR_CHANNELS]>,
 }
 
-/// Adds fresh noise drawn from `models` (x, y, heading, heel, rudder, propeller speed, as in
-/// [`SensorNoise`]) to `traces`.
-pub(crate) fn add_sensor_noise(traces: &mut crate::data::Traces, models: &[noise::NoiseModel; 6], rng: &mut Rng) {
+/// The channels with a noise model: x, y, heading, heel, rudder, propeller speed and yaw rate, in
+/// this order.
+pub(crate) const SENSOR_CHANNELS: usize = 7;
+
+/// Adds fresh noise drawn from `models` (the channels of [`SENSOR_CHANNELS`]) to `traces`.
+pub(crate) fn add_sensor_noise(
+    traces: &mut crate::data::Traces,
+    models: &[noise::NoiseModel; SENSOR_CHANNELS],
+    rng: &mut Rng,
+) {
     let len = traces.len();
     let t = traces;
-    for (series, model) in [&mut t.x, &mut t.y, &mut t.psi, &mut t.phi, &mut t.delta, &mut t.n].into_iter().zip(models)
-    {
+    let series = [&mut t.x, &mut t.y, &mut t.psi, &mut t.phi, &mut t.delta, &mut t.n, &mut t.r];
+    for (series, model) in series.into_iter().zip(models) {
         for (v, n) in series.iter_mut().zip(model.sample(rng, len)) {
             *v += n;
         }
@@ -307,18 +315,22 @@ fn noise_sigma(
         let (nsm, _, _) = estimate::local_cubic(&tr.t, &tr.n, h);
         let dt = sample_interval(&tr.t);
         let h_roll = estimate::roll_half_width(ship, h);
+        // The recorded yaw rate, smoothed; a yaw rate not recorded (the heading's derivative) is
+        // left as it is and gets no noise.
+        let rsm = if m.yaw_rate_measured { estimate::local_cubic(&tr.t, &tr.r, h).0 } else { tr.r.clone() };
         // Per channel: the raw series, its smoothed series, and the smoother's half-width.
-        let channels: [(&[f64], &[f64], f64); 6] = [
+        let channels: [(&[f64], &[f64], f64); SENSOR_CHANNELS] = [
             (&tr.x, &sf.x, h),
             (&tr.y, &sf.y, h),
             (&tr.psi, &sf.psi, h),
             (&tr.phi, &sf.phi, h_roll),
             (&tr.delta, &e.delta_full, h),
             (&tr.n, &nsm, h),
+            (&tr.r, &rsm, h),
         ];
         let floor = channels.map(|(raw, sm, _)| raw.iter().zip(sm).map(|(a, b)| a - b).collect::<Vec<_>>());
         floors.push(std::array::from_fn(|k| rms(&floor[k])));
-        let models: [noise::NoiseModel; 6] = std::array::from_fn(|k| {
+        let models: [noise::NoiseModel; SENSOR_CHANNELS] = std::array::from_fn(|k| {
             if k == RUDDER_CHANNEL {
                 return rudder_models[ri];
             }
@@ -338,6 +350,7 @@ fn noise_sigma(
         clean.traces.phi = sf.phi.clone();
         clean.traces.delta = e.delta_full.clone();
         clean.traces.n = nsm.clone();
+        clean.traces.r = rsm;
         let e_clean = estimate(ship, &clean, h);
         let r_clean = library::residual(ship, prop, &e_clean);
         for rep in 0..replicates {
