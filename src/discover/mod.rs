@@ -631,6 +631,23 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let mut sel_change: Vec<[f64; 4]> = Vec::new();
     let mut first_bic = Vec::new();
     let mut jac_final: Vec<Vec<f64>> = Vec::new();
+    // The inertias' directions (experiment): each of the surge, sway and yaw equations' measured
+    // acceleration, whitened, as a rival no effect may lose to.
+    let rivals: Vec<Vec<f64>> = (0..3)
+        .map(|c| {
+            let mut col = vec![0.0; pb.samples() * 4];
+            let mut s = 0;
+            for e in &ests {
+                for i in 0..e.len() {
+                    let a = [e.du[i], e.dv[i], e.dr[i]][c];
+                    col[s * 4 + c] = if sigma[c] > 0.0 { a / sigma[c] } else { 0.0 };
+                    s += 1;
+                }
+            }
+            col
+        })
+        .collect();
+    let mut inertia_rival: Option<Value> = None;
     for round in 0..opt.max_effects {
         // Linearised at the current fit: the residual z_cur plus what the selected effects now
         // explain is what the baseline leaves; test adding each remaining effect.
@@ -658,6 +675,24 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             first_bic = bics.clone();
         }
         let Some((e, d, change)) = best.filter(|b| b.1 > analysis::DELTA_BIC_MIN) else { break };
+        // The rival in the equation the effect improves most (relative RSS change).
+        let main_channel = (0..3).min_by(|&a, &b| change[a].total_cmp(&change[b])).unwrap();
+        let rival = [main_channel]
+            .into_iter()
+            .map(|c| {
+                let cols: Vec<&Vec<f64>> = cols_sel.iter().copied().chain(std::iter::once(&rivals[c])).collect();
+                let (_, rss, res) = analysis::lstsq(&cols, &z_cur, &all_rows);
+                let ne = analysis::n_eff(n, analysis::ar1(&res, &starts));
+                (c, analysis::delta_bic(ne, rss_sel, rss, 1))
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        if rival.1 >= d {
+            inertia_rival = Some(
+                json!({"step": round, "channel": CHANNELS[rival.0].to_string(), "delta_bic": rival.1, "best_effect": keys[e], "best_delta_bic": d}),
+            );
+            break;
+        }
         sel.push(e);
         dbic.push(d);
         sel_change.push(change);
@@ -1252,6 +1287,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 .collect::<Vec<_>>()
         ),
     );
+    report.insert("inertia_rival".into(), inertia_rival.clone().unwrap_or(Value::Null));
     report.insert("rejected_at_bound".into(), json!(rejected_at_bound));
     report.insert("rejected_by_interval".into(), json!(rejected_by_interval));
     report.insert(
