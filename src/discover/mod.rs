@@ -675,10 +675,12 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             first_bic = bics.clone();
         }
         let Some((e, d, change)) = best.filter(|b| b.1 > analysis::DELTA_BIC_MIN) else { break };
-        // The rival in the equation the effect improves most (relative RSS change).
-        let main_channel = (0..3).min_by(|&a, &b| change[a].total_cmp(&change[b])).unwrap();
+        // The rival in the equation the effect improves most (relative RSS change); none for an
+        // effect that improves the heel equation most (its inertia is not a rival here).
+        let main_channel = (0..4).min_by(|&a, &b| change[a].total_cmp(&change[b])).unwrap();
         let rival = [main_channel]
             .into_iter()
+            .filter(|&c| c < 3)
             .map(|c| {
                 let cols: Vec<&Vec<f64>> = cols_sel.iter().copied().chain(std::iter::once(&rivals[c])).collect();
                 let (_, rss, res) = analysis::lstsq(&cols, &z_cur, &all_rows);
@@ -686,7 +688,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 (c, analysis::delta_bic(ne, rss_sel, rss, 1))
             })
             .max_by(|a, b| a.1.total_cmp(&b.1))
-            .unwrap();
+            .unwrap_or((3, f64::NEG_INFINITY));
         if rival.1 >= d {
             inertia_rival = Some(
                 json!({"step": round, "channel": CHANNELS[rival.0].to_string(), "delta_bic": rival.1, "best_effect": keys[e], "best_delta_bic": d}),
