@@ -397,92 +397,136 @@ fn every_protocol_case_builds_its_ships() {
     assert!(truth.derivatives.y_vvv.signum() == -base.derivatives.y_vvv.signum(), "the truth flips Y'_vvv");
 }
 
-/// The protocol's small rudder offset on the KVLCC2 model (0.5°, seed 1): below the selection's
-/// ΔBIC threshold through its smoother, found by the steady-bias look through the wider one and
-/// fitted within 25 % (the small-size rule); without the look, nothing is named.
+/// The runs as a trial without a rate gyro records them: the yaw-rate column dropped, so the
+/// state estimator differentiates the heading (how every run was read before the sixteenth
+/// session, and how a trial whose log has no rate of turn still is).
+fn without_rate_gyro(mut r: helmsman::discover::protocol::CaseRuns) -> helmsman::discover::protocol::CaseRuns {
+    for m in r.fit.iter_mut().chain(r.hold.iter_mut()) {
+        m.yaw_rate_measured = false;
+    }
+    r
+}
+
+/// The protocol's small rudder offset on the KVLCC2 model (0.5°, seed 1). With the recorded yaw
+/// rate the selection names it itself (ΔBIC about 110) and the look is not needed. From the
+/// heading alone it is below the selection's ΔBIC threshold through its smoother, found by the
+/// steady-bias look through the wider one and fitted within 25 % (the small-size rule); without
+/// the look, nothing is named.
 #[test]
 fn small_rudder_offset_is_found_by_the_steady_bias_look() {
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
-    let r = protocol_runs(file, "rudder_offset", "small", 1);
-    let with = |look: bool| {
+    let with_gyro = protocol_runs(file, "rudder_offset", "small", 1);
+    let heading_only = without_rate_gyro(protocol_runs(file, "rudder_offset", "small", 1));
+    let run = |r: &helmsman::discover::protocol::CaseRuns, look: bool| {
         let opt = Options { seed: 1, resimulate: false, steady_bias_look: look, ..Options::default() };
         discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"))
     };
-    let d = with(true);
-    let first = d.named.first().expect("the offset named");
-    assert_eq!(first.effect, "rudder_offset", "named {:?}", d.named.iter().map(|n| &n.effect).collect::<Vec<_>>());
-    assert_eq!(d.named.len(), 1);
-    let deg = first.params["deg"].as_f64().expect("a value");
+    let names = |d: &Discovery| d.named.iter().map(|n| n.effect.clone()).collect::<Vec<_>>();
+
+    let g = run(&with_gyro, true);
+    assert_eq!(names(&g), ["rudder_offset"]);
+    assert!(g.report["steady_bias_look"].is_null(), "the look ran: {}", g.report["steady_bias_look"]);
+    assert!(g.named[0].delta_bic > 50.0, "ΔBIC {}", g.named[0].delta_bic);
+
+    let d = run(&heading_only, true);
+    assert_eq!(names(&d), ["rudder_offset"]);
+    let deg = d.named[0].params["deg"].as_f64().expect("a value");
     assert!((deg - 0.5).abs() <= 0.25 * 0.5, "offset {deg}°");
-    assert!(d.report["steady_bias_look"]["named"] == "rudder_offset");
+    assert!(d.report["steady_bias_look"]["named"] == "rudder_offset", "{}", d.report["steady_bias_look"]);
     honest_sets(&d);
-    let without = with(false);
-    assert!(
-        without.named.is_empty(),
-        "named without the look: {:?}",
-        without.named.iter().map(|n| &n.effect).collect::<Vec<_>>()
-    );
+    let without = run(&heading_only, false);
+    assert!(without.named.is_empty(), "named without the look: {:?}", names(&without));
 }
 
-/// The interval rule. In the protocol's KVLCC2 N'_v × 1.3 case, seed 4, the selection keeps
-/// N'_v, N'_r, a rudder lift and N'_rrr (inclusion 0.92). The consistency check rejects the rudder
-/// lift, and without it N'_rrr comes out at 0.90 with the interval 0.31 … 1.38, which holds its
-/// baseline 1: it was named, outside the truth's confusion set, until the rule dropped it. (Seed 2
-/// showed the same until the thirteenth session's noise model, with which its N'_rrr is no longer
-/// stable, inclusion 0.74.)
+/// The interval rule. In the protocol's KVLCC2 N'_v × 1.3 case, seed 5, the selection keeps
+/// N'_v, a roll coupling and N'_r. Bias-corrected, N'_r comes out at 1.01 (interval 0.99 …
+/// 1.04) and the roll coupling's n_phi at −0.03 (−0.07 … 0.02): each interval holds its baseline
+/// value, and neither may be named. (Before the sixteenth session's yaw-rate estimator the
+/// same rule dropped an N'_rrr of 0.90, interval 0.31 … 1.38, in seed 4.)
 #[test]
 fn an_effect_whose_interval_holds_no_change_is_not_named() {
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
-    let d = discover_protocol_case(file, "hull.corrections.n_v", "large", 4);
+    let d = discover_protocol_case(file, "hull.corrections.n_v", "large", 5);
     let dropped = d.report["rejected_by_interval"].as_array().expect("the rule's list");
-    assert!(dropped.iter().any(|x| x["effect"] == "hull.corrections.n_rrr"), "{dropped:?}");
+    for effect in ["hull.corrections.n_r", "roll_coupling"] {
+        assert!(dropped.iter().any(|x| x["effect"] == effect), "{effect} not dropped: {dropped:?}");
+    }
     for x in dropped {
-        let (lo, hi) = (x["ci95"]["factor"][0].as_f64().unwrap(), x["ci95"]["factor"][1].as_f64().unwrap());
-        assert!(lo <= 1.0 && 1.0 <= hi, "{x}");
+        let holds = x["baseline"].as_object().unwrap().iter().all(|(k, b)| {
+            let ci = &x["ci95"][k];
+            ci[0].as_f64().unwrap() <= b.as_f64().unwrap() && b.as_f64().unwrap() <= ci[1].as_f64().unwrap()
+        });
+        assert!(holds, "dropped although an interval excludes its baseline: {x}");
     }
     let text = helmsman::discover::report::to_text(&d);
     assert!(
-        text.contains("not named: hull.corrections.n_rrr — stable in the selection, but its 95 % interval holds the baseline value (factor "),
+        text.contains("not named: hull.corrections.n_r — stable in the selection, but its 95 % interval holds the baseline value (factor "),
         "{text}"
     );
     let names: Vec<&str> = d.named.iter().map(|n| n.effect.as_str()).collect();
-    assert_eq!(names.first(), Some(&"hull.corrections.n_v"), "{names:?}");
-    assert!(names.iter().all(|n| ["hull.corrections.n_v", "hull.corrections.n_r"].contains(n)), "{names:?}");
-    for n in &d.named {
-        let ci = &n.ci95["factor"];
-        let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
-        assert!(!(lo <= 1.0 && 1.0 <= hi), "{} named with {lo} … {hi}", n.effect);
-    }
+    assert_eq!(names, ["hull.corrections.n_v"]);
+    let ci = &d.named[0].ci95["factor"];
+    assert!(!(ci[0].as_f64().unwrap() <= 1.0 && 1.0 <= ci[1].as_f64().unwrap()), "N'_v named with {ci}");
     honest_sets(&d);
 }
 
 /// The estimator's bias includes what the sensor noise does to it. In the protocol's KVLCC2
-/// N'_v × 1.3 case, seed 1, N'_v alone is fitted at 1.296, but the selection adds N'_r, and the
-/// pair, fitted through states estimated from noisy positions and heading (errors in the
-/// variables), comes out at N'_v 1.165 and N'_r 0.842 in every seed, the same tilt along the
-/// direction the two barely tell apart; on noise-free data the pair fit is exact. The bias
-/// measured on noise-free replays (the smoother's alone) moved them by 0.007. Measured on the
-/// replays with fresh noise of the runs' own noise models, it takes the pair back to about
-/// (1.3, 1.0); N'_r's interval then holds its baseline, the interval rule drops it, and N'_v is
-/// named alone, within a tenth of the change (stricter than the protocol's 10 % of the value,
-/// which the baseline itself nearly passes at × 1.1) and inside its interval.
+/// N'_v × 1.3 case, seed 3, the selection adds N'_r to N'_v, and the pair, fitted through states
+/// estimated from noisy measurements (errors in the variables), tilts along the direction the
+/// two barely tell apart: N'_v 1.243 and N'_r 0.934 uncorrected, 1.236 and 0.926 with the bias
+/// measured on noise-free replays (the smoother's alone). Measured on the replays with fresh
+/// noise of the runs' own noise models, the correction takes the pair back to about (1.3, 1.0);
+/// N'_r's interval then holds its baseline, the interval rule drops it, and N'_v is named alone,
+/// within a tenth of the change (stricter than the protocol's 10 % of the value, which the
+/// baseline itself nearly passes at × 1.1) and inside its interval. (Seed 1 showed this until
+/// the sixteenth session's yaw-rate estimator, which no longer selects N'_r there.)
 #[test]
 fn the_noise_part_of_the_estimator_bias_is_taken_off() {
-    n_v_is_named_alone_on_the_kvlcc2("large", 1.3);
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    let d = discover_protocol_case(file, "hull.corrections.n_v", "large", 3);
+    n_v_is_named_alone(&d, 1.3, "hull.corrections.n_r");
+
+    let r = protocol_runs(file, "hull.corrections.n_v", "large", 3);
+    let opt = Options { seed: 3, resimulate: false, bias_replicates: 0, ..Options::default() };
+    let smoother_only = discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"));
+    let value = |effect: &str| {
+        smoother_only.named.iter().find(|n| n.effect == effect).map(|n| n.params["factor"].as_f64().unwrap())
+    };
+    let (n_v, n_r) = (value("hull.corrections.n_v"), value("hull.corrections.n_r"));
+    assert!(
+        n_v.is_some_and(|f| f < 1.27) && n_r.is_some_and(|f| f < 0.96),
+        "smoother bias only: N'_v {n_v:?}, N'_r {n_r:?}"
+    );
 }
 
-/// The interval rule judges the bias-corrected values. In the protocol's KVLCC2 N'_v × 1.1
-/// case, seed 1, the selection finds N'_r and N'_v; fitted, the pair is N'_v 0.99 (interval
-/// 0.95 … 1.05) next to N'_r about 0.88, and judged on those values N'_v was dropped and N'_r
-/// × 0.88 named in its place. Corrected, N'_r holds its baseline and is dropped instead.
+/// The interval rule judges the bias-corrected values. On the Otello with a 12 m/s wind (the
+/// protocol's large size, seed 1) the selection keeps a steering delay beside the wind, which is
+/// the smoother's own: uncorrected it is 0.28 s (interval 0.20 … 0.38) and would be named;
+/// corrected for the estimator's bias (the part measured on noise-free replays is enough) it is
+/// 0.00 s, its interval holds zero, and the rule drops it. The protocol shows the same in 95 of
+/// its 255 runs. (Before the sixteenth session's yaw-rate estimator, the same
+/// rule, judged on uncorrected values, dropped the KVLCC2 model's N'_v × 1.1 in place of the
+/// N'_r beside it.)
 #[test]
 fn the_interval_rule_judges_the_corrected_values() {
-    n_v_is_named_alone_on_the_kvlcc2("small", 1.1);
+    let r = protocol_runs(OTELLO, "wind", "large", 1);
+    let run = |bias_correction: bool| {
+        let opt = Options { seed: 1, resimulate: false, bias_correction, ..Options::default() };
+        discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let d = run(true);
+    assert_eq!(d.named.iter().map(|n| n.effect.as_str()).collect::<Vec<_>>(), ["wind"]);
+    let dropped = d.report["rejected_by_interval"].as_array().expect("the rule's list");
+    let delay = dropped.iter().find(|x| x["effect"] == "steering_delay").unwrap_or_else(|| panic!("{dropped:?}"));
+    assert!(delay["ci95"]["s"][0].as_f64().unwrap() <= 0.0, "{delay}");
+
+    let raw = run(false);
+    let delay = raw.named.iter().find(|n| n.effect == "steering_delay").expect("uncorrected, the delay is named");
+    let ci = &delay.ci95["s"];
+    assert!(ci[0].as_f64().unwrap() > 0.0, "uncorrected interval {ci}");
 }
 
-fn n_v_is_named_alone_on_the_kvlcc2(size: &str, truth: f64) {
-    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
-    let d = discover_protocol_case(file, "hull.corrections.n_v", size, 1);
+fn n_v_is_named_alone(d: &Discovery, truth: f64, dropped_effect: &str) {
     let names: Vec<&str> = d.named.iter().map(|n| n.effect.as_str()).collect();
     assert_eq!(names, ["hull.corrections.n_v"]);
     let f = d.named[0].params["factor"].as_f64().unwrap();
@@ -490,18 +534,21 @@ fn n_v_is_named_alone_on_the_kvlcc2(size: &str, truth: f64) {
     let ci = &d.named[0].ci95["factor"];
     assert!(ci[0].as_f64().unwrap() <= truth && truth <= ci[1].as_f64().unwrap(), "interval {ci}");
     let dropped = d.report["rejected_by_interval"].as_array().expect("the rule's list");
-    assert!(dropped.iter().any(|x| x["effect"] == "hull.corrections.n_r"), "{dropped:?}");
-    honest_sets(&d);
+    assert!(dropped.iter().any(|x| x["effect"] == dropped_effect), "{dropped:?}");
+    honest_sets(d);
 }
 
 /// The look does not hand another effect's residual to a steady bias. In the protocol's
-/// Otello N'_v × 1.1 case, seed 2, the selection finds N'_v (ΔBIC 114) but its set's inclusion
-/// is 0.74, so it is not kept. Through the wider smoother a rudder offset then has ΔBIC 35. When
-/// the look's resamples could choose only among the steady biases, it was named (0.49°,
-/// inclusion 1.0). With the whole library in them, N'_v takes them.
+/// Otello N'_v × 1.1 case, seed 2, from the heading alone (without the yaw rate, the selection
+/// names N'_v there), the selection finds N'_v but its set's inclusion stays under 0.8, so it is
+/// not kept. Through the wider smoother a rudder offset then has ΔBIC 35. When the look's
+/// resamples could choose only among the steady biases, it was named (0.49°, inclusion 1.0).
+/// With the whole library in them, N'_v takes them.
 #[test]
 fn the_steady_bias_look_does_not_stand_in_for_another_effect() {
-    let d = discover_protocol_case(OTELLO, "hull.corrections.n_v", "small", 2);
+    let r = without_rate_gyro(protocol_runs(OTELLO, "hull.corrections.n_v", "small", 2));
+    let d = discover(&r.base, &r.fit, &r.hold, &Options { seed: 2, resimulate: false, ..Options::default() })
+        .unwrap_or_else(|e| panic!("{e}"));
     let look = &d.report["steady_bias_look"];
     assert!(look["delta_bic"][0]["delta_bic"].as_f64().expect("the look ran") > 10.0, "{look}");
     assert!(look["inclusion"].as_f64().expect("resampled") < 0.8, "{look}");
@@ -627,7 +674,7 @@ fn real_data_names_nothing_that_steers_worse() {
 }
 
 #[test]
-#[ignore = "known miss of the real-data rule: no library effect is named with ΔBIC > 10 that also steers better (the inverse dynamics' best, Y'_r, at ΔBIC 103 (15.9 before the thirteenth session's noise model), is rejected by the replay guard: replay steering cost 20.5 (4.3); the inverse dynamics do not select a rudder offset, and the output-error best one, 0.67°, halves the 10° zig-zag's replay heading RMS but worsens the 20° zig-zag's, 3.3° → 3.7°, and the held-out turn's, 8.1° → 8.8°)"]
+#[ignore = "known miss of the real-data rule: no library effect is named with ΔBIC > 10 that also steers better (the inverse dynamics' best, Y'_r, at ΔBIC 140 (103 from the heading alone, 15.9 before the thirteenth session's noise model), is rejected by the replay guard: replay steering cost 21.4 (20.5, 4.3); the inverse dynamics do not select a rudder offset, and the output-error best one, 0.67°, halves the 10° zig-zag's replay heading RMS but worsens the 20° zig-zag's, 3.3° → 3.7°, and the held-out turn's, 8.1° → 8.8°)"]
 fn real_data_names_an_effect_that_shrinks_the_held_out_gap() {
     let d = marin_discovery();
     let named = d["named"].as_array().unwrap();

@@ -19,8 +19,11 @@
 //! 0.74); a rudder offset restricted to the steady biases was then named at 0.49° with
 //! inclusion 1.0, and against the whole library its inclusion is 0.
 //!
-//! Where it matters: the KVLCC2 model's 0.5° rudder offset (the protocol's small size), whose
-//! first-step ΔBIC is 6.9 at 0.5 L/U0 and 25.7 at 0.7 L/U0 (seed 1).
+//! Where it matters: runs without a yaw-rate record, whose r and ṙ come from the heading. There
+//! the KVLCC2 model's 0.5° rudder offset (the protocol's small size) has a first-step ΔBIC of 6.9
+//! at 0.5 L/U0 and 25.7 at 0.7 L/U0 (seed 1). With the recorded yaw rate (sixteenth session) the
+//! selection finds it itself, at ΔBIC about 110, and the look has nothing left to do in the
+//! protocol (test `small_rudder_offset_is_found_by_the_steady_bias_look`).
 //!
 //! Measured and not adopted: the same look for the steering delay. The wider smoother's residual
 //! was taken less the fitted ship's own noise-free replays seen through that smoother, which
