@@ -276,6 +276,41 @@ fn null_added_mass_and_inertia_perturbed() {
     assert!(d.named.len() <= 1, "named {:?}", d.named.iter().map(|n| &n.effect).collect::<Vec<_>>());
 }
 
+/// The inertia rival. Added masses and k_zz 5 % off (the null case above) leave in the yaw
+/// equation a residual along its measured acceleration, which effects of the library can
+/// partly imitate: without the rival, a 0.17 s steering delay and a rudder lift × 0.98 are named from the
+/// sharp yaw equation the recorded yaw rate gives. With it the selection stops at the first step
+/// where the acceleration explains the residual as well as the best effect, says so, and names
+/// nothing.
+#[test]
+fn an_inertia_error_is_not_taken_by_a_library_effect() {
+    let base = ship(&[]);
+    let truth = ship(&[
+        ("hull.added_mass.m_x_prime", "0.012347"),
+        ("hull.added_mass.m_y_prime", "0.148787"),
+        ("hull.k_zz", "0.2625"),
+    ]);
+    let (fit, hold) = standard_set(&truth, &base, 1, true);
+    let run = |inertia_rival: bool| {
+        let opt = Options { resimulate: false, inertia_rival, ..Options::default() };
+        discover(&base, &fit, &hold, &opt).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let names = |d: &Discovery| d.named.iter().map(|n| n.effect.clone()).collect::<Vec<_>>();
+    let d = run(true);
+    assert!(d.named.is_empty(), "named {:?}", names(&d));
+    let rival = &d.report["inertia_rival"];
+    assert!(
+        rival["delta_bic"].as_f64().expect("the rival stopped the selection")
+            >= rival["best_delta_bic"].as_f64().unwrap(),
+        "{rival}"
+    );
+    let text = helmsman::discover::report::to_text(&d);
+    assert!(text.contains("selection stopped: the best next effect, "), "{text}");
+    let without = run(false);
+    eprintln!("without the rival: {:?}", without.named.iter().map(|n| (&n.effect, &n.params)).collect::<Vec<_>>());
+    assert!(!without.named.is_empty(), "without the rival nothing is named either");
+}
+
 /// Noise-free data of the unchanged ship (`synth --noise none`, as when planning a trial): what
 /// is left is the smoother's own bias, far above a noise floor of nothing, and the inverse
 /// dynamics selected a 0.65 s steering delay (ΔBIC 11). Its replays steered worse; the replay

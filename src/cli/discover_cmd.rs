@@ -102,6 +102,10 @@ pub struct DiscoverArgs {
     /// wider smoother, which runs when the selection names neither
     #[arg(long)]
     pub no_steady_look: bool,
+    /// Let the selection go on where an equation's measured acceleration (a mass, added-mass or
+    /// inertia error, outside the library) explains the residual as well as the best next effect
+    #[arg(long)]
+    pub no_inertia_rival: bool,
     /// Write the ship with the named effects added (never the input file)
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -221,6 +225,7 @@ pub fn discover_main(a: DiscoverArgs) -> Result<ExitCode> {
         output_error_iterations: a.output_error,
         output_error_screen_iterations: a.output_error_screen,
         steady_bias_look: !a.no_steady_look,
+        inertia_rival: !a.no_inertia_rival,
         ..Options::default()
     };
     let d = discover(&ship, fit, hold, &opt).map_err(|e| anyhow!(e))?;

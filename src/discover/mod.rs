@@ -63,6 +63,9 @@ pub struct Options {
     pub bias_replicates: usize,
     /// Look again for a steady bias through a wider smoother (see [`steady`]).
     pub steady_bias_look: bool,
+    /// Stop the selection where an equation's measured acceleration (an inertia error) explains
+    /// the residual as well as the best next effect (the inertia rival, see [`discover`]).
+    pub inertia_rival: bool,
     /// Monte-Carlo replicates of the noise propagation (the whitening).
     pub noise_replicates: usize,
     /// Smoother half-width [s]; default 0.5 L/U0 ([`estimate::default_half_width`]).
@@ -85,6 +88,7 @@ impl Default for Options {
             bias_correction: true,
             bias_replicates: BIAS_REPLICATES,
             steady_bias_look: true,
+            inertia_rival: true,
             noise_replicates: 2,
             half_width_s: None,
             resimulate: true,
@@ -631,8 +635,12 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let mut sel_change: Vec<[f64; 4]> = Vec::new();
     let mut first_bic = Vec::new();
     let mut jac_final: Vec<Vec<f64>> = Vec::new();
-    // The inertias' directions (experiment): each of the surge, sway and yaw equations' measured
-    // acceleration, whitened, as a rival no effect may lose to.
+    // The inertia rivals: each of the surge, sway and yaw equations' measured acceleration,
+    // whitened, the direction an error of that equation's mass, added mass or inertia leaves in
+    // its residual (F = m a). An effect that explains its main equation no better than that is
+    // not named: the library does not hold the inertias, and would take their error in their
+    // place (the null case with the added masses and k_zz 5 % off named a steering delay and a
+    // rudder lift before this).
     let rivals: Vec<Vec<f64>> = (0..3)
         .map(|c| {
             let mut col = vec![0.0; pb.samples() * 4];
@@ -676,24 +684,20 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         }
         let Some((e, d, change)) = best.filter(|b| b.1 > analysis::DELTA_BIC_MIN) else { break };
         // The rival in the equation the effect improves most (relative RSS change); none for an
-        // effect that improves the heel equation most (its inertia is not a rival here).
+        // effect whose main equation is the heel's (the roll inertia is no rival to a heel effect
+        // whose fingerprint the sway and yaw equations barely see).
         let main_channel = (0..4).min_by(|&a, &b| change[a].total_cmp(&change[b])).unwrap();
-        let rival = [main_channel]
-            .into_iter()
-            .filter(|&c| c < 3)
-            .map(|c| {
-                let cols: Vec<&Vec<f64>> = cols_sel.iter().copied().chain(std::iter::once(&rivals[c])).collect();
-                let (_, rss, res) = analysis::lstsq(&cols, &z_cur, &all_rows);
-                let ne = analysis::n_eff(n, analysis::ar1(&res, &starts));
-                (c, analysis::delta_bic(ne, rss_sel, rss, 1))
-            })
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .unwrap_or((3, f64::NEG_INFINITY));
-        if rival.1 >= d {
-            inertia_rival = Some(
-                json!({"step": round, "channel": CHANNELS[rival.0].to_string(), "delta_bic": rival.1, "best_effect": keys[e], "best_delta_bic": d}),
-            );
-            break;
+        if opt.inertia_rival && main_channel < 3 {
+            let cols: Vec<&Vec<f64>> = cols_sel.iter().copied().chain([&rivals[main_channel]]).collect();
+            let (_, rss, res) = analysis::lstsq(&cols, &z_cur, &all_rows);
+            let rival = analysis::delta_bic(analysis::n_eff(n, analysis::ar1(&res, &starts)), rss_sel, rss, 1);
+            if rival >= d {
+                inertia_rival = Some(json!({
+                    "step": round, "channel": CHANNELS[main_channel], "delta_bic": rival,
+                    "best_effect": keys[e], "best_delta_bic": d,
+                }));
+                break;
+            }
         }
         sel.push(e);
         dbic.push(d);

@@ -75,6 +75,17 @@ pub fn to_text(d: &Discovery) -> String {
             spans.join("; ")
         );
     }
+    let rival = &r["inertia_rival"];
+    if !rival.is_null() {
+        let _ = writeln!(
+            s,
+            "selection stopped: the best next effect, {} (ΔBIC {}), explains the {} equation no better than its measured acceleration does (ΔBIC {}) — an error of a mass, added mass or inertia, which the library does not hold",
+            rival["best_effect"].as_str().unwrap_or(""),
+            f(&rival["best_delta_bic"]),
+            rival["channel"].as_str().unwrap_or(""),
+            f(&rival["delta_bic"])
+        );
+    }
     if d.named.is_empty() {
         let _ =
             writeln!(s, "named: none (no effect reaches ΔBIC > 10 and 80 % inclusion, and steers no worse in replays)");
