@@ -63,6 +63,9 @@ pub struct Options {
     pub bias_replicates: usize,
     /// Look again for a steady bias through a wider smoother (see [`steady`]).
     pub steady_bias_look: bool,
+    /// Stop the selection where an equation's measured acceleration (an inertia error) explains
+    /// the residual as well as the best next effect (the inertia rival, see [`discover`]).
+    pub inertia_rival: bool,
     /// Monte-Carlo replicates of the noise propagation (the whitening).
     pub noise_replicates: usize,
     /// Smoother half-width [s]; default 0.5 L/U0 ([`estimate::default_half_width`]).
@@ -85,6 +88,7 @@ impl Default for Options {
             bias_correction: true,
             bias_replicates: BIAS_REPLICATES,
             steady_bias_look: true,
+            inertia_rival: true,
             noise_replicates: 2,
             half_width_s: None,
             resimulate: true,
@@ -266,17 +270,25 @@ pub(crate) struct SensorNoise {
     /// RMS of each run's floor (raw − smoothed) in the measured channels x, y, heading, heel,
     /// rudder and propeller speed, in this order.
     pub floors: Vec<[f64; 6]>,
-    /// Each run's noise model of those channels.
-    pub models: Vec<[noise::NoiseModel; 6]>,
+    /// Each run's noise model of those channels and of the yaw and roll rates
+    /// ([`SENSOR_CHANNELS`]; a rate the run does not record has none).
+    pub models: Vec<[noise::NoiseModel; SENSOR_CHANNELS]>,
 }
 
-/// Adds fresh noise drawn from `models` (x, y, heading, heel, rudder, propeller speed, as in
-/// [`SensorNoise`]) to `traces`.
-pub(crate) fn add_sensor_noise(traces: &mut crate::data::Traces, models: &[noise::NoiseModel; 6], rng: &mut Rng) {
+/// The channels with a noise model: x, y, heading, heel, rudder, propeller speed and yaw rate, in
+/// this order.
+pub(crate) const SENSOR_CHANNELS: usize = 7;
+
+/// Adds fresh noise drawn from `models` (the channels of [`SENSOR_CHANNELS`]) to `traces`.
+pub(crate) fn add_sensor_noise(
+    traces: &mut crate::data::Traces,
+    models: &[noise::NoiseModel; SENSOR_CHANNELS],
+    rng: &mut Rng,
+) {
     let len = traces.len();
     let t = traces;
-    for (series, model) in [&mut t.x, &mut t.y, &mut t.psi, &mut t.phi, &mut t.delta, &mut t.n].into_iter().zip(models)
-    {
+    let series = [&mut t.x, &mut t.y, &mut t.psi, &mut t.phi, &mut t.delta, &mut t.n, &mut t.r];
+    for (series, model) in series.into_iter().zip(models) {
         for (v, n) in series.iter_mut().zip(model.sample(rng, len)) {
             *v += n;
         }
@@ -307,18 +319,22 @@ fn noise_sigma(
         let (nsm, _, _) = estimate::local_cubic(&tr.t, &tr.n, h);
         let dt = sample_interval(&tr.t);
         let h_roll = estimate::roll_half_width(ship, h);
+        // The recorded yaw rate, smoothed; a yaw rate not recorded (the heading's derivative) is
+        // left as it is and gets no noise.
+        let rsm = if m.yaw_rate_measured { estimate::local_cubic(&tr.t, &tr.r, h).0 } else { tr.r.clone() };
         // Per channel: the raw series, its smoothed series, and the smoother's half-width.
-        let channels: [(&[f64], &[f64], f64); 6] = [
+        let channels: [(&[f64], &[f64], f64); SENSOR_CHANNELS] = [
             (&tr.x, &sf.x, h),
             (&tr.y, &sf.y, h),
             (&tr.psi, &sf.psi, h),
             (&tr.phi, &sf.phi, h_roll),
             (&tr.delta, &e.delta_full, h),
             (&tr.n, &nsm, h),
+            (&tr.r, &rsm, h),
         ];
         let floor = channels.map(|(raw, sm, _)| raw.iter().zip(sm).map(|(a, b)| a - b).collect::<Vec<_>>());
         floors.push(std::array::from_fn(|k| rms(&floor[k])));
-        let models: [noise::NoiseModel; 6] = std::array::from_fn(|k| {
+        let models: [noise::NoiseModel; SENSOR_CHANNELS] = std::array::from_fn(|k| {
             if k == RUDDER_CHANNEL {
                 return rudder_models[ri];
             }
@@ -338,6 +354,7 @@ fn noise_sigma(
         clean.traces.phi = sf.phi.clone();
         clean.traces.delta = e.delta_full.clone();
         clean.traces.n = nsm.clone();
+        clean.traces.r = rsm;
         let e_clean = estimate(ship, &clean, h);
         let r_clean = library::residual(ship, prop, &e_clean);
         for rep in 0..replicates {
@@ -618,6 +635,27 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let mut sel_change: Vec<[f64; 4]> = Vec::new();
     let mut first_bic = Vec::new();
     let mut jac_final: Vec<Vec<f64>> = Vec::new();
+    // The inertia rivals: each of the surge, sway and yaw equations' measured acceleration,
+    // whitened, the direction an error of that equation's mass, added mass or inertia leaves in
+    // its residual (F = m a). An effect that explains its main equation no better than that is
+    // not named: the library does not hold the inertias, and would take their error in their
+    // place (the null case with the added masses and k_zz 5 % off named a steering delay and a
+    // rudder lift before this).
+    let rivals: Vec<Vec<f64>> = (0..3)
+        .map(|c| {
+            let mut col = vec![0.0; pb.samples() * 4];
+            let mut s = 0;
+            for e in &ests {
+                for i in 0..e.len() {
+                    let a = [e.du[i], e.dv[i], e.dr[i]][c];
+                    col[s * 4 + c] = if sigma[c] > 0.0 { a / sigma[c] } else { 0.0 };
+                    s += 1;
+                }
+            }
+            col
+        })
+        .collect();
+    let mut inertia_rival: Option<Value> = None;
     for round in 0..opt.max_effects {
         // Linearised at the current fit: the residual z_cur plus what the selected effects now
         // explain is what the baseline leaves; test adding each remaining effect.
@@ -645,6 +683,22 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             first_bic = bics.clone();
         }
         let Some((e, d, change)) = best.filter(|b| b.1 > analysis::DELTA_BIC_MIN) else { break };
+        // The rival in the equation the effect improves most (relative RSS change); none for an
+        // effect whose main equation is the heel's (the roll inertia is no rival to a heel effect
+        // whose fingerprint the sway and yaw equations barely see).
+        let main_channel = (0..4).min_by(|&a, &b| change[a].total_cmp(&change[b])).unwrap();
+        if opt.inertia_rival && main_channel < 3 {
+            let cols: Vec<&Vec<f64>> = cols_sel.iter().copied().chain([&rivals[main_channel]]).collect();
+            let (_, rss, res) = analysis::lstsq(&cols, &z_cur, &all_rows);
+            let rival = analysis::delta_bic(analysis::n_eff(n, analysis::ar1(&res, &starts)), rss_sel, rss, 1);
+            if rival >= d {
+                inertia_rival = Some(json!({
+                    "step": round, "channel": CHANNELS[main_channel], "delta_bic": rival,
+                    "best_effect": keys[e], "best_delta_bic": d,
+                }));
+                break;
+            }
+        }
         sel.push(e);
         dbic.push(d);
         sel_change.push(change);
@@ -1239,6 +1293,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 .collect::<Vec<_>>()
         ),
     );
+    report.insert("inertia_rival".into(), inertia_rival.clone().unwrap_or(Value::Null));
     report.insert("rejected_at_bound".into(), json!(rejected_at_bound));
     report.insert("rejected_by_interval".into(), json!(rejected_by_interval));
     report.insert(
