@@ -278,10 +278,10 @@ fn null_added_mass_and_inertia_perturbed() {
 
 /// The inertia rival. Added masses and k_zz 5 % off (the null case above) leave in the yaw
 /// equation a residual along its measured acceleration, which effects of the library can
-/// partly imitate: without the rival, a 0.17 s steering delay and a rudder lift × 0.98 are named from the
-/// sharp yaw equation the recorded yaw rate gives. With it the selection stops at the first step
-/// where the acceleration explains the residual as well as the best effect, says so, and names
-/// nothing.
+/// partly imitate: without the rival, a 0.17 s steering delay and a rudder lift × 0.98 are
+/// named from the sharp yaw equation the recorded yaw rate gives. With it the selection stops
+/// at the first step where the acceleration explains the residual as well as the best effect,
+/// says so, and names nothing.
 #[test]
 fn an_inertia_error_is_not_taken_by_a_library_effect() {
     let base = ship(&[]);
