@@ -63,6 +63,9 @@ pub struct Options {
     pub bias_replicates: usize,
     /// Look again for a steady bias through a wider smoother (see [`steady`]).
     pub steady_bias_look: bool,
+    /// Take the smoother's own residual off the inverse-dynamics residual (see
+    /// [`smoother_offset`]).
+    pub smoother_offset: bool,
     /// Stop the selection where an equation's measured acceleration (an inertia error) explains
     /// the residual as well as the best next effect (the inertia rival, see [`discover`]).
     pub inertia_rival: bool,
@@ -88,6 +91,7 @@ impl Default for Options {
             bias_correction: true,
             bias_replicates: BIAS_REPLICATES,
             steady_bias_look: true,
+            smoother_offset: true,
             inertia_rival: true,
             noise_replicates: 2,
             half_width_s: None,
@@ -278,6 +282,50 @@ pub(crate) struct SensorNoise {
 /// The channels with a noise model: x, y, heading, heel, rudder, propeller speed and yaw rate, in
 /// this order.
 pub(crate) const SENSOR_CHANNELS: usize = 7;
+
+/// The smoother's own residual on the fit runs, whitened: the inverse-dynamics residual of the
+/// baseline on its own noise-free replays of the runs (their inputs and initial states), through
+/// the same estimator. An exact estimator would leave zero there. The local cubic does not: its
+/// slope and curvature kernels are not its value kernel, so where the motion changes quickly
+/// (the rudder swings of a zig-zag) the accelerations and the forces of the smoothed states
+/// disagree by a residual that has nothing to do with the ship. With r and ṙ from a recorded
+/// yaw rate that residual is a large part of what the yaw equation shows: on the Otello's large
+/// roll coupling (seed 1) it is 2.1e-5 of the yaw residual's 4.7e-5 RMS, a steering delay
+/// explains 70 % of its sway part, and N'_v (27 % of the residual, against the truth's 23 %)
+/// stood in for the roll coupling; taken off, the truth explains 35 % and N'_v 33 %. The fit
+/// runs' replays differ from the measured motion by what the missing effect does, so this
+/// takes off the smoother's residual of a nearby motion: exact for no effect, first-order
+/// otherwise. Empty (no offset) if a replay fails or ends early.
+fn smoother_offset(
+    base: &Ship,
+    prop: Propulsion,
+    fit: &[Measured],
+    ests: &[Estimate],
+    h: f64,
+    sigma: [f64; 4],
+) -> Vec<f64> {
+    let Some(runs) = bias::simulated_runs(base, base, fit) else { return Vec::new() };
+    let sim: Vec<Estimate> = runs.iter().map(|m| estimate(base, m, h)).collect();
+    let same_grid = |a: &Estimate, b: &Estimate| {
+        a.len() == b.len() && a.t.first().zip(b.t.first()).is_some_and(|(x, y)| (x - y).abs() < 1e-6)
+    };
+    if sim.len() != ests.len() || !sim.iter().zip(ests).all(|(a, b)| same_grid(a, b)) {
+        return Vec::new();
+    }
+    let mut z = Problem { ests: &sim, prop, sigma }.whitened(base);
+    // The heel equation's is left: its smoother is a fraction of a roll period wide, and a heel
+    // effect (roll damping × 2) changes the roll motion, and with it that smoother's residual,
+    // far more than the replay can stand in for.
+    for row in z.chunks_mut(4) {
+        row[3] = 0.0;
+    }
+    z
+}
+
+/// `z` less `offset` (none if empty).
+fn less(z: &[f64], offset: &[f64]) -> Vec<f64> {
+    if offset.is_empty() { z.to_vec() } else { z.iter().zip(offset).map(|(a, b)| a - b).collect() }
+}
 
 /// Adds fresh noise drawn from `models` (the channels of [`SENSOR_CHANNELS`]) to `traces`.
 pub(crate) fn add_sensor_noise(
@@ -656,13 +704,17 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         })
         .collect();
     let mut inertia_rival: Option<Value> = None;
+    // The selection judges the residual less the smoother's own (see [`smoother_offset`]); the
+    // fits do not (the estimator's bias of the values is taken off by the bias correction).
+    let offset = if opt.smoother_offset { smoother_offset(base, prop, fit, &ests, h, sigma) } else { Vec::new() };
     for round in 0..opt.max_effects {
+        let z_sel = less(&z_cur, &offset);
         // Linearised at the current fit: the residual z_cur plus what the selected effects now
         // explain is what the baseline leaves; test adding each remaining effect.
         let allowed: Vec<bool> = (0..cands.len()).map(|i| !sel.contains(&i)).collect();
         let mut best: Option<(usize, f64, [f64; 4])> = None;
         let cols_sel: Vec<&Vec<f64>> = sel.iter().flat_map(|&s| g_cur[s].iter()).collect();
-        let (_, rss_sel, res_sel) = analysis::lstsq(&cols_sel, &z_cur, &all_rows);
+        let (_, rss_sel, res_sel) = analysis::lstsq(&cols_sel, &z_sel, &all_rows);
         let n = all_rows.len() * 4;
         let mut bics = vec![f64::NAN; cands.len()];
         for e in 0..cands.len() {
@@ -670,7 +722,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 continue;
             }
             let cols: Vec<&Vec<f64>> = cols_sel.iter().copied().chain(g_cur[e].iter()).collect();
-            let (_, rss, res) = analysis::lstsq(&cols, &z_cur, &all_rows);
+            let (_, rss, res) = analysis::lstsq(&cols, &z_sel, &all_rows);
             let rho = analysis::ar1(&res, &starts);
             let ne = analysis::n_eff(n, rho);
             let d = analysis::delta_bic(ne, rss_sel, rss, g_cur[e].len());
@@ -687,14 +739,26 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         // effect whose main equation is the heel's (the roll inertia is no rival to a heel effect
         // whose fingerprint the sway and yaw equations barely see).
         let main_channel = (0..4).min_by(|&a, &b| change[a].total_cmp(&change[b])).unwrap();
+        // The effect must beat it on the residual with and without the smoother's offset: the
+        // offset is the smoother's residual of the baseline's replays, not of the measured
+        // motion, and an inertia error lies along the very acceleration the smoother's residual
+        // follows.
         if opt.inertia_rival && main_channel < 3 {
-            let cols: Vec<&Vec<f64>> = cols_sel.iter().copied().chain([&rivals[main_channel]]).collect();
-            let (_, rss, res) = analysis::lstsq(&cols, &z_cur, &all_rows);
-            let rival = analysis::delta_bic(analysis::n_eff(n, analysis::ar1(&res, &starts)), rss_sel, rss, 1);
-            if rival >= d {
+            let versus = |z: &[f64]| {
+                let dbic = |extra: &[&Vec<f64>]| {
+                    let cols: Vec<&Vec<f64>> = cols_sel.iter().copied().chain(extra.iter().copied()).collect();
+                    let (_, rss, res) = analysis::lstsq(&cols, z, &all_rows);
+                    let (_, rss0, _) = analysis::lstsq(&cols_sel, z, &all_rows);
+                    analysis::delta_bic(analysis::n_eff(n, analysis::ar1(&res, &starts)), rss0, rss, extra.len())
+                };
+                let effect: Vec<&Vec<f64>> = g_cur[e].iter().collect();
+                (dbic(&[&rivals[main_channel]]), dbic(&effect))
+            };
+            let lost = [versus(&z_sel), versus(&z_cur)].into_iter().find(|(rival, effect)| rival >= effect);
+            if let Some((rival, effect)) = lost {
                 inertia_rival = Some(json!({
                     "step": round, "channel": CHANNELS[main_channel], "delta_bic": rival,
-                    "best_effect": keys[e], "best_delta_bic": d,
+                    "best_effect": keys[e], "best_delta_bic": effect,
                 }));
                 break;
             }
@@ -721,7 +785,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // residual reconstructed as z_fit + G_sel (θ̂ − θ_base)), greedy selection in every resample.
     let dt_grid = analysis::grid_step(&ests);
     let block = analysis::bootstrap_block(base, dt_grid);
-    let mut z_lin = z_cur.clone();
+    let mut z_lin = less(&z_cur, &offset);
     for &i in &sel {
         for (j, col) in g_cur[i].iter().enumerate() {
             let d = vals[i][j] - base_vals[i][j];
