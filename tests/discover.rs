@@ -123,10 +123,28 @@ fn large_current() {
 }
 
 #[test]
-#[ignore = "known miss: n_phi = 0.02 at the Otello's ≈2° heel is ΔN' ≈ 8e-4, below what the smoothed residual resolves (ΔBIC < 10)"]
 fn large_roll_coupling() {
     let d = run_case(&[("effects.roll_coupling.n_phi", "0.02")], &[], true);
     assert_named(&d, "roll_coupling", "n_phi", 0.02);
+}
+
+/// The smoother's own residual, taken off before the selection, is what lets the roll coupling be
+/// told from N'_v. n_phi = 0.02 at the Otello's ≈2° heel is ΔN' ≈ 8e-4; with r and ṙ from the
+/// recorded yaw rate the yaw equation resolves it, but the local cubic's own residual (its slope
+/// and curvature kernels are not its value kernel) is nearly half of that equation's residual
+/// RMS, and N'_v × 0.97 explained the sum better than the roll coupling: it was named in 5 of 5 of the protocol's
+/// seeds. With the offset (the baseline's residual on its own noise-free replays) the roll
+/// coupling is named in 4 of 5 (before the sixteenth session, from the heading alone, nothing
+/// reached ΔBIC 10).
+#[test]
+fn the_smoother_offset_tells_a_roll_coupling_from_n_v() {
+    let base = ship(&[]);
+    let truth = ship(&[("effects.roll_coupling.n_phi", "0.02")]);
+    let (fit, hold) = standard_set(&truth, &base, 1, true);
+    let opt = Options { resimulate: false, smoother_offset: false, ..Options::default() };
+    let d = discover(&base, &fit, &hold, &opt).unwrap_or_else(|e| panic!("{e}"));
+    let names: Vec<&str> = d.named.iter().map(|n| n.effect.as_str()).collect();
+    assert_eq!(names.first(), Some(&"hull.corrections.n_v"), "without the offset: {names:?}");
 }
 
 #[test]
@@ -473,17 +491,18 @@ fn small_rudder_offset_is_found_by_the_steady_bias_look() {
     assert!(without.named.is_empty(), "named without the look: {:?}", names(&without));
 }
 
-/// The interval rule. In the protocol's KVLCC2 N'_v × 1.3 case, seed 5, the selection keeps
-/// N'_v, a roll coupling and N'_r. Bias-corrected, N'_r comes out at 1.01 (interval 0.99 …
-/// 1.04) and the roll coupling's n_phi at −0.03 (−0.07 … 0.02): each interval holds its baseline
-/// value, and neither may be named. (Before the sixteenth session's yaw-rate estimator the
-/// same rule dropped an N'_rrr of 0.90, interval 0.31 … 1.38, in seed 4.)
+/// The interval rule. In the protocol's KVLCC2 N'_v × 1.3 case, seed 3, the selection keeps
+/// N'_v, N'_r and N'_rrr. Bias-corrected, N'_r comes out at 1.015 (interval 0.986 … 1.042) and
+/// N'_rrr at 0.98 (0.80 … 1.16): each interval holds its baseline value, and neither may be
+/// named. (The rule has dropped other effects in other cases since it was written: an
+/// N'_rrr of 0.90 in the large case before the sixteenth session's yaw-rate estimator, N'_r and
+/// a roll coupling after it, before the seventeenth session's smoother offset.)
 #[test]
 fn an_effect_whose_interval_holds_no_change_is_not_named() {
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
-    let d = discover_protocol_case(file, "hull.corrections.n_v", "large", 5);
+    let d = discover_protocol_case(file, "hull.corrections.n_v", "large", 3);
     let dropped = d.report["rejected_by_interval"].as_array().expect("the rule's list");
-    for effect in ["hull.corrections.n_r", "roll_coupling"] {
+    for effect in ["hull.corrections.n_r", "hull.corrections.n_rrr"] {
         assert!(dropped.iter().any(|x| x["effect"] == effect), "{effect} not dropped: {dropped:?}");
     }
     for x in dropped {
@@ -534,31 +553,25 @@ fn the_noise_part_of_the_estimator_bias_is_taken_off() {
     );
 }
 
-/// The interval rule judges the bias-corrected values. On the Otello with a 12 m/s wind (the
-/// protocol's large size, seed 1) the selection keeps a steering delay beside the wind, which is
-/// the smoother's own: uncorrected it is 0.28 s (interval 0.20 … 0.38) and would be named;
-/// corrected for the estimator's bias (the part measured on noise-free replays is enough) it is
-/// 0.00 s, its interval holds zero, and the rule drops it. The protocol shows the same in 95 of
-/// its 255 runs. (Before the sixteenth session's yaw-rate estimator, the same
-/// rule, judged on uncorrected values, dropped the KVLCC2 model's N'_v × 1.1 in place of the
-/// N'_r beside it.)
+/// The interval rule judges the bias-corrected values. In the protocol's KVLCC2 N'_v × 1.1
+/// case, seed 3, the selection keeps N'_r beside N'_v. Uncorrected, the pair comes out at N'_v
+/// 1.06 and N'_r 0.95 (interval 0.93 … 0.98), the noise's tilt along the direction the two
+/// barely tell apart, and judged so both would be named; corrected, N'_r is 1.02 (0.99 … 1.04)
+/// and is dropped, and N'_v is named alone at 1.10. (Before the seventeenth session's smoother
+/// offset this test watched the smoother's own steering delay on the Otello's wind case, which
+/// the selection no longer takes.)
 #[test]
 fn the_interval_rule_judges_the_corrected_values() {
-    let r = protocol_runs(OTELLO, "wind", "large", 1);
-    let run = |bias_correction: bool| {
-        let opt = Options { seed: 1, resimulate: false, bias_correction, ..Options::default() };
-        discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"))
-    };
-    let d = run(true);
-    assert_eq!(d.named.iter().map(|n| n.effect.as_str()).collect::<Vec<_>>(), ["wind"]);
-    let dropped = d.report["rejected_by_interval"].as_array().expect("the rule's list");
-    let delay = dropped.iter().find(|x| x["effect"] == "steering_delay").unwrap_or_else(|| panic!("{dropped:?}"));
-    assert!(delay["ci95"]["s"][0].as_f64().unwrap() <= 0.0, "{delay}");
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    let d = discover_protocol_case(file, "hull.corrections.n_v", "small", 3);
+    n_v_is_named_alone(&d, 1.1, "hull.corrections.n_r");
 
-    let raw = run(false);
-    let delay = raw.named.iter().find(|n| n.effect == "steering_delay").expect("uncorrected, the delay is named");
-    let ci = &delay.ci95["s"];
-    assert!(ci[0].as_f64().unwrap() > 0.0, "uncorrected interval {ci}");
+    let r = protocol_runs(file, "hull.corrections.n_v", "small", 3);
+    let opt = Options { seed: 3, resimulate: false, bias_correction: false, ..Options::default() };
+    let raw = discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"));
+    let n_r = raw.named.iter().find(|n| n.effect == "hull.corrections.n_r").expect("uncorrected, N'_r is named");
+    let ci = &n_r.ci95["factor"];
+    assert!(ci[1].as_f64().unwrap() < 1.0, "uncorrected N'_r interval {ci}");
 }
 
 fn n_v_is_named_alone(d: &Discovery, truth: f64, dropped_effect: &str) {
@@ -680,6 +693,8 @@ fn marin_discovery() -> serde_json::Value {
 #[test]
 fn real_data_names_nothing_that_steers_worse() {
     let d = marin_discovery();
+    // MARIN's sample times are not the replays' output step: the smoother offset is interpolated.
+    assert_eq!(d["smoother_offset"], true, "no smoother offset on the MARIN runs");
     let ratios = |part: &serde_json::Value| -> Vec<f64> {
         let mut out = Vec::new();
         for (run, before) in part["rms_before"].as_object().expect("rms_before per run") {
@@ -709,7 +724,7 @@ fn real_data_names_nothing_that_steers_worse() {
 }
 
 #[test]
-#[ignore = "known miss of the real-data rule: no library effect is named with ΔBIC > 10 that also steers better (the inverse dynamics' best, Y'_r, at ΔBIC 140 (103 from the heading alone, 15.9 before the thirteenth session's noise model), is rejected by the replay guard: replay steering cost 21.4 (20.5, 4.3); the inverse dynamics do not select a rudder offset, and the output-error best one, 0.67°, halves the 10° zig-zag's replay heading RMS but worsens the 20° zig-zag's, 3.3° → 3.7°, and the held-out turn's, 8.1° → 8.8°)"]
+#[ignore = "known miss of the real-data rule: no library effect is named with ΔBIC > 10 that also steers better (the inverse dynamics' best, Y'_r, at ΔBIC 137 (103 from the heading alone, 15.9 before the thirteenth session's noise model), is rejected by the replay guard: replay steering cost 21.4 (20.5, 4.3); the inverse dynamics do not select a rudder offset, and the output-error best one, 0.67°, halves the 10° zig-zag's replay heading RMS but worsens the 20° zig-zag's, 3.3° → 3.7°, and the held-out turn's, 8.1° → 8.8°)"]
 fn real_data_names_an_effect_that_shrinks_the_held_out_gap() {
     let d = marin_discovery();
     let named = d["named"].as_array().unwrap();

@@ -106,6 +106,10 @@ pub struct DiscoverArgs {
     /// inertia error, outside the library) explains the residual as well as the best next effect
     #[arg(long)]
     pub no_inertia_rival: bool,
+    /// Let the selection judge the residual with the smoother's own in it (by default the
+    /// baseline's residual on its noise-free replays of the fit runs is taken off first)
+    #[arg(long)]
+    pub no_smoother_offset: bool,
     /// Write the ship with the named effects added (never the input file)
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -226,6 +230,7 @@ pub fn discover_main(a: DiscoverArgs) -> Result<ExitCode> {
         output_error_screen_iterations: a.output_error_screen,
         steady_bias_look: !a.no_steady_look,
         inertia_rival: !a.no_inertia_rival,
+        smoother_offset: !a.no_smoother_offset,
         ..Options::default()
     };
     let d = discover(&ship, fit, hold, &opt).map_err(|e| anyhow!(e))?;

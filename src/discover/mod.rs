@@ -295,7 +295,7 @@ pub(crate) const SENSOR_CHANNELS: usize = 7;
 /// stood in for the roll coupling; taken off, the truth explains 35 % and N'_v 33 %. The fit
 /// runs' replays differ from the measured motion by what the missing effect does, so this
 /// takes off the smoother's residual of a nearby motion: exact for no effect, first-order
-/// otherwise. Empty (no offset) if a replay fails or ends early.
+/// otherwise. Empty (no offset) if a replay fails or ends before its run.
 fn smoother_offset(
     base: &Ship,
     prop: Propulsion,
@@ -305,21 +305,35 @@ fn smoother_offset(
     sigma: [f64; 4],
 ) -> Vec<f64> {
     let Some(runs) = bias::simulated_runs(base, base, fit) else { return Vec::new() };
-    let sim: Vec<Estimate> = runs.iter().map(|m| estimate(base, m, h)).collect();
-    let same_grid = |a: &Estimate, b: &Estimate| {
-        a.len() == b.len() && a.t.first().zip(b.t.first()).is_some_and(|(x, y)| (x - y).abs() < 1e-6)
-    };
-    if sim.len() != ests.len() || !sim.iter().zip(ests).all(|(a, b)| same_grid(a, b)) {
-        return Vec::new();
+    let mut out = Vec::with_capacity(ests.iter().map(|e| e.len() * 4).sum());
+    for (m, e) in runs.iter().zip(ests) {
+        let sim = estimate(base, m, h);
+        // The replay's grid is the simulation's output step; the run's may be another (MARIN's
+        // records): the replay's residual is interpolated linearly onto the run's times.
+        let covers = |t: &[f64]| {
+            let tol = 0.5 * analysis::grid_step(std::slice::from_ref(&sim)).max(1e-9);
+            sim.len() > 1 && sim.t[0] <= t[0] + tol && t[t.len() - 1] <= sim.t[sim.len() - 1] + tol
+        };
+        if e.is_empty() || !covers(&e.t) {
+            return Vec::new();
+        }
+        let z = Problem { ests: std::slice::from_ref(&sim), prop, sigma }.whitened(base);
+        let mut j = 0;
+        for &t in &e.t {
+            while j + 2 < sim.len() && sim.t[j + 1] < t {
+                j += 1;
+            }
+            let w = ((t - sim.t[j]) / (sim.t[j + 1] - sim.t[j])).clamp(0.0, 1.0);
+            // The heel equation's is left: its smoother is a fraction of a roll period wide,
+            // and a heel effect (roll damping × 2) changes the roll motion, and with it that
+            // smoother's residual, far more than the replay can stand in for.
+            for c in 0..3 {
+                out.push((1.0 - w) * z[j * 4 + c] + w * z[(j + 1) * 4 + c]);
+            }
+            out.push(0.0);
+        }
     }
-    let mut z = Problem { ests: &sim, prop, sigma }.whitened(base);
-    // The heel equation's is left: its smoother is a fraction of a roll period wide, and a heel
-    // effect (roll damping × 2) changes the roll motion, and with it that smoother's residual,
-    // far more than the replay can stand in for.
-    for row in z.chunks_mut(4) {
-        row[3] = 0.0;
-    }
-    z
+    out
 }
 
 /// `z` less `offset` (none if empty).
@@ -1358,6 +1372,9 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         ),
     );
     report.insert("inertia_rival".into(), inertia_rival.clone().unwrap_or(Value::Null));
+    // Whether the selection judged the residual less the smoother's own (false when it is off,
+    // or when a replay failed or gave another grid than the run's).
+    report.insert("smoother_offset".into(), json!(!offset.is_empty()));
     report.insert("rejected_at_bound".into(), json!(rejected_at_bound));
     report.insert("rejected_by_interval".into(), json!(rejected_by_interval));
     report.insert(
