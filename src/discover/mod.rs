@@ -274,8 +274,8 @@ pub(crate) struct SensorNoise {
     /// RMS of each run's floor (raw − smoothed) in the measured channels x, y, heading, heel,
     /// rudder and propeller speed, in this order.
     pub floors: Vec<[f64; 6]>,
-    /// Each run's noise model of those channels and of the yaw and roll rates
-    /// ([`SENSOR_CHANNELS`]; a rate the run does not record has none).
+    /// Each run's noise model of those channels and of the yaw rate ([`SENSOR_CHANNELS`]; a
+    /// run that does not record it has none there).
     pub models: Vec<[noise::NoiseModel; SENSOR_CHANNELS]>,
 }
 
