@@ -132,8 +132,8 @@ fn large_roll_coupling() {
 /// told from N'_v. n_phi = 0.02 at the Otello's ≈2° heel is ΔN' ≈ 8e-4; with r and ṙ from the
 /// recorded yaw rate the yaw equation resolves it, but the local cubic's own residual (its slope
 /// and curvature kernels are not its value kernel) is nearly half of that equation's residual
-/// RMS, and N'_v × 0.97 explained the sum better than the roll coupling: it was named in 5 of 5 of the protocol's
-/// seeds. With the offset (the baseline's residual on its own noise-free replays) the roll
+/// RMS, and N'_v × 0.97 explained the sum better than the roll coupling: it was named in 5 of 5
+/// of the protocol's seeds. With the offset (the baseline's residual on its own noise-free replays) the roll
 /// coupling is named in 4 of 5 (before the sixteenth session, from the heading alone, nothing
 /// reached ΔBIC 10).
 #[test]

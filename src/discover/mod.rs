@@ -758,18 +758,21 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         // motion, and an inertia error lies along the very acceleration the smoother's residual
         // follows.
         if opt.inertia_rival && main_channel < 3 {
-            let versus = |z: &[f64]| {
-                let dbic = |extra: &[&Vec<f64>]| {
-                    let cols: Vec<&Vec<f64>> = cols_sel.iter().copied().chain(extra.iter().copied()).collect();
-                    let (_, rss, res) = analysis::lstsq(&cols, z, &all_rows);
-                    let (_, rss0, _) = analysis::lstsq(&cols_sel, z, &all_rows);
-                    analysis::delta_bic(analysis::n_eff(n, analysis::ar1(&res, &starts)), rss0, rss, extra.len())
-                };
-                let effect: Vec<&Vec<f64>> = g_cur[e].iter().collect();
-                (dbic(&[&rivals[main_channel]]), dbic(&effect))
+            // ΔBIC of the selected columns plus `extra` over the selected ones (RSS `rss0`) on `z`.
+            let gain = |z: &[f64], rss0: f64, extra: &[&Vec<f64>]| {
+                let cols: Vec<&Vec<f64>> = cols_sel.iter().copied().chain(extra.iter().copied()).collect();
+                let (_, rss, res) = analysis::lstsq(&cols, z, &all_rows);
+                analysis::delta_bic(analysis::n_eff(n, analysis::ar1(&res, &starts)), rss0, rss, extra.len())
             };
-            let lost = [versus(&z_sel), versus(&z_cur)].into_iter().find(|(rival, effect)| rival >= effect);
-            if let Some((rival, effect)) = lost {
+            let rival = &[&rivals[main_channel]];
+            // On the offset residual the effect's ΔBIC is the `d` it won with.
+            let mut duels = vec![(gain(&z_sel, rss_sel, rival), d)];
+            if !offset.is_empty() {
+                let (_, rss0, _) = analysis::lstsq(&cols_sel, &z_cur, &all_rows);
+                let effect: Vec<&Vec<f64>> = g_cur[e].iter().collect();
+                duels.push((gain(&z_cur, rss0, rival), gain(&z_cur, rss0, &effect)));
+            }
+            if let Some((rival, effect)) = duels.into_iter().find(|(rival, effect)| rival >= effect) {
                 inertia_rival = Some(json!({
                     "step": round, "channel": CHANNELS[main_channel], "delta_bic": rival,
                     "best_effect": keys[e], "best_delta_bic": effect,
