@@ -17,6 +17,7 @@ use std::path::Path;
 use std::process::Command;
 
 const OTELLO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/otello_ballast.toml");
+const KVLCC2: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
 
 fn ship(overrides: &[(&str, &str)]) -> Ship {
     let ov: Vec<(String, String)> = overrides.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
@@ -339,7 +340,7 @@ fn an_inertia_error_is_not_taken_by_a_library_effect() {
 /// the rescue is judged by the interval the report gives.
 #[test]
 fn noise_free_data_of_the_unchanged_ship_name_nothing() {
-    let kv = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    let kv = KVLCC2;
     let synth = |ship: &str, name: &str, first: &str| {
         let f = tmp(name);
         let f = f.to_str().unwrap().to_string();
@@ -467,7 +468,7 @@ fn without_rate_gyro(mut r: helmsman::discover::protocol::CaseRuns) -> helmsman:
 /// the look, nothing is named.
 #[test]
 fn small_rudder_offset_is_found_by_the_steady_bias_look() {
-    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    let file = KVLCC2;
     let with_gyro = protocol_runs(file, "rudder_offset", "small", 1);
     let heading_only = without_rate_gyro(protocol_runs(file, "rudder_offset", "small", 1));
     let run = |r: &helmsman::discover::protocol::CaseRuns, look: bool| {
@@ -499,7 +500,7 @@ fn small_rudder_offset_is_found_by_the_steady_bias_look() {
 /// a roll coupling after it, before the seventeenth session's smoother offset.)
 #[test]
 fn an_effect_whose_interval_holds_no_change_is_not_named() {
-    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    let file = KVLCC2;
     let d = discover_protocol_case(file, "hull.corrections.n_v", "large", 3);
     let dropped = d.report["rejected_by_interval"].as_array().expect("the rule's list");
     for effect in ["hull.corrections.n_r", "hull.corrections.n_rrr"] {
@@ -536,7 +537,7 @@ fn an_effect_whose_interval_holds_no_change_is_not_named() {
 /// the sixteenth session's yaw-rate estimator, which no longer selects N'_r there.)
 #[test]
 fn the_noise_part_of_the_estimator_bias_is_taken_off() {
-    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    let file = KVLCC2;
     let d = discover_protocol_case(file, "hull.corrections.n_v", "large", 3);
     n_v_is_named_alone(&d, 1.3, "hull.corrections.n_r");
 
@@ -562,7 +563,7 @@ fn the_noise_part_of_the_estimator_bias_is_taken_off() {
 /// the selection no longer takes.)
 #[test]
 fn the_interval_rule_judges_the_corrected_values() {
-    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    let file = KVLCC2;
     let d = discover_protocol_case(file, "hull.corrections.n_v", "small", 3);
     n_v_is_named_alone(&d, 1.1, "hull.corrections.n_r");
 
@@ -636,6 +637,32 @@ fn outside_the_library_leaves_an_unexplained_residual() {
     let n = un.iter().find(|u| u["channel"] == "N").expect("an unexplained N residual");
     assert!(n["whitened_rms"].as_f64().unwrap() > 1.2);
     assert!(!d.named.iter().any(|n| n.effect == "test_roll_rate_yaw"));
+}
+
+/// On the KVLCC2 model, whose heel in a 20° turn is a quarter of a degree, the out-of-library
+/// yaw moment lives in the manoeuvres' transients: the yaw equation's whitened RMS stays below
+/// the 1.2 of a gap (0.85 at seed 1), and before the eighteenth session nothing was reported
+/// unexplained in any seed. Fitted as a term of the yaw equation alone, a simple signature (the
+/// yaw acceleration) takes ten times the share of the residual it takes on the fitted ship's
+/// own noisy replays. The heel equation's residual follows the estimated roll acceleration
+/// nearly as much there as in the data (the noise of a second derivative of the heel), and is
+/// not reported.
+#[test]
+fn outside_the_library_on_the_kvlcc2_model_is_reported_unexplained() {
+    let d = discover_protocol_case(KVLCC2, "outside_library", "-", 1);
+    assert!(
+        d.named.iter().all(|n| n.inclusion < 0.8),
+        "named {:?}",
+        d.named.iter().map(|n| &n.effect).collect::<Vec<_>>()
+    );
+    let un = d.report["unexplained"].as_array().unwrap();
+    let n = un.iter().find(|u| u["channel"] == "N").unwrap_or_else(|| panic!("no unexplained N residual: {un:?}"));
+    let t = &n["term"];
+    let (share, share_own) = (t["share"].as_f64().unwrap(), t["share_on_own_replays"].as_f64().unwrap());
+    assert!(t["delta_bic"].as_f64().unwrap() > 10.0 && share > 5.0 * share_own, "{n}");
+    assert!(!un.iter().any(|u| u["channel"] == "K"), "the heel equation's own signature reported: {un:?}");
+    let text = helmsman::discover::report::to_text(&d);
+    assert!(text.contains("unexplained: N") && text.contains("on the fitted ship's own noisy replays"), "{text}");
 }
 
 /// The heel screen is not run when the yaw equation is left unexplained. In the protocol's
@@ -798,7 +825,7 @@ fn bad_input_no_manoeuvre() {
 fn bad_input_different_ships_mixed() {
     let a = tmp("otello.csv");
     let b = tmp("kvlcc2.csv");
-    let kv = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    let kv = KVLCC2;
     helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--out", a.to_str().unwrap(), "--force"]);
     helmsman(&["synth", "--ship", kv, "--script", "zigzag.rhai", "--out", b.to_str().unwrap(), "--force"]);
     let (ok, err) =
@@ -856,7 +883,7 @@ fn the_text_report_shows_the_measures_and_no_gap_within_the_noise() {
 #[test]
 fn bad_input_record_at_another_scale() {
     let zz10 = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/kvlcc2-marin/MARIN_FREE_KVLCC2_zz_10_m.dat");
-    let kv = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_model.toml");
+    let kv = KVLCC2;
     let (ok, err) = helmsman(&["discover", "--ship", kv, "--measured", zz10.to_str().unwrap()]);
     assert!(!ok && err.contains("MARIN_FREE_KVLCC2_zz_10_m.dat") && err.contains("full scale"), "{err}");
 }

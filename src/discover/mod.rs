@@ -594,9 +594,10 @@ fn gaps(ship: &Ship, run: &str, e: &Estimate, z: &[f64], rho: f64) -> Vec<Value>
     out
 }
 
-/// Signals a left-over residual may follow (its "signature").
-fn signature(e_all: &[Estimate], z: &[f64], c: usize, l: f64) -> (String, f64) {
-    let mut names: Vec<(&str, Vec<f64>)> = vec![
+/// Signals a left-over residual may follow (its "signature"): v', r', p' (non-dimensional), φ, δ,
+/// ṙ, ṗ and a constant, one value per sample of the runs in `e_all`.
+fn signature_series(e_all: &[Estimate], l: f64) -> [(&'static str, Vec<f64>); 8] {
+    let mut out = [
         ("sway v", Vec::new()),
         ("yaw rate r", Vec::new()),
         ("roll rate p", Vec::new()),
@@ -611,19 +612,69 @@ fn signature(e_all: &[Estimate], z: &[f64], c: usize, l: f64) -> (String, f64) {
             let u = e.u[i].hypot(e.v[i]).max(1e-6);
             let vals = [e.v[i] / u, e.r[i] * l / u, e.p[i] * l / u, e.phi[i], e.delta[i], e.dr[i], e.dp[i], 1.0];
             for (k, v) in vals.iter().enumerate() {
-                names[k].1.push(*v);
+                out[k].1.push(*v);
             }
         }
     }
-    let series: Vec<f64> = (0..z.len() / 4).map(|i| z[i * 4 + c]).collect();
+    out
+}
+
+/// The signature channel `c` of the whitened residual `z` (all channels interleaved) follows
+/// most closely, by |cos|.
+fn signature(series: &[(&'static str, Vec<f64>)], z: &[f64], c: usize) -> (String, f64) {
+    let channel = channel_of(z, c);
     let mut best = ("", 0.0);
-    for (n, v) in &names {
-        let cs = analysis::abs_cos(&series, v);
+    for (n, v) in series {
+        let cs = analysis::abs_cos(&channel, v);
         if cs > best.1 {
             best = (n, cs);
         }
     }
     (best.0.to_string(), best.1)
+}
+
+/// What each signature of `series` explains as a term of equation `c` alone, fitted to the
+/// residual `z` (all channels interleaved, runs as `starts`): its ΔBIC, judged as the
+/// selection judges an effect (the sum of squares over the four equations, on the effective
+/// sample count of the residual it leaves), and the share of that sum of squares it takes, as
+/// `[ΔBIC, share]` per signature, flattened.
+fn signature_delta_bics(
+    series: &[(&'static str, Vec<f64>)],
+    z: &[f64],
+    c: usize,
+    starts: &[(usize, usize)],
+) -> Vec<f64> {
+    let rss0: f64 = z.iter().map(|x| x * x).sum();
+    series
+        .iter()
+        .flat_map(|(_, v)| {
+            let (gz, gg) =
+                v.iter().enumerate().fold((0.0, 0.0), |(gz, gg), (i, g)| (gz + g * z[i * 4 + c], gg + g * g));
+            if gg <= 0.0 || rss0 <= 0.0 {
+                return [f64::NEG_INFINITY, 0.0];
+            }
+            let b = gz / gg;
+            let mut res = z.to_vec();
+            for (i, g) in v.iter().enumerate() {
+                res[i * 4 + c] -= b * g;
+            }
+            let n_eff = analysis::n_eff(z.len(), analysis::ar1(&res, starts));
+            [analysis::delta_bic(n_eff, rss0, rss0 - b * gz, 1), b * gz / rss0]
+        })
+        .collect()
+}
+
+/// Each equation's signature ΔBICs ([`signature_delta_bics`]) of the whitened residual `z` of
+/// the runs `ests`: `[equation][signature]`.
+fn signature_terms(ests: &[Estimate], z: &[f64], l: f64) -> Vec<Vec<f64>> {
+    let series = signature_series(ests, l);
+    let mut starts = Vec::with_capacity(ests.len());
+    let mut s = 0;
+    for e in ests {
+        starts.push((s, e.len()));
+        s += e.len();
+    }
+    (0..4).map(|c| signature_delta_bics(&series, z, c, &starts)).collect()
 }
 
 /// Runs discovery on `fit` runs (validated on `holdout`) starting from `base`.
@@ -1280,6 +1331,25 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
 
     // What is left.
     let rho_after = analysis::ar1(&z_cur, &starts);
+    let series = signature_series(&ests, base.l);
+    // A residual can hold a direction the fitted set does not explain without a whitened RMS
+    // above 1.2: the KVLCC2 model's out-of-library roll-rate yaw moment, which lives in the
+    // manoeuvres' transients, left the yaw equation at 0.85. So each equation's residual is also
+    // fitted with each simple signature as a term of that equation alone; a term that earns more
+    // than the selection's ΔBIC threshold, and that much more than on the fitted ship's own
+    // replays of the runs with fresh noise of the runs' noise models (the bias replicates' noise
+    // streams), leaves an unexplained residual. The replicates are the reference because the
+    // estimator leaves signatures of its own: the heel equation's residual follows the
+    // estimated roll acceleration (ΔBIC 60–100 in every protocol case, the noise of ṗ, a second
+    // derivative of the heel, with the roll inertia), and that is no evidence of a missing effect.
+    let data_terms = signature_terms(&ests, &z_cur, base.l);
+    let null_terms = bias::simulated_runs(&ship_cur, base, fit).and_then(|runs| {
+        bias::refit_mean(&runs, &noise_models, opt.bias_replicates, opt.seed, |runs| {
+            let e = estimates_of(runs)?;
+            let z = Problem { ests: &e, prop, sigma }.whitened(&ship_cur);
+            Some(signature_terms(&e, &z, base.l))
+        })
+    });
     let mut unexplained = Vec::new();
     let mut residual_rms = Vec::new();
     for c in 0..4 {
@@ -1287,8 +1357,22 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         residual_rms.push(
             json!({"channel": CHANNELS[c], "whitened_rms_before": rms(&before), "whitened_rms_after": rms(&after)}),
         );
-        if let Some(ResidualGap { whitened_rms: wr, mean, ljung_box: lb }) = residual_gap(&after, rho_after, thin) {
-            let (sig, cs) = signature(&ests, &z_cur, c, base.l);
+        let gap = residual_gap(&after, rho_after, thin);
+        // The signature whose term earns the most beyond the replicates' (none without them).
+        let term = null_terms.as_ref().and_then(|null| {
+            (0..series.len())
+                .map(|k| (k, data_terms[c][2 * k], data_terms[c][2 * k + 1], null[c][2 * k + 1]))
+                .filter(|&(_, d, share, share_null)| {
+                    d > analysis::DELTA_BIC_MIN && share > SIGNATURE_SHARE_RATIO_MIN * share_null
+                })
+                .max_by(|a, b| (a.2 - a.3).total_cmp(&(b.2 - b.3)))
+        });
+        if gap.is_some() || term.is_some() {
+            let (wr, mean, lb) = match gap {
+                Some(ResidualGap { whitened_rms, mean, ljung_box }) => (whitened_rms, mean, ljung_box),
+                None => (rms(&after), after.iter().sum::<f64>() / after.len().max(1) as f64, None),
+            };
+            let (sig, cs) = signature(&series, &z_cur, c);
             let mut windows = Vec::new();
             for (k, (m, e)) in fit.iter().zip(&ests).enumerate() {
                 let (s, n) = starts[k];
@@ -1307,6 +1391,9 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 "signature": signature_text(&sig, cs),
                 "follows": sig,
                 "follows_cos": cs,
+                "term": term.map(|(k, d, share, share_null)| json!({
+                    "signature": series[k].0, "delta_bic": d, "share": share, "share_on_own_replays": share_null,
+                })),
                 "windows": windows,
             }));
         }
@@ -1465,6 +1552,10 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let grid_t = ests.iter().map(|e| e.t.clone()).collect();
     Ok(Discovery { report: Value::Object(report), named, improved, overrides, rejected, grid_t, z_base, explained })
 }
+
+/// A signature's term leaves an unexplained residual only if it takes this many times the share
+/// of the residual's sum of squares it takes on the fitted ship's own noisy replays.
+const SIGNATURE_SHARE_RATIO_MIN: f64 = 2.0;
 
 /// Below this |cos| with the closest of the simple signatures a residual follows none of them.
 const SIGNATURE_COS_MIN: f64 = 0.5;
@@ -1780,6 +1871,30 @@ mod tests {
         // An additive effect at 0 (its baseline): never cleared; a degenerate interval always is.
         assert_eq!(baseline_clearance(0.0, 0.0, -0.1, 0.1), 0.0);
         assert_eq!(baseline_clearance(0.3, 0.0, 0.0, 0.0), f64::INFINITY);
+    }
+
+    /// A signature put into one equation's residual is found there, as a share of the pooled sum
+    /// of squares; noise and the other equations give it nothing.
+    #[test]
+    fn a_signature_term_is_found_in_its_own_equation_only() {
+        let n = 2000;
+        let mut rng = Rng::stream(7, 0);
+        let wave: Vec<f64> = (0..n).map(|i| (i as f64 * 0.05).sin()).collect();
+        let series = [("wave", wave.clone()), ("constant", vec![1.0; n])];
+        // Unit white noise in all four equations, plus 0.5 × the wave in the yaw equation.
+        let mut z: Vec<f64> = (0..4 * n).map(|_| rng.normal()).collect();
+        for (i, w) in wave.iter().enumerate() {
+            z[i * 4 + 2] += 0.5 * w;
+        }
+        let starts = [(0, n)];
+        let yaw = signature_delta_bics(&series, &z, 2, &starts);
+        // The wave's mean square is 1/2: 0.125 of the 4.125 per sample the four equations hold.
+        assert!(yaw[0] > 100.0 && (yaw[1] - 0.125 / 4.125).abs() < 0.005, "{yaw:?}");
+        // A constant, and the wave in the sway equation, explain only noise: below the threshold.
+        let sway = signature_delta_bics(&series, &z, 1, &starts);
+        for d in [yaw[2], sway[0], sway[2]] {
+            assert!(d < analysis::DELTA_BIC_MIN, "{yaw:?} {sway:?}");
+        }
     }
 
     #[test]

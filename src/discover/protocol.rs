@@ -407,6 +407,8 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
             "rejected_by_consistency": d.report["rejected_by_consistency"],
             "rejected_by_interval": d.report["rejected_by_interval"],
             "channel_consistency": d.report["channel_consistency"],
+            "unexplained": d.report["unexplained"].as_array().into_iter().flatten().map(|u| json!({"channel": u["channel"], "whitened_rms": u["whitened_rms"], "signature": u["signature"], "term": u["term"]})).collect::<Vec<_>>(),
+            "inertia_rival": d.report["inertia_rival"],
         }),
         Err(e) => {
             json!({"ship": case.ship_file, "case": case.label, "size": case.size, "kind": case.kind, "seed": seed, "error": e})

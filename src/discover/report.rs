@@ -135,9 +135,21 @@ pub fn to_text(d: &Discovery) -> String {
         let _ = writeln!(s, "not named (unstable): {k}, inclusion {p:.2}");
     }
     for u in r["unexplained"].as_array().into_iter().flatten() {
+        let term = &u["term"];
+        let term = if term.is_null() {
+            String::new()
+        } else {
+            format!(
+                "; as a term of this equation alone, {} earns ΔBIC {} and takes {} of the residual ({} on the fitted ship's own noisy replays)",
+                term["signature"].as_str().unwrap_or(""),
+                f(&term["delta_bic"]),
+                f(&term["share"]),
+                f(&term["share_on_own_replays"])
+            )
+        };
         let _ = writeln!(
             s,
-            "unexplained: {} whitened RMS {}, {}",
+            "unexplained: {} whitened RMS {}, {}{term}",
             u["channel"].as_str().unwrap_or(""),
             f(&u["whitened_rms"]),
             u["signature"].as_str().unwrap_or("")
