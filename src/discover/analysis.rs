@@ -577,6 +577,12 @@ pub fn levenberg_marquardt(
     Some(Fit { x, residual: z, jacobian: j })
 }
 
+/// Samples between two nearly independent ones of a residual on a grid of step `dt_s`: two
+/// smoother half-widths (the width of the states' own smoothing), at least one.
+pub fn thinning(half_width_s: f64, dt_s: f64) -> usize {
+    ((2.0 * half_width_s / dt_s).round() as usize).max(1)
+}
+
 /// Ljung–Box statistic on the residual thinned to every `thin`-th sample (the smoother makes
 /// neighbouring samples dependent by construction), `lags` lags; returns (Q, approx. p-value),
 /// or `None` when the thinned series is too short for the test (fewer than `lags` + 5 samples)

@@ -535,7 +535,7 @@ fn gaps(ship: &Ship, run: &str, e: &Estimate, z: &[f64], rho: f64) -> Vec<Value>
     let dt = if n > 1 { e.t[1] - e.t[0] } else { 1.0 };
     let u0 = e.u[0].hypot(e.v[0]).max(1e-3);
     let w = ((ship.l / u0 / dt).round() as usize).clamp(4, n.max(4));
-    let thin = ((2.0 * e.half_width_s / dt).round() as usize).max(1);
+    let thin = analysis::thinning(e.half_width_s, dt);
     let mut out = Vec::new();
     for c in 0..4 {
         let series: Vec<f64> = (0..n).map(|i| z[i * 4 + c]).collect();
@@ -732,6 +732,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         }
     }
     let base_vals: Vec<Vec<f64>> = cands.iter().map(|c| c.base.clone()).collect();
+    let from_base = FromBase { pb: &pb, base, cands: &cands, base_vals: &base_vals, z_base: &z_base, opt };
     let g0 = analysis::fingerprints(&pb, base, &cands, &base_vals, &z_base);
     let aud = analysis::audit(&cands, &g0);
     let keys: Vec<String> = cands.iter().map(|c| c.key.clone()).collect();
@@ -905,7 +906,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         sel.iter().filter(|i| !kept.contains(i)).map(|&i| (keys[i].clone(), inclusion[i])).collect();
     let rejected_at_bound: Vec<String> = sel.iter().filter(|&&i| at_bound(i)).map(|&i| keys[i].clone()).collect();
     if kept.len() != sel.len() {
-        (vals, ship_cur, z_cur, jac_final) = refit_from_base(&pb, base, &cands, &kept, &base_vals, &z_base, opt);
+        (vals, ship_cur, z_cur, jac_final) = from_base.refit(&kept);
     }
 
     // An effect whose 95 % interval holds its baseline value in every parameter is not named (see
@@ -916,7 +917,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // five as N'_v 0.96–0.99 next to N'_r about 0.88, the noise's tilt along the pair's
     // steady-turn direction, and the N'_r left alone was named in its place.)
     let interval_rule = |kept: &mut Vec<usize>, exempt: &[usize], fitted: &mut (_, _, _, _)| {
-        drop_unclear(&pb, base, &cands, &base_vals, &z_base, opt, block, kept, exempt, fitted, usize::MAX, 1.0)
+        drop_unclear(&from_base, block, kept, exempt, fitted, usize::MAX, 1.0)
     };
     let mut rejected_by_interval = Vec::new();
     if !opt.bias_correction {
@@ -1015,7 +1016,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             }
             rejected_by_replay.push((keys[last].clone(), cost));
             kept.pop();
-            (vals, ship_cur, z_cur, jac_final) = refit_from_base(&pb, base, &cands, &kept, &base_vals, &z_base, opt);
+            (vals, ship_cur, z_cur, jac_final) = from_base.refit(&kept);
         }
     }
 
@@ -1058,7 +1059,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let rejected_by_consistency: Vec<&consistency::Check> = consistency_checks.iter().filter(|c| !c.passes()).collect();
     if !rejected_by_consistency.is_empty() {
         kept.retain(|&i| !rejected_by_consistency.iter().any(|c| c.effect == keys[i]));
-        let mut fitted = refit_from_base(&pb, base, &cands, &kept, &base_vals, &z_base, opt);
+        let mut fitted = from_base.refit(&kept);
         // Without the rejected effect, another may no longer be told from no change (on the
         // KVLCC2 model's N'_v × 1.3, an N'_rrr next to the rejected rudder lift). The steady
         // look's effect is judged by its own, wider smoother.
@@ -1107,20 +1108,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             }
             z_cur = pb.whitened(&ship_cur);
             let mut fitted = (vals, ship_cur, z_cur, jac_final);
-            let dropped = drop_unclear(
-                &pb,
-                base,
-                &cands,
-                &base_vals,
-                &z_base,
-                opt,
-                block,
-                &mut kept,
-                &exempt,
-                &mut fitted,
-                1,
-                widen,
-            );
+            let dropped = drop_unclear(&from_base, block, &mut kept, &exempt, &mut fitted, 1, widen);
             (vals, ship_cur, z_cur, jac_final) = fitted;
             if dropped.is_empty() {
                 bias_corrected.clone_from(&kept);
@@ -1183,7 +1171,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // effect nothing is left unexplained).
     let mut oe_named: Vec<(usize, f64)> = Vec::new();
     let mut screen_report = Vec::new();
-    let thin = ((2.0 * h / dt_grid).round() as usize).max(1);
+    let thin = analysis::thinning(h, dt_grid);
     let screen_on = opt.output_error_screen_iterations > 0 && base.roll.is_some();
     let steering_gap = if screen_on {
         let rho = analysis::ar1(&z_cur, &starts);
@@ -1580,28 +1568,23 @@ fn same_record(a: &Measured, b: &Measured) -> bool {
 
 /// The interval rule (not in DISCOVERY.md): an effect in `kept` whose 95 % interval holds its
 /// baseline value in every parameter is dropped and the rest refitted (`fitted`: the values of
-/// every candidate, the fitted ship, its whitened residual and Jacobian, as [`refit_from_base`]
+/// every candidate, the fitted ship, its whitened residual and Jacobian, as [`FromBase::refit`]
 /// returns them). The selection saw it, but the data do not tell its size from no change (on
 /// the KVLCC2 model's N'_v × 1.3, an N'_rrr × 0.81 with the interval 0.45 … 1.31 next to a split
 /// N'_v + N'_r). One at a time, the least clear first, because a confusable partner left in the
 /// fit widens the other's interval. The intervals are those the report gives
 /// ([`analysis::interval_offsets`], each offset × `interval_scale`); `exempt` effects are not
 /// judged; at most `max_drops` are dropped. Returns what was dropped, for the report.
-#[allow(clippy::too_many_arguments)]
 fn drop_unclear(
-    pb: &Problem,
-    base: &Ship,
-    cands: &[Candidate],
-    base_vals: &[Vec<f64>],
-    z_base: &[f64],
-    opt: &Options,
+    from_base: &FromBase,
     block: usize,
     kept: &mut Vec<usize>,
     exempt: &[usize],
-    fitted: &mut (Vec<Vec<f64>>, Ship, Vec<f64>, Vec<Vec<f64>>),
+    fitted: &mut Fitted,
     max_drops: usize,
     interval_scale: f64,
 ) -> Vec<Value> {
+    let FromBase { pb, cands, base_vals, opt, .. } = *from_base;
     let starts = pb.run_starts();
     let mut dropped = Vec::new();
     while !kept.is_empty() && dropped.len() < max_drops {
@@ -1643,7 +1626,7 @@ fn drop_unclear(
             json!({"effect": cands[i].key, "values": named(&vals[i]), "baseline": named(&base_vals[i]), "ci95": ci}),
         );
         kept.remove(k);
-        *fitted = refit_from_base(pb, base, cands, kept, base_vals, z_base, opt);
+        *fitted = from_base.refit(kept);
     }
     dropped
 }
@@ -1656,31 +1639,39 @@ fn baseline_clearance(value: f64, baseline: f64, to_lo: f64, to_hi: f64) -> f64 
     if half > 0.0 { (value - baseline).abs() / half } else { f64::INFINITY }
 }
 
-/// The effects `kept` fitted anew from their baseline values by the inverse dynamics: the values
-/// of every candidate (the baseline's for the others), the fitted ship, its whitened residual
-/// and the Jacobian columns at the fit (none, and `z_base`, when nothing is kept).
-fn refit_from_base(
-    pb: &Problem,
-    base: &Ship,
-    cands: &[Candidate],
-    kept: &[usize],
-    base_vals: &[Vec<f64>],
-    z_base: &[f64],
-    opt: &Options,
-) -> (Vec<Vec<f64>>, Ship, Vec<f64>, Vec<Vec<f64>>) {
-    let mut vals = base_vals.to_vec();
-    let mut ship = base.clone();
-    if kept.is_empty() {
-        return (vals, ship, z_base.to_vec(), Vec::new());
+/// A fit of the library's effects: the values of every candidate, the fitted ship, its whitened
+/// residual and the Jacobian columns at the fit.
+type Fitted = (Vec<Vec<f64>>, Ship, Vec<f64>, Vec<Vec<f64>>);
+
+/// What a refit from the baseline needs: the inverse-dynamics problem, the baseline ship, the
+/// library with its baseline values, the baseline's residual, and the options.
+struct FromBase<'a> {
+    pb: &'a Problem<'a>,
+    base: &'a Ship,
+    cands: &'a [Candidate],
+    base_vals: &'a [Vec<f64>],
+    z_base: &'a [f64],
+    opt: &'a Options,
+}
+
+impl FromBase<'_> {
+    /// The effects `kept` fitted anew from their baseline values by the inverse dynamics (the
+    /// baseline's values for the others; no Jacobian, and `z_base`, when nothing is kept).
+    fn refit(&self, kept: &[usize]) -> Fitted {
+        let mut vals = self.base_vals.to_vec();
+        let mut ship = self.base.clone();
+        if kept.is_empty() {
+            return (vals, ship, self.z_base.to_vec(), Vec::new());
+        }
+        let set: Vec<&Candidate> = kept.iter().map(|&i| &self.cands[i]).collect();
+        let x0: Vec<Vec<f64>> = kept.iter().map(|&i| self.base_vals[i].clone()).collect();
+        let (x, z, j) = analysis::lm_fit(self.pb, self.base, &set, &x0, self.opt.lm_iterations);
+        for (k, &i) in kept.iter().enumerate() {
+            vals[i] = x[k].clone();
+            self.cands[i].apply_in_place(&mut ship, self.base, &vals[i]);
+        }
+        (vals, ship, z, j)
     }
-    let set: Vec<&Candidate> = kept.iter().map(|&i| &cands[i]).collect();
-    let x0: Vec<Vec<f64>> = kept.iter().map(|&i| base_vals[i].clone()).collect();
-    let (x, z, j) = analysis::lm_fit(pb, base, &set, &x0, opt.lm_iterations);
-    for (k, &i) in kept.iter().enumerate() {
-        vals[i] = x[k].clone();
-        cands[i].apply_in_place(&mut ship, base, &vals[i]);
-    }
-    (vals, ship, z, j)
 }
 
 /// Noisy replicates the estimator's bias is measured on by default (see [`bias`]): a count, so

@@ -32,7 +32,7 @@
 //!   Otello outside-the-library seed whose heel screen names roll damping × 2.66 has per-run
 //!   values 3.3, 4.0, 3.0, 1.5 (± 1.7, 2.0, 1.2, 0.5), χ²/dof 1.0 — no contradiction to catch.
 
-use super::analysis::{DELTA_BIC_MIN, Fit, delta_bic, gram, levenberg_marquardt, n_eff, ship_with, unflatten};
+use super::analysis::{self, DELTA_BIC_MIN, Fit, delta_bic, gram, levenberg_marquardt, n_eff, ship_with, unflatten};
 use super::estimate::trimmed;
 use super::library::Candidate;
 use crate::data::Measured;
@@ -239,14 +239,13 @@ pub fn screen(
     Some(Screened { refinement: r, inclusion })
 }
 
-/// Samples between two nearly independent ones: two smoother half-widths (the width of the
-/// states' own smoothing), at least one.
+/// Samples between two nearly independent ones ([`analysis::thinning`]) on the first run's grid.
 fn thin(runs: &[(Measured, [f64; 7])]) -> usize {
     runs.first()
         .map(|(m, fl)| {
             let tr = &m.traces;
             let dt = if tr.len() > 1 { (tr.t[tr.len() - 1] - tr.t[0]) / (tr.len() - 1) as f64 } else { 1.0 };
-            ((2.0 * fl[6] / dt).round() as usize).max(1)
+            analysis::thinning(fl[6], dt)
         })
         .unwrap_or(1)
 }
