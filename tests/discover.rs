@@ -748,6 +748,15 @@ fn real_data_names_nothing_that_steers_worse() {
     let y_r = selected.iter().find(|s| s["effect"] == "hull.corrections.y_r").expect("Y'_r selected");
     let change = |c: &str| y_r["channel_rss_change"][c].as_f64().unwrap();
     assert!(change("K") < -0.5 && change("Y") > 0.5, "{}", y_r["channel_rss_change"]);
+    // What it stands in for is reported as left: a heel moment proportional to the yaw rate, as
+    // a term of the heel equation alone, takes most of the residual (0.70), where on the
+    // baseline's own noisy replays it takes next to nothing.
+    let heel =
+        d["unexplained"].as_array().unwrap().iter().find(|u| u["channel"] == "K").expect("the heel equation left");
+    let t = &heel["term"];
+    assert_eq!(t["signature"], "yaw rate r", "{heel}");
+    assert!(t["reading"].as_str().is_some_and(|r| r.contains("heel moment of the yaw rate")), "{heel}");
+    assert!(t["share"].as_f64().unwrap() > 0.5 && t["share_on_own_replays"].as_f64().unwrap() < 0.05, "{heel}");
 }
 
 #[test]

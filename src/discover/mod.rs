@@ -619,6 +619,25 @@ fn signature_series(e_all: &[Estimate], l: f64) -> [(&'static str, Vec<f64>); 8]
     out
 }
 
+/// The physical form a term of equation `channel` in `signature` has, where the pair has an
+/// obvious one: what it looks like, not what it is (the KVLCC2 model's roll-rate yaw moment
+/// leaves a yaw residual that follows the yaw acceleration, the form of an inertia error, because
+/// its roll rate peaks where the yaw accelerates).
+fn term_reading(channel: &str, signature: &str) -> Option<&'static str> {
+    Some(match (channel, signature) {
+        ("X" | "Y" | "N", "yaw acceleration ṙ") => "the form of an error of a mass, an added mass or the yaw inertia",
+        ("K", "roll acceleration ṗ") => "the form of an error of the roll inertia",
+        ("N", "roll rate p") => "the form of a yaw moment of the roll rate (N_p, not in the library)",
+        ("K", "yaw rate r") => {
+            "the form of a heel moment of the yaw rate (the turn's lateral forces acting at other heights than the one lever z_H)"
+        }
+        ("Y" | "N", "heel φ") => "the form of roll_coupling",
+        ("Y" | "N" | "K", "rudder δ") => "the form of rudder_lift",
+        ("Y" | "N", "constant") => "the form of rudder_offset or yaw_moment",
+        _ => return None,
+    })
+}
+
 /// The signature channel `c` of the whitened residual `z` (all channels interleaved) follows
 /// most closely, by |cos|.
 fn signature(series: &[(&'static str, Vec<f64>)], z: &[f64], c: usize) -> (String, f64) {
@@ -1381,6 +1400,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 "follows_cos": cs,
                 "term": term.map(|(k, d, share, share_null)| json!({
                     "signature": series[k].0, "delta_bic": d, "share": share, "share_on_own_replays": share_null,
+                    "reading": term_reading(CHANNELS[c], series[k].0),
                 })),
                 "windows": windows,
             }));

@@ -139,8 +139,9 @@ pub fn to_text(d: &Discovery) -> String {
         let term = if term.is_null() {
             String::new()
         } else {
+            let reading = term["reading"].as_str().map(|r| format!(" — {r}")).unwrap_or_default();
             format!(
-                "; as a term of this equation alone, {} earns ΔBIC {} and takes {} of the residual ({} on the fitted ship's own noisy replays)",
+                "; as a term of this equation alone, {} earns ΔBIC {} and takes {} of the residual ({} on the fitted ship's own noisy replays){reading}",
                 term["signature"].as_str().unwrap_or(""),
                 f(&term["delta_bic"]),
                 f(&term["share"]),
