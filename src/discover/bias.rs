@@ -53,29 +53,38 @@ pub fn refit_mean(
     models: &[[NoiseModel; SENSOR_CHANNELS]],
     replicates: usize,
     seed: u64,
-    refit: impl Fn(&[Measured]) -> Option<Vec<Vec<f64>>>,
+    refit: impl Fn(&[Measured]) -> Option<Vec<Vec<f64>>> + Sync,
 ) -> Option<Vec<Vec<f64>>> {
+    use rayon::prelude::*;
     if replicates == 0 {
         return refit(runs);
     }
     assert!(replicates <= STREAMS_PER_RUN, "at most {STREAMS_PER_RUN} bias replicates (each run's noise streams)");
+    // The replicates in parallel, each on its own noise streams; summed in their order, so the
+    // mean does not depend on the threads.
+    let fits: Vec<Option<Vec<Vec<f64>>>> = (0..replicates)
+        .into_par_iter()
+        .map(|rep| {
+            let noisy: Vec<Measured> = runs
+                .iter()
+                .zip(models)
+                .enumerate()
+                .map(|(ri, (m, model))| {
+                    let mut m = m.clone();
+                    add_sensor_noise(
+                        &mut m.traces,
+                        model,
+                        &mut Rng::stream(seed ^ BIAS_STREAM, (ri * STREAMS_PER_RUN + rep) as u64),
+                    );
+                    m
+                })
+                .collect();
+            refit(&noisy)
+        })
+        .collect();
     let mut sum: Option<Vec<Vec<f64>>> = None;
-    for rep in 0..replicates {
-        let noisy: Vec<Measured> = runs
-            .iter()
-            .zip(models)
-            .enumerate()
-            .map(|(ri, (m, model))| {
-                let mut m = m.clone();
-                add_sensor_noise(
-                    &mut m.traces,
-                    model,
-                    &mut Rng::stream(seed ^ BIAS_STREAM, (ri * STREAMS_PER_RUN + rep) as u64),
-                );
-                m
-            })
-            .collect();
-        let x = refit(&noisy)?;
+    for x in fits {
+        let x = x?;
         match &mut sum {
             None => sum = Some(x),
             Some(s) => s.iter_mut().flatten().zip(x.iter().flatten()).for_each(|(a, b)| *a += b),
