@@ -683,8 +683,8 @@ fn signature_delta_bics(
         .collect()
 }
 
-/// Each equation's signature ΔBICs ([`signature_delta_bics`]) of the whitened residual `z` of
-/// the runs `ests`: `[equation][signature]`.
+/// Each equation's signature terms ([`signature_delta_bics`]) in the whitened residual `z` of
+/// the runs `ests`: `[equation][2 × signature]` ΔBIC, `[equation][2 × signature + 1]` share.
 fn signature_terms(ests: &[Estimate], z: &[f64], l: f64) -> Vec<Vec<f64>> {
     let series = signature_series(ests, l);
     let mut starts = Vec::with_capacity(ests.len());
@@ -935,7 +935,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // values, the KVLCC2 model's N'_v × 1.1, selected with N'_r, was dropped in three seeds of
     // five as N'_v 0.96–0.99 next to N'_r about 0.88, the noise's tilt along the pair's
     // steady-turn direction, and the N'_r left alone was named in its place.)
-    let interval_rule = |kept: &mut Vec<usize>, exempt: &[usize], fitted: &mut (_, _, _, _)| {
+    let interval_rule = |kept: &mut Vec<usize>, exempt: &[usize], fitted: &mut Fitted| {
         drop_unclear(&from_base, block, kept, exempt, fitted, usize::MAX, 1.0)
     };
     let mut rejected_by_interval = Vec::new();
@@ -1343,12 +1343,15 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // above 1.2: the KVLCC2 model's out-of-library roll-rate yaw moment, which lives in the
     // manoeuvres' transients, left the yaw equation at 0.85. So each equation's residual is also
     // fitted with each simple signature as a term of that equation alone; a term that earns more
-    // than the selection's ΔBIC threshold, and that much more than on the fitted ship's own
-    // replays of the runs with fresh noise of the runs' noise models (the bias replicates' noise
-    // streams), leaves an unexplained residual. The replicates are the reference because the
-    // estimator leaves signatures of its own: the heel equation's residual follows the
-    // estimated roll acceleration (ΔBIC 60–100 in every protocol case, the noise of ṗ, a second
-    // derivative of the heel, with the roll inertia), and that is no evidence of a missing effect.
+    // than the selection's ΔBIC threshold and takes at least [`SIGNATURE_SHARE_RATIO_MIN`] times
+    // the share of the residual it takes on the fitted ship's own replays of the runs with fresh
+    // noise of the runs' noise models (the bias replicates' noise streams; without replicates,
+    // the noise-free replays) leaves an unexplained residual. The replicates are the reference
+    // because the estimator leaves signatures of its own: the heel equation's residual follows
+    // the estimated roll acceleration (ΔBIC 60–100 in every protocol case, the noise of ṗ, a
+    // second derivative of the heel, with the roll inertia), by 1.1–1.3 times its share on the
+    // replicates, and that is no evidence of a missing effect. Neither residual has the smoother
+    // offset taken off: both hold the smoother's own residual, each of its own motion.
     let data_terms = signature_terms(&ests, &z_cur, base.l);
     let null_terms = bias::simulated_runs(&ship_cur, base, fit).and_then(|runs| {
         bias::refit_mean(&runs, &noise_models, opt.bias_replicates, opt.seed, |runs| {
