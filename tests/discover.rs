@@ -293,6 +293,11 @@ fn null_added_mass_and_inertia_perturbed() {
         true,
     );
     assert!(d.named.len() <= 1, "named {:?}", d.named.iter().map(|n| &n.effect).collect::<Vec<_>>());
+    // What they leave is reported, in the form an inertia error has.
+    let un = d.report["unexplained"].as_array().unwrap();
+    let yaw = un.iter().find(|u| u["channel"] == "N").unwrap_or_else(|| panic!("nothing left in N: {un:?}"));
+    assert_eq!(yaw["term"]["signature"], "yaw acceleration ṙ", "{yaw}");
+    assert!(yaw["term"]["reading"].as_str().is_some_and(|r| r.contains("inertia")), "{yaw}");
 }
 
 /// The inertia rival. Added masses and k_zz 5 % off (the null case above) leave in the yaw
