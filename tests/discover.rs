@@ -345,7 +345,6 @@ fn an_inertia_error_is_not_taken_by_a_library_effect() {
 /// the rescue is judged by the interval the report gives.
 #[test]
 fn noise_free_data_of_the_unchanged_ship_name_nothing() {
-    let kv = KVLCC2;
     let synth = |ship: &str, name: &str, first: &str| {
         let f = tmp(name);
         let f = f.to_str().unwrap().to_string();
@@ -369,7 +368,7 @@ fn noise_free_data_of_the_unchanged_ship_name_nothing() {
     let both_sides = [synth(OTELLO, "clean_otello_s.csv", "starboard"), synth(OTELLO, "clean_otello_p.csv", "port")];
     let cases = [
         (OTELLO, vec![both_sides[0].clone()]),
-        (kv, vec![synth(kv, "clean_kvlcc2.csv", "starboard")]),
+        (KVLCC2, vec![synth(KVLCC2, "clean_kvlcc2.csv", "starboard")]),
         (OTELLO, both_sides.to_vec()),
     ];
     for (ship, files) in cases {
@@ -473,9 +472,8 @@ fn without_rate_gyro(mut r: helmsman::discover::protocol::CaseRuns) -> helmsman:
 /// the look, nothing is named.
 #[test]
 fn small_rudder_offset_is_found_by_the_steady_bias_look() {
-    let file = KVLCC2;
-    let with_gyro = protocol_runs(file, "rudder_offset", "small", 1);
-    let heading_only = without_rate_gyro(protocol_runs(file, "rudder_offset", "small", 1));
+    let with_gyro = protocol_runs(KVLCC2, "rudder_offset", "small", 1);
+    let heading_only = without_rate_gyro(protocol_runs(KVLCC2, "rudder_offset", "small", 1));
     let run = |r: &helmsman::discover::protocol::CaseRuns, look: bool| {
         let opt = Options { seed: 1, resimulate: false, steady_bias_look: look, ..Options::default() };
         discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"))
@@ -505,8 +503,7 @@ fn small_rudder_offset_is_found_by_the_steady_bias_look() {
 /// a roll coupling after it, before the seventeenth session's smoother offset.)
 #[test]
 fn an_effect_whose_interval_holds_no_change_is_not_named() {
-    let file = KVLCC2;
-    let d = discover_protocol_case(file, "hull.corrections.n_v", "large", 3);
+    let d = discover_protocol_case(KVLCC2, "hull.corrections.n_v", "large", 3);
     let dropped = d.report["rejected_by_interval"].as_array().expect("the rule's list");
     for effect in ["hull.corrections.n_r", "hull.corrections.n_rrr"] {
         assert!(dropped.iter().any(|x| x["effect"] == effect), "{effect} not dropped: {dropped:?}");
@@ -542,11 +539,10 @@ fn an_effect_whose_interval_holds_no_change_is_not_named() {
 /// the sixteenth session's yaw-rate estimator, which no longer selects N'_r there.)
 #[test]
 fn the_noise_part_of_the_estimator_bias_is_taken_off() {
-    let file = KVLCC2;
-    let d = discover_protocol_case(file, "hull.corrections.n_v", "large", 3);
+    let d = discover_protocol_case(KVLCC2, "hull.corrections.n_v", "large", 3);
     n_v_is_named_alone(&d, 1.3, "hull.corrections.n_r");
 
-    let r = protocol_runs(file, "hull.corrections.n_v", "large", 3);
+    let r = protocol_runs(KVLCC2, "hull.corrections.n_v", "large", 3);
     let opt = Options { seed: 3, resimulate: false, bias_replicates: 0, ..Options::default() };
     let smoother_only = discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"));
     let value = |effect: &str| {
@@ -568,11 +564,10 @@ fn the_noise_part_of_the_estimator_bias_is_taken_off() {
 /// the selection no longer takes.)
 #[test]
 fn the_interval_rule_judges_the_corrected_values() {
-    let file = KVLCC2;
-    let d = discover_protocol_case(file, "hull.corrections.n_v", "small", 3);
+    let d = discover_protocol_case(KVLCC2, "hull.corrections.n_v", "small", 3);
     n_v_is_named_alone(&d, 1.1, "hull.corrections.n_r");
 
-    let r = protocol_runs(file, "hull.corrections.n_v", "small", 3);
+    let r = protocol_runs(KVLCC2, "hull.corrections.n_v", "small", 3);
     let opt = Options { seed: 3, resimulate: false, bias_correction: false, ..Options::default() };
     let raw = discover(&r.base, &r.fit, &r.hold, &opt).unwrap_or_else(|e| panic!("{e}"));
     let n_r = raw.named.iter().find(|n| n.effect == "hull.corrections.n_r").expect("uncorrected, N'_r is named");
@@ -839,9 +834,8 @@ fn bad_input_no_manoeuvre() {
 fn bad_input_different_ships_mixed() {
     let a = tmp("otello.csv");
     let b = tmp("kvlcc2.csv");
-    let kv = KVLCC2;
     helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--out", a.to_str().unwrap(), "--force"]);
-    helmsman(&["synth", "--ship", kv, "--script", "zigzag.rhai", "--out", b.to_str().unwrap(), "--force"]);
+    helmsman(&["synth", "--ship", KVLCC2, "--script", "zigzag.rhai", "--out", b.to_str().unwrap(), "--force"]);
     let (ok, err) =
         helmsman(&["discover", "--ship", OTELLO, "--measured", a.to_str().unwrap(), "--measured", b.to_str().unwrap()]);
     assert!(!ok && err.contains("different ships"), "{err}");
@@ -897,8 +891,7 @@ fn the_text_report_shows_the_measures_and_no_gap_within_the_noise() {
 #[test]
 fn bad_input_record_at_another_scale() {
     let zz10 = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/kvlcc2-marin/MARIN_FREE_KVLCC2_zz_10_m.dat");
-    let kv = KVLCC2;
-    let (ok, err) = helmsman(&["discover", "--ship", kv, "--measured", zz10.to_str().unwrap()]);
+    let (ok, err) = helmsman(&["discover", "--ship", KVLCC2, "--measured", zz10.to_str().unwrap()]);
     assert!(!ok && err.contains("MARIN_FREE_KVLCC2_zz_10_m.dat") && err.contains("full scale"), "{err}");
 }
 
