@@ -684,16 +684,10 @@ fn signature_delta_bics(
 }
 
 /// Each equation's signature terms ([`signature_delta_bics`]) in the whitened residual `z` of
-/// the runs `ests`: `[equation][2 × signature]` ΔBIC, `[equation][2 × signature + 1]` share.
-fn signature_terms(ests: &[Estimate], z: &[f64], l: f64) -> Vec<Vec<f64>> {
-    let series = signature_series(ests, l);
-    let mut starts = Vec::with_capacity(ests.len());
-    let mut s = 0;
-    for e in ests {
-        starts.push((s, e.len()));
-        s += e.len();
-    }
-    (0..4).map(|c| signature_delta_bics(&series, z, c, &starts)).collect()
+/// runs laid out as `starts`: `[equation][2 × signature]` ΔBIC, `[equation][2 × signature + 1]`
+/// share.
+fn signature_terms(series: &[(&'static str, Vec<f64>)], z: &[f64], starts: &[(usize, usize)]) -> Vec<Vec<f64>> {
+    (0..4).map(|c| signature_delta_bics(series, z, c, starts)).collect()
 }
 
 /// Runs discovery on `fit` runs (validated on `holdout`) starting from `base`.
@@ -1352,12 +1346,12 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // second derivative of the heel, with the roll inertia), by 1.1–1.3 times its share on the
     // replicates, and that is no evidence of a missing effect. Neither residual has the smoother
     // offset taken off: both hold the smoother's own residual, each of its own motion.
-    let data_terms = signature_terms(&ests, &z_cur, base.l);
+    let data_terms = signature_terms(&series, &z_cur, &starts);
     let null_terms = bias::simulated_runs(&ship_cur, base, fit).and_then(|runs| {
         bias::refit_mean(&runs, &noise_models, opt.bias_replicates, opt.seed, |runs| {
             let e = estimates_of(runs)?;
-            let z = Problem { ests: &e, prop, sigma }.whitened(&ship_cur);
-            Some(signature_terms(&e, &z, base.l))
+            let p = Problem { ests: &e, prop, sigma };
+            Some(signature_terms(&signature_series(&e, base.l), &p.whitened(&ship_cur), &p.run_starts()))
         })
     });
     let mut unexplained = Vec::new();
