@@ -741,6 +741,17 @@ fn real_data_names_nothing_that_steers_worse() {
     for r in d["rejected_by_replay"].as_array().unwrap() {
         assert!(r["replay_steering_cost"].as_f64().unwrap() > 2.0, "{r}");
     }
+    // A selection every resample repeats is not "unstable" (the roll coupling here was reported
+    // so, at inclusion 1.00): a fit that ends on a bound is reported as that, with its values.
+    for r in d["rejected_by_stability"].as_array().unwrap() {
+        assert!(r["inclusion"].as_f64().unwrap() < 0.8, "{r}");
+    }
+    let at_bound = d["rejected_at_bound"].as_array().unwrap();
+    let fits = d["at_bound_fits"].as_array().unwrap();
+    assert_eq!(fits.len(), at_bound.len());
+    for f in fits {
+        assert!(at_bound.contains(&f["effect"]) && !f["params"].as_object().unwrap().is_empty(), "{f}");
+    }
     // Why the inverse dynamics' best steers worse: Y'_r wins its selection step on the heel
     // equation, where the ship file's assumed roll data miss MARIN's heel, through the heel
     // lever z_H Y_H, while it makes the sway equation, its own, much worse.

@@ -120,6 +120,21 @@ pub struct Named {
     pub values: Vec<f64>,
 }
 
+/// A selected effect not named because its fit ended on a bound of its range: the data want
+/// more of it (or other than it) than the effect can give, so it has not been identified.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct AtBound {
+    pub effect: String,
+    /// The §10 parameter names with the values the fit ended at.
+    #[serde(serialize_with = "pairs_as_map")]
+    pub params: Vec<(String, f64)>,
+    pub inclusion: f64,
+}
+
+fn pairs_as_map<S: serde::Serializer>(pairs: &[(String, f64)], s: S) -> Result<S::Ok, S::Error> {
+    s.collect_map(pairs.iter().map(|(k, v)| (k, v)))
+}
+
 /// The result of `discover`.
 #[derive(Debug, Clone)]
 pub struct Discovery {
@@ -132,6 +147,8 @@ pub struct Discovery {
     pub overrides: Vec<(String, String)>,
     /// The candidates that passed ΔBIC in the full data but not the stability selection.
     pub rejected: Vec<(String, f64)>,
+    /// The candidates selected whose fit ended on a bound of the effect's range.
+    pub at_bound: Vec<AtBound>,
     /// Grid times of each fit run, the baseline's whitened residual (stacked, 4 per sample) and
     /// what each named effect explains of it (fingerprint × fitted change), for the plots.
     pub grid_t: Vec<Vec<f64>>,
@@ -915,9 +932,17 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     let at_bound = |i: usize| cands[i].at_bound(&vals[i]);
     let mut kept: Vec<usize> =
         sel.iter().copied().filter(|&i| set_inclusion[i] >= INCLUSION_MIN && !at_bound(i)).collect();
+    // Two reasons, reported apart: "unstable" for a selection the resamples do not repeat, "at a
+    // bound" for one they repeat but whose fit the range stops (the MARIN roll coupling, selected
+    // in every resample, was reported "unstable, inclusion 1.00").
     let rejected: Vec<(String, f64)> =
-        sel.iter().filter(|i| !kept.contains(i)).map(|&i| (keys[i].clone(), inclusion[i])).collect();
+        sel.iter().filter(|&&i| set_inclusion[i] < INCLUSION_MIN).map(|&i| (keys[i].clone(), inclusion[i])).collect();
     let rejected_at_bound: Vec<String> = sel.iter().filter(|&&i| at_bound(i)).map(|&i| keys[i].clone()).collect();
+    let at_bound_fits: Vec<AtBound> = sel
+        .iter()
+        .filter(|&&i| at_bound(i))
+        .map(|&i| AtBound { effect: keys[i].clone(), params: cands[i].physical(&vals[i]), inclusion: inclusion[i] })
+        .collect();
     if kept.len() != sel.len() {
         (vals, ship_cur, z_cur, jac_final) = from_base.refit(&kept);
     }
@@ -1471,6 +1496,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // or when a replay failed or gave another grid than the run's).
     report.insert("smoother_offset".into(), json!(!offset.is_empty()));
     report.insert("rejected_at_bound".into(), json!(rejected_at_bound));
+    report.insert("at_bound_fits".into(), json!(at_bound_fits));
     report.insert("rejected_by_interval".into(), json!(rejected_by_interval));
     report.insert(
         "replay_guard".into(),
@@ -1555,7 +1581,17 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         })
         .collect();
     let grid_t = ests.iter().map(|e| e.t.clone()).collect();
-    Ok(Discovery { report: Value::Object(report), named, improved, overrides, rejected, grid_t, z_base, explained })
+    Ok(Discovery {
+        report: Value::Object(report),
+        named,
+        improved,
+        overrides,
+        rejected,
+        at_bound: at_bound_fits,
+        grid_t,
+        z_base,
+        explained,
+    })
 }
 
 /// A signature's term leaves an unexplained residual only if it takes this many times the share

@@ -9,7 +9,7 @@ use crate::data::plot::time_series_svg;
 use crate::io::atomic::write_atomic;
 use crate::model::Ship;
 use anyhow::{Context as _, Result, anyhow};
-use serde_json::Value;
+use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -133,6 +133,14 @@ pub fn to_text(d: &Discovery) -> String {
     }
     for (k, p) in &d.rejected {
         let _ = writeln!(s, "not named (unstable): {k}, inclusion {p:.2}");
+    }
+    for b in &d.at_bound {
+        let values = b.params.iter().map(|(n, v)| format!("{n} = {}", f(&json!(v)))).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            s,
+            "not named (its fit ended at a bound of its range, so it is not identified): {}, {values}, inclusion {:.2}",
+            b.effect, b.inclusion
+        );
     }
     for u in r["unexplained"].as_array().into_iter().flatten() {
         let term = &u["term"];
