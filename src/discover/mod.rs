@@ -239,6 +239,61 @@ fn residual_gap(z: &[f64], rho: f64, thin: usize) -> Option<ResidualGap> {
     })
 }
 
+/// What the estimator leaves in a channel of a residual where nothing is missing: the gap
+/// statistics of the fitted ship's own replays with fresh noise (mean over the replicates).
+#[derive(Debug, Clone, Copy)]
+struct GapReference {
+    whitened_rms: f64,
+    mean: f64,
+    /// Ljung–Box Q (0 where the channel is too short for the test).
+    ljung_box_q: f64,
+}
+
+impl GapReference {
+    /// The statistics [RMS², mean, Q] of channel `z`, whose means over replicates make a reference.
+    fn statistics(z: &[f64], thin: usize) -> [f64; 3] {
+        let mean = z.iter().sum::<f64>() / z.len().max(1) as f64;
+        let q = analysis::ljung_box(z, thin, 10).map_or(0.0, |(q, _)| q);
+        [rms(z).powi(2), mean, q]
+    }
+
+    fn from_mean_statistics([ms, mean, q]: [f64; 3]) -> Self {
+        GapReference { whitened_rms: ms.max(0.0).sqrt(), mean, ljung_box_q: q }
+    }
+}
+
+/// A gap must exceed what the estimator leaves on the fitted ship's own noisy replays by these
+/// factors (RMS, Ljung–Box Q) or, for the mean, by three standard errors besides: DISCOVERY.md's
+/// "~1.2" applied to the excess over the replays as well as to the whitened RMS itself, and for
+/// Q the ratio the signature terms use for their shares ([`SIGNATURE_SHARE_RATIO_MIN`]).
+const GAP_REFERENCE_RMS_RATIO: f64 = 1.2;
+const GAP_REFERENCE_Q_RATIO: f64 = 2.0;
+
+/// [`residual_gap`] judged against `reference`: each statistic that makes the gap must also
+/// exceed the reference's, so a channel is a gap only where it holds more than the estimator
+/// leaves in it with nothing missing (`None`: the absolute thresholds alone). Returns the gap and
+/// the statistics that make it.
+fn residual_gap_beyond(
+    z: &[f64],
+    rho: f64,
+    thin: usize,
+    reference: Option<&GapReference>,
+) -> Option<(ResidualGap, Vec<&'static str>)> {
+    let gap = residual_gap(z, rho, thin)?;
+    let se = 1.0 / analysis::n_eff(z.len(), rho).sqrt();
+    let r = reference;
+    let by_rms =
+        gap.whitened_rms > 1.2 && r.is_none_or(|r| gap.whitened_rms > GAP_REFERENCE_RMS_RATIO * r.whitened_rms);
+    let by_mean = gap.mean.abs() > 3.0 * se && r.is_none_or(|r| (gap.mean - r.mean).abs() > 3.0 * se);
+    let by_lb =
+        gap.ljung_box.is_some_and(|(q, p)| p < 0.01 && r.is_none_or(|r| q > GAP_REFERENCE_Q_RATIO * r.ljung_box_q));
+    let by: Vec<&'static str> = [(by_rms, "whitened RMS"), (by_mean, "mean"), (by_lb, "Ljung–Box")]
+        .into_iter()
+        .filter_map(|(g, name)| g.then_some(name))
+        .collect();
+    (!by.is_empty()).then_some((gap, by))
+}
+
 fn rms(v: &[f64]) -> f64 {
     if v.is_empty() { 0.0 } else { (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() }
 }
@@ -1372,12 +1427,23 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // replicates, and that is no evidence of a missing effect. Neither residual has the smoother
     // offset taken off: both hold the smoother's own residual, each of its own motion.
     let data_terms = signature_terms(&series, &z_cur, &starts);
+    // The same replicates give each equation's gap statistics where nothing is missing (see
+    // [`residual_gap_beyond`]), appended to its terms.
+    let n_terms = 2 * series.len();
     let null_terms = bias::simulated_runs(&ship_cur, base, fit).and_then(|runs| {
         bias::refit_mean(&runs, &noise_models, opt.bias_replicates, opt.seed, |runs| {
             let e = estimates_of(runs)?;
             let p = Problem { ests: &e, prop, sigma };
-            Some(signature_terms(&signature_series(&e, base.l), &p.whitened(&ship_cur), &p.run_starts()))
+            let z = p.whitened(&ship_cur);
+            let mut t = signature_terms(&signature_series(&e, base.l), &z, &p.run_starts());
+            for (c, terms) in t.iter_mut().enumerate() {
+                terms.extend(GapReference::statistics(&channel_of(&z, c), thin));
+            }
+            Some(t)
         })
+    });
+    let gap_reference: Option<Vec<GapReference>> = null_terms.as_ref().map(|null| {
+        null.iter().map(|t| GapReference::from_mean_statistics([t[n_terms], t[n_terms + 1], t[n_terms + 2]])).collect()
     });
     let mut unexplained = Vec::new();
     let mut residual_rms = Vec::new();
@@ -1386,7 +1452,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         residual_rms.push(
             json!({"channel": CHANNELS[c], "whitened_rms_before": rms(&before), "whitened_rms_after": rms(&after)}),
         );
-        let gap = residual_gap(&after, rho_after, thin);
+        let reference = gap_reference.as_ref().map(|r| &r[c]);
+        let gap = residual_gap_beyond(&after, rho_after, thin, reference);
         // The signature whose term earns the most beyond the replicates' (none without them).
         let term = null_terms.as_ref().and_then(|null| {
             (0..series.len())
@@ -1397,9 +1464,9 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 .max_by(|a, b| (a.2 - a.3).total_cmp(&(b.2 - b.3)))
         });
         if gap.is_some() || term.is_some() {
-            let (wr, mean, lb) = match gap {
-                Some(ResidualGap { whitened_rms, mean, ljung_box }) => (whitened_rms, mean, ljung_box),
-                None => (rms(&after), after.iter().sum::<f64>() / after.len().max(1) as f64, None),
+            let (wr, mean, lb, by) = match gap {
+                Some((ResidualGap { whitened_rms, mean, ljung_box }, by)) => (whitened_rms, mean, ljung_box, by),
+                None => (rms(&after), after.iter().sum::<f64>() / after.len().max(1) as f64, None, Vec::new()),
             };
             let (sig, cs) = signature(&series, &z_cur, c);
             let mut windows = Vec::new();
@@ -1417,6 +1484,10 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 "mean": mean,
                 "ljung_box_q": lb.map(|(q, _)| q),
                 "ljung_box_p": lb.map(|(_, p)| p),
+                "gap_by": by,
+                "on_own_replays": reference.map(|r| json!({
+                    "whitened_rms": r.whitened_rms, "mean": r.mean, "ljung_box_q": r.ljung_box_q,
+                })),
                 "signature": signature_text(&sig, cs),
                 "follows": sig,
                 "follows_cos": cs,
@@ -1903,6 +1974,26 @@ pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 7])]) -
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A channel is a gap only where it holds more than the estimator leaves on the fitted ship's
+    /// own replays: white noise at 1.3 is a gap against a reference of 1.0, not against one of
+    /// 1.15; a mean of 0.3 is one against a reference mean of 0, not against one of 0.3.
+    #[test]
+    fn a_gap_must_exceed_what_the_estimator_leaves_on_its_own_replays() {
+        let mut rng = Rng::new(7);
+        let white: Vec<f64> = (0..4000).map(|_| rng.normal()).collect();
+        let reference = |whitened_rms: f64, mean: f64| GapReference { whitened_rms, mean, ljung_box_q: 10.0 };
+        let loud: Vec<f64> = white.iter().map(|x| 1.3 * x).collect();
+        let (_, by) = residual_gap_beyond(&loud, 0.0, 1, None).expect("a gap by the absolute rule");
+        assert_eq!(by, ["whitened RMS"]);
+        assert!(residual_gap_beyond(&loud, 0.0, 1, Some(&reference(1.0, 0.0))).is_some());
+        assert!(residual_gap_beyond(&loud, 0.0, 1, Some(&reference(1.15, 0.0))).is_none());
+        let biased: Vec<f64> = white.iter().map(|x| x + 0.3).collect();
+        let (_, by) = residual_gap_beyond(&biased, 0.0, 1, Some(&reference(1.0, 0.0))).expect("a biased channel");
+        assert_eq!(by, ["mean"]);
+        assert!(residual_gap_beyond(&biased, 0.0, 1, Some(&reference(1.0, 0.3))).is_none());
+        assert!(residual_gap_beyond(&white, 0.0, 1, None).is_none(), "white unit noise is no gap");
+    }
 
     #[test]
     fn a_baseline_value_inside_the_interval_is_not_cleared() {

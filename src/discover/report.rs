@@ -156,9 +156,12 @@ pub fn to_text(d: &Discovery) -> String {
                 f(&term["share_on_own_replays"])
             )
         };
+        let own = &u["on_own_replays"]["whitened_rms"];
+        let own =
+            if own.is_null() { String::new() } else { format!(" ({} on the fitted ship's own noisy replays)", f(own)) };
         let _ = writeln!(
             s,
-            "unexplained: {} whitened RMS {}, {}{term}",
+            "unexplained: {} whitened RMS {}{own}, {}{term}",
             u["channel"].as_str().unwrap_or(""),
             f(&u["whitened_rms"]),
             u["signature"].as_str().unwrap_or("")
