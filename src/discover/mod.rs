@@ -218,6 +218,13 @@ struct ResidualGap {
     mean: f64,
     /// Ljung–Box Q and its p-value, when the channel is long enough for the test.
     ljung_box: Option<(f64, f64)>,
+    /// The statistics beyond their thresholds: whitened RMS, mean, Ljung–Box.
+    by: [bool; 3],
+    standard_error: f64,
+}
+
+impl ResidualGap {
+    const STATISTICS: [&'static str; 3] = ["whitened RMS", "mean", "Ljung–Box"];
 }
 
 /// The channel `z` as a gap, if it is one: its whitened RMS above 1.2, its mean beyond three
@@ -232,11 +239,8 @@ fn residual_gap(z: &[f64], rho: f64, thin: usize) -> Option<ResidualGap> {
     let mean = z.iter().sum::<f64>() / z.len() as f64;
     let se = 1.0 / analysis::n_eff(z.len(), rho).sqrt();
     let whitened_rms = rms(z);
-    (whitened_rms > 1.2 || mean.abs() > 3.0 * se || ljung_box.is_some_and(|(_, p)| p < 0.01)).then_some(ResidualGap {
-        whitened_rms,
-        mean,
-        ljung_box,
-    })
+    let by = [whitened_rms > 1.2, mean.abs() > 3.0 * se, ljung_box.is_some_and(|(_, p)| p < 0.01)];
+    by.contains(&true).then_some(ResidualGap { whitened_rms, mean, ljung_box, by, standard_error: se })
 }
 
 /// What the estimator leaves in a channel of a residual where nothing is missing: the gap
@@ -279,18 +283,15 @@ fn residual_gap_beyond(
     thin: usize,
     reference: Option<&GapReference>,
 ) -> Option<(ResidualGap, Vec<&'static str>)> {
-    let gap = residual_gap(z, rho, thin)?;
-    let se = 1.0 / analysis::n_eff(z.len(), rho).sqrt();
-    let r = reference;
-    let by_rms =
-        gap.whitened_rms > 1.2 && r.is_none_or(|r| gap.whitened_rms > GAP_REFERENCE_RMS_RATIO * r.whitened_rms);
-    let by_mean = gap.mean.abs() > 3.0 * se && r.is_none_or(|r| (gap.mean - r.mean).abs() > 3.0 * se);
-    let by_lb =
-        gap.ljung_box.is_some_and(|(q, p)| p < 0.01 && r.is_none_or(|r| q > GAP_REFERENCE_Q_RATIO * r.ljung_box_q));
-    let by: Vec<&'static str> = [(by_rms, "whitened RMS"), (by_mean, "mean"), (by_lb, "Ljung–Box")]
-        .into_iter()
-        .filter_map(|(g, name)| g.then_some(name))
-        .collect();
+    let mut gap = residual_gap(z, rho, thin)?;
+    if let Some(r) = reference {
+        let [by_rms, by_mean, by_lb] = &mut gap.by;
+        *by_rms &= gap.whitened_rms > GAP_REFERENCE_RMS_RATIO * r.whitened_rms;
+        *by_mean &= (gap.mean - r.mean).abs() > 3.0 * gap.standard_error;
+        *by_lb &= gap.ljung_box.is_some_and(|(q, _)| q > GAP_REFERENCE_Q_RATIO * r.ljung_box_q);
+    }
+    let by: Vec<&'static str> =
+        ResidualGap::STATISTICS.into_iter().zip(gap.by).filter_map(|(n, b)| b.then_some(n)).collect();
     (!by.is_empty()).then_some((gap, by))
 }
 
@@ -992,12 +993,12 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // in every resample, was reported "unstable, inclusion 1.00").
     let rejected: Vec<(String, f64)> =
         sel.iter().filter(|&&i| set_inclusion[i] < INCLUSION_MIN).map(|&i| (keys[i].clone(), inclusion[i])).collect();
-    let rejected_at_bound: Vec<String> = sel.iter().filter(|&&i| at_bound(i)).map(|&i| keys[i].clone()).collect();
     let at_bound_fits: Vec<AtBound> = sel
         .iter()
         .filter(|&&i| at_bound(i))
         .map(|&i| AtBound { effect: keys[i].clone(), params: cands[i].physical(&vals[i]), inclusion: inclusion[i] })
         .collect();
+    let rejected_at_bound: Vec<&str> = at_bound_fits.iter().map(|b| b.effect.as_str()).collect();
     if kept.len() != sel.len() {
         (vals, ship_cur, z_cur, jac_final) = from_base.refit(&kept);
     }
@@ -1469,7 +1470,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         });
         if gap.is_some() || term.is_some() {
             let (wr, mean, lb, by) = match gap {
-                Some((ResidualGap { whitened_rms, mean, ljung_box }, by)) => (whitened_rms, mean, ljung_box, by),
+                Some((ResidualGap { whitened_rms, mean, ljung_box, .. }, by)) => (whitened_rms, mean, ljung_box, by),
                 None => (rms(&after), after.iter().sum::<f64>() / after.len().max(1) as f64, None, Vec::new()),
             };
             let (sig, cs) = signature(&series, &z_cur, c);
