@@ -632,11 +632,26 @@ fn outside_the_library() {
 
 #[test]
 fn outside_the_library_leaves_an_unexplained_residual() {
-    let d = run_case(&[("effects.test_roll_rate_yaw.n_p", "0.1")], &[], true);
+    let truth = ship(&[("effects.test_roll_rate_yaw.n_p", "0.1")]);
+    let base = ship(&[]);
+    let (fit, hold) = standard_set(&truth, &base, 1, true);
+    // With the re-simulations, which the steering screen is part of.
+    let d = discover(&base, &fit, &hold, &Options::default()).unwrap_or_else(|e| panic!("{e}"));
     let un = d.report["unexplained"].as_array().unwrap();
     let n = un.iter().find(|u| u["channel"] == "N").expect("an unexplained N residual");
     assert!(n["whitened_rms"].as_f64().unwrap() > 1.2);
     assert!(!d.named.iter().any(|n| n.effect == "test_roll_rate_yaw"));
+    // The steering screen runs for what is left, refits every steering effect of the library on
+    // the replays and names none of them. (The replays take a rudder lift × 0.95 at ΔBIC 10.3:
+    // what makes up for the missing yaw moment, not what is missing.)
+    let sc = &d.report["steering_screen"];
+    assert!(["Y", "N"].contains(&sc["for_unexplained"].as_str().expect("the screen ran")), "{sc}");
+    let screened: Vec<&str> = sc["effects"].as_array().unwrap().iter().filter_map(|e| e["effect"].as_str()).collect();
+    for k in ["rudder_offset", "yaw_moment", "rudder_lift", "hull.corrections.n_r"] {
+        assert!(screened.contains(&k), "{k} not screened: {screened:?}");
+    }
+    assert!(!screened.iter().any(|k| ["roll_damping", "roll_lever"].contains(k)), "{screened:?}");
+    assert!(d.named.iter().all(|n| !screened.contains(&n.effect.as_str()) || n.inclusion < 0.8));
 }
 
 /// On the KVLCC2 model, whose heel in a 20° turn is a quarter of a degree, the out-of-library
@@ -700,7 +715,13 @@ fn thesis_as_truth() {
 // Real data (DISCOVERY.md): the MARIN KVLCC2 runs, zz_10 and zz_20 fitted, tc_35 held out.
 
 /// `discover --json` on the MARIN runs: the report.
-fn marin_discovery() -> serde_json::Value {
+/// The MARIN discovery's report, run once for the tests that read it.
+fn marin_discovery() -> &'static serde_json::Value {
+    static REPORT: std::sync::OnceLock<serde_json::Value> = std::sync::OnceLock::new();
+    REPORT.get_or_init(run_marin_discovery)
+}
+
+fn run_marin_discovery() -> serde_json::Value {
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/kvlcc2-marin");
     let run = |n: &str| data.join(format!("MARIN_FREE_KVLCC2_{n}_m.dat")).to_string_lossy().into_owned();
     let ship = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_marin.toml");
@@ -735,7 +756,7 @@ fn real_data_names_nothing_that_steers_worse() {
     };
     let held_out = ratios(&d["holdout"]);
     assert!(!held_out.is_empty() && held_out.iter().all(|r| *r <= 1.0 + 1e-9), "held-out RMS grew: {held_out:?}");
-    let fit = ratios(&d);
+    let fit = ratios(d);
     let cost = fit.iter().map(|r| r * r).sum::<f64>() / fit.len() as f64;
     assert!(cost <= 2.0, "the named set steers worse in the fit runs' replays: cost {cost}");
     for r in d["rejected_by_replay"].as_array().unwrap() {
@@ -770,8 +791,44 @@ fn real_data_names_nothing_that_steers_worse() {
     assert!(t["share"].as_f64().unwrap() > 0.5 && t["share_on_own_replays"].as_f64().unwrap() < 0.05, "{heel}");
 }
 
+/// Where the inverse dynamics leave the sway or yaw equation unexplained, the steering screen
+/// says which steering effect the replays favour and how much evidence the runs hold for it, and
+/// names nothing. On the MARIN zig-zags it favours a rudder bias (or its confusable twin, a
+/// constant yaw moment), which cuts the fit runs' replay cost, on too few effective samples of
+/// one slow wander for ΔBIC 10.
 #[test]
-#[ignore = "known miss of the real-data rule: no library effect is named with ΔBIC > 10 that also steers better (the inverse dynamics' best, Y'_r, at ΔBIC 137 (103 from the heading alone, 15.9 before the thirteenth session's noise model), is rejected by the replay guard: replay steering cost 21.4 (20.5, 4.3); the inverse dynamics do not select a rudder offset, and the output-error best one, 0.67°, halves the 10° zig-zag's replay heading RMS but worsens the 20° zig-zag's, 3.3° → 3.7°, and the held-out turn's, 8.1° → 8.8°)"]
+fn real_data_steering_screen_reports_what_the_replays_favour_without_naming() {
+    let d = marin_discovery();
+    let sc = &d["steering_screen"];
+    let unexplained: Vec<&str> =
+        d["unexplained"].as_array().unwrap().iter().filter_map(|u| u["channel"].as_str()).collect();
+    let eq = sc["for_unexplained"].as_str().expect("the screen ran");
+    assert!(["Y", "N"].contains(&eq) && unexplained.contains(&eq), "{eq} not among {unexplained:?}");
+    assert_eq!(sc["names"], false);
+    assert!(d["named"].as_array().unwrap().is_empty(), "the screen named: {}", d["named"]);
+    let effects = sc["effects"].as_array().unwrap();
+    assert!(effects.len() >= 5, "{effects:?}");
+    let dbic: Vec<f64> = effects.iter().map(|e| e["delta_bic"].as_f64().unwrap()).collect();
+    assert!(dbic.windows(2).all(|w| w[0] >= w[1]), "not ranked: {dbic:?}");
+    let best = &sc["best"];
+    assert!(["rudder_offset", "yaw_moment"].contains(&best["effect"].as_str().unwrap()), "{best}");
+    let (ratio, db, n_eff) =
+        (best["cost_ratio"].as_f64().unwrap(), best["delta_bic"].as_f64().unwrap(), best["n_eff"].as_f64().unwrap());
+    assert!(ratio < 0.6 && db < 10.0 && n_eff > 1.0 && n_eff < 30.0, "{best}");
+    // BIC on the effective sample count: n ln(before/after) − p ln n.
+    assert!((db - (n_eff * (1.0 / ratio).ln() - n_eff.ln())).abs() < 1e-6, "{best}");
+    let held = best["holdout"].as_array().unwrap();
+    assert_eq!(held.len(), 1, "{best}");
+    for k in ["heading_deg", "yaw_rate_degps"] {
+        let pair = held[0][k].as_array().unwrap();
+        assert!(pair.iter().all(|v| v.as_f64().is_some_and(|x| x > 0.0)), "{k}: {pair:?}");
+    }
+    // The two are the audit's confusion pair, barely told apart here: the manoeuvre is given.
+    assert!(sc["close_rival"]["separating_manoeuvre"].as_str().is_some_and(|m| m.contains("both sides")), "{sc}");
+}
+
+#[test]
+#[ignore = "known miss of the real-data rule: no library effect is named with ΔBIC > 10 that also steers better (the inverse dynamics' best, Y'_r, at ΔBIC 137 (103 from the heading alone, 15.9 before the thirteenth session's noise model), is rejected by the replay guard: replay steering cost 21.4 (20.5, 4.3); the inverse dynamics do not select a rudder offset; the steering screen's best, a rudder offset of 0.72° refitted on the replays' heading and yaw rate, cuts their cost to 0.39 but on 7.2 effective samples that is ΔBIC 4.9, and the held-out turn's heading RMS grows with it, 7.15° → 7.48°, while its yaw rate's falls, 0.031 → 0.022 °/s)"]
 fn real_data_names_an_effect_that_shrinks_the_held_out_gap() {
     let d = marin_discovery();
     let named = d["named"].as_array().unwrap();

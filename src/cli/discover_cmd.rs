@@ -98,6 +98,12 @@ pub struct DiscoverArgs {
     /// screen off
     #[arg(long, value_name = "N", default_value_t = crate::discover::Options::default().output_error_screen_iterations)]
     pub output_error_screen: usize,
+    /// Where the inverse dynamics leave the sway or yaw equation unexplained, refit each
+    /// steering effect alone on the replays' heading and yaw rate and report the one they favour,
+    /// with its evidence and its held-out replays (never named): at most N Levenberg–Marquardt
+    /// iterations each; 0 turns the screen off
+    #[arg(long, value_name = "N", default_value_t = crate::discover::Options::default().steering_screen_iterations)]
+    pub steering_screen: usize,
     /// Skip the second look for a steady bias (rudder offset, constant yaw moment) through a
     /// wider smoother, which runs when the selection names neither
     #[arg(long)]
@@ -228,6 +234,7 @@ pub fn discover_main(a: DiscoverArgs) -> Result<ExitCode> {
         seed: a.seed,
         output_error_iterations: a.output_error,
         output_error_screen_iterations: a.output_error_screen,
+        steering_screen_iterations: a.steering_screen,
         steady_bias_look: !a.no_steady_look,
         inertia_rival: !a.no_inertia_rival,
         smoother_offset: !a.no_smoother_offset,

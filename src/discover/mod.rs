@@ -56,6 +56,11 @@ pub struct Options {
     /// Levenberg–Marquardt iterations of the output-error screen of the heel effects
     /// (`output_error::HEEL_EFFECTS`, see [`output_error::screen`]); 0 turns the screen off.
     pub output_error_screen_iterations: usize,
+    /// Levenberg–Marquardt iterations of the steering screen, which reports (and never names)
+    /// the steering effect the replays favour where the inverse dynamics leave the sway or yaw
+    /// equation unexplained (see [`output_error::steering_screen`]); 0 turns it off, and so does
+    /// `resimulate = false`.
+    pub steering_screen_iterations: usize,
     /// Take the estimator's bias off the inverse-dynamics values (see [`bias`]).
     pub bias_correction: bool,
     /// Noisy replicates of the fitted ship's replays the bias is measured on, at most 64 (0: one
@@ -73,7 +78,8 @@ pub struct Options {
     pub noise_replicates: usize,
     /// Smoother half-width [s]; default 0.5 L/U0 ([`estimate::default_half_width`]).
     pub half_width_s: Option<f64>,
-    /// Compute the re-simulations and measures (off in the protocol's inner loops).
+    /// Compute the re-simulations and measures, and the steering screen, which only reports
+    /// (off in the protocol's inner loops and in the tests that judge only what is named).
     pub resimulate: bool,
 }
 
@@ -88,6 +94,7 @@ impl Default for Options {
             lm_iterations: 20,
             output_error_iterations: 0,
             output_error_screen_iterations: 4,
+            steering_screen_iterations: 4,
             bias_correction: true,
             bias_replicates: BIAS_REPLICATES,
             steady_bias_look: true,
@@ -1505,6 +1512,25 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         }
     }
 
+    // Steering screen, report only (see `output_error::steering_screen`): where the sway or yaw
+    // equation is left unexplained, what each steering effect alone would take to make the
+    // replays steer like the runs, and how much evidence the runs hold for the best of them.
+    let holdout_runs = std::cell::OnceCell::new();
+    let holdout_runs = || holdout_runs.get_or_init(|| floors_of(base, holdout, h));
+    let steering_equation = unexplained.iter().filter_map(|u| u["channel"].as_str()).find(|c| ["Y", "N"].contains(c));
+    let steering_report = match steering_equation {
+        Some(eq) if opt.resimulate && opt.steering_screen_iterations > 0 => steering_screen_report(
+            &ship_cur,
+            &cands,
+            &kept,
+            eq,
+            &replay_runs,
+            holdout_runs(),
+            opt.steering_screen_iterations,
+        ),
+        _ => Value::Null,
+    };
+
     // The improved ship as a file.
     let mut overrides: Vec<(String, String)> = Vec::new();
     for n in &named {
@@ -1598,6 +1624,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             "skipped_for_unexplained": steering_gap,
         }),
     );
+    report.insert("steering_screen".into(), steering_report);
     if let Some((before, after)) = rescued_by_replay {
         report.insert(
             "refitted_by_replay".into(),
@@ -1633,14 +1660,14 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     report.insert("residual".into(), json!(residual_rms));
     report.insert(
         "budgets".into(),
-        json!({"seed": opt.seed, "max_effects": opt.max_effects, "selection_resamples": opt.selection_resamples, "ci_resamples": opt.ci_resamples, "lm_iterations": opt.lm_iterations, "output_error_iterations": opt.output_error_iterations, "output_error_screen_iterations": opt.output_error_screen_iterations, "noise_replicates": opt.noise_replicates, "block_samples": block}),
+        json!({"seed": opt.seed, "max_effects": opt.max_effects, "selection_resamples": opt.selection_resamples, "ci_resamples": opt.ci_resamples, "lm_iterations": opt.lm_iterations, "output_error_iterations": opt.output_error_iterations, "output_error_screen_iterations": opt.output_error_screen_iterations, "steering_screen_iterations": opt.steering_screen_iterations, "noise_replicates": opt.noise_replicates, "block_samples": block}),
     );
     if opt.resimulate {
         let fit_part = resimulate(base, &improved, &replay_runs);
         for (k, v) in fit_part {
             report.insert(k, v);
         }
-        let hold_part = resimulate(base, &improved, &floors_of(base, holdout, h));
+        let hold_part = resimulate(base, &improved, holdout_runs());
         report.insert("holdout".into(), Value::Object(hold_part));
     }
     let explained = kept
@@ -1834,6 +1861,70 @@ fn steering_rms(ship: &Ship, runs: &[(Measured, [f64; 7])]) -> Option<Vec<[f64; 
             Some([rms("heading")?, rms("yaw_rate")?])
         })
         .collect()
+}
+
+/// The steering screen's report: each steering candidate not named
+/// ([`output_error::STEERING_EFFECTS`]) refitted alone on the fit runs' replays from `ship` (the
+/// baseline with what is named), ranked by replay ΔBIC, and the best one's replays of the
+/// held-out runs beside `ship`'s. `equation` is the one left unexplained.
+fn steering_screen_report(
+    ship: &Ship,
+    cands: &[Candidate],
+    kept: &[usize],
+    equation: &str,
+    fit_runs: &[(Measured, [f64; 7])],
+    holdout_runs: &[(Measured, [f64; 7])],
+    iterations: usize,
+) -> Value {
+    let picked: Vec<&Candidate> = cands
+        .iter()
+        .enumerate()
+        .filter(|(i, c)| !kept.contains(i) && output_error::STEERING_EFFECTS.contains(&c.key.as_str()))
+        .map(|(_, c)| c)
+        .collect();
+    let fits = output_error::steering_screen(ship, &picked, fit_runs, iterations);
+    let mut rows: Vec<(&Candidate, output_error::Refinement)> =
+        picked.into_iter().zip(fits).filter_map(|(c, r)| r.map(|r| (c, r))).collect();
+    // Stable: equal ΔBICs keep the library's order.
+    rows.sort_by(|a, b| b.1.delta_bic().total_cmp(&a.1.delta_bic()));
+    let params = |c: &Candidate, r: &output_error::Refinement| -> Map<String, Value> {
+        c.physical(&r.values[0]).into_iter().map(|(k, v)| (k, json!(v))).collect()
+    };
+    let effects: Vec<Value> = rows
+        .iter()
+        .map(|(c, r)| {
+            json!({"effect": c.key, "params": params(c, r), "delta_bic": r.delta_bic(), "cost_ratio": r.cost_after / r.cost_before, "n_eff": r.n_eff})
+        })
+        .collect();
+    let best = rows.first().filter(|(_, r)| r.cost_after < r.cost_before).map(|(c, r)| {
+        let with = analysis::ship_with(ship, &[*c], &r.values);
+        let holdout: Vec<Value> = match (steering_rms(ship, holdout_runs), steering_rms(&with, holdout_runs)) {
+            (Some(before), Some(after)) => holdout_runs
+                .iter()
+                .zip(before.iter().zip(&after))
+                .map(|((m, _), (b, a))| json!({"run": m.file, "heading_deg": [b[0], a[0]], "yaw_rate_degps": [b[1], a[1]]}))
+                .collect(),
+            _ => Vec::new(),
+        };
+        json!({"effect": c.key, "params": params(c, r), "delta_bic": r.delta_bic(), "cost_ratio": r.cost_after / r.cost_before, "n_eff": r.n_eff, "holdout": holdout})
+    });
+    // Two the replays barely tell apart (ΔBIC within 2, "not worth more than a bare mention",
+    // Kass & Raftery 1995): the manoeuvre that would.
+    let rival = match rows.as_slice() {
+        [(a, ra), (b, rb), ..] if ra.delta_bic() - rb.delta_bic() < 2.0 => {
+            separating_manoeuvre(&[a.key.clone(), b.key.clone()])
+                .map(|m| json!({"effects": [a.key, b.key], "separating_manoeuvre": m}))
+        }
+        _ => None,
+    };
+    json!({
+        "for_unexplained": equation,
+        "close_rival": rival,
+        "channels": output_error::STEERING_CHANNELS.iter().map(|q| q.key()).collect::<Vec<_>>(),
+        "names": false,
+        "effects": effects,
+        "best": best,
+    })
 }
 
 /// How much worse a ship steers than the baseline in replays: the geometric mean over runs and

@@ -14,8 +14,13 @@
 //! differentiated heel, it fits each on the replays' heel and reports the replay ΔBIC and a
 //! bootstrap inclusion, judged by the selection's own thresholds.
 //!
-//! Only the measured channels (heading and heel) are compared: the rates, drift and speed of a
-//! measured run are themselves smoothed estimates and would bring the smoother's bias back.
+//! The steering screen ([`steering_screen`]) names nothing: where the inverse dynamics leave
+//! the sway or yaw equation unexplained, it says which steering effect the replays would take and
+//! how much evidence the runs hold for it.
+//!
+//! The refinement and the heel screen compare only the measured channels (heading and heel): the
+//! rates, drift and speed of a measured run are themselves smoothed estimates and would bring the
+//! smoother's bias back.
 //!
 //! Measured and not adopted (fifth session; `examples/discover_case.rs` shows the numbers):
 //! - Screening the roll coupling on heading and heel against its rivals: on the Otello's
@@ -28,6 +33,13 @@
 //!   heading cost to 18 %, but the replay error is one slow wander (effective samples 2.5–3.3
 //!   before and after), its replay ΔBIC is 3.3, and the held-out tc_35 heading RMS grows from
 //!   8.1° to 8.8° with it (the yaw rate's falls from 0.034 to 0.026 °/s). Nothing to name.
+//! - Naming from the steering screen (twentieth session): on the MARIN zig-zags, heading and
+//!   yaw rate, a rudder offset alone reaches ΔBIC 4.9 (0.72°), a constant yaw moment 4.4, and a
+//!   rudder offset with a rudder lift together 4.7 (0.70°, × 1.054) on 7.2 effective samples;
+//!   the pair would cut the held-out tc_35 heading RMS by about a third (`compare` with 0.4° and
+//!   × 1.05–1.08: 8.1° → 4.9–5.3°), the offset alone makes it grow. Below ΔBIC 10 either way, and
+//!   where the screen does pass 10 (the out-of-library case, see [`steering_screen`]) the truth
+//!   is outside the library.
 //! - Cross-run consistency of a heel-screened effect (the same value in every run): the
 //!   Otello outside-the-library seed whose heel screen names roll damping × 2.66 has per-run
 //!   values 3.3, 4.0, 3.0, 1.5 (± 1.7, 2.0, 1.2, 0.5), χ²/dof 1.0 — no contradiction to catch.
@@ -237,6 +249,57 @@ pub fn screen(
     }
     let inclusion = if resamples > 0 { hits as f64 / resamples as f64 } else { 0.0 };
     Some(Screened { refinement: r, inclusion })
+}
+
+/// The replay channels of the steering screen: the heading and yaw rate the replay guard
+/// judges ([`super::replay_steering_cost`]). The yaw rate of a measured run is a smoothed
+/// estimate, but a replay that misses the turn misses it by far more than the smoother's bias,
+/// and the rate's error wanders less slowly than the heading's (the MARIN zig-zags: 7.2 effective
+/// samples on both against 2.5 on the heading alone).
+pub const STEERING_CHANNELS: [Quantity; 2] = [Quantity::Heading, Quantity::YawRate];
+
+/// Effects the steering screen refits: the library's effects on the sway and yaw balance and the
+/// linear sway and yaw derivatives (the nonlinear ones act only where the linear ones already
+/// do, and each refit costs replays).
+pub const STEERING_EFFECTS: [&str; 11] = [
+    "wind",
+    "current",
+    "roll_coupling",
+    "rudder_lift",
+    "rudder_offset",
+    "steering_delay",
+    "yaw_moment",
+    "hull.corrections.y_v",
+    "hull.corrections.y_r",
+    "hull.corrections.n_v",
+    "hull.corrections.n_r",
+];
+
+/// Refits each candidate alone, from its value in `ship`, on the replays' heading and yaw rate
+/// ([`STEERING_CHANNELS`]) of `runs`, in at most `iterations` Levenberg–Marquardt iterations:
+/// what each would take to make the fit runs' replays steer like the measurement, with its
+/// replay ΔBIC ([`Refinement::delta_bic`]) on the replay error's effective sample count. In the
+/// candidates' order, `None` where a replay cannot be evaluated.
+///
+/// It runs where the inverse dynamics leave the sway or yaw equation unexplained, and it names
+/// nothing: there no library effect has the residual's form, so what a replay fit takes is a
+/// compensation for what is missing, not an identification of it. On the Otello with the
+/// out-of-library roll-rate yaw moment (the protocol's case, seeds 1 and 2) the replays take a
+/// rudder lift × 0.95 at replay ΔBIC 10.3 and 10.4 on 58 effective samples: named, it would break
+/// the out-of-library rule. It tells the user which steering correction the replays favour and
+/// how much evidence the runs hold for it (the MARIN zig-zags: a rudder offset of 0.72°, replay
+/// cost × 0.39, ΔBIC 4.9 on 7.2 effective samples).
+pub fn steering_screen(
+    ship: &Ship,
+    cands: &[&Candidate],
+    runs: &[(Measured, [f64; 7])],
+    iterations: usize,
+) -> Vec<Option<Refinement>> {
+    use rayon::prelude::*;
+    cands
+        .par_iter()
+        .map(|c| refine_on(ship, &[*c], std::slice::from_ref(&c.base), runs, iterations, &STEERING_CHANNELS))
+        .collect()
 }
 
 /// Samples between two nearly independent ones ([`analysis::thinning`]) on the first run's grid.

@@ -17,6 +17,15 @@ fn f(v: &Value) -> String {
     v.as_f64().map_or("—".into(), |x| format!("{x:.3}"))
 }
 
+/// A fitted value to four significant digits (a yaw moment n0 of 0.00049 would print as 0.000).
+fn sig(v: &Value) -> String {
+    match v.as_f64() {
+        Some(x) if x != 0.0 && x.abs() < 0.01 => format!("{x:.3e}"),
+        Some(x) => format!("{x:.4}"),
+        None => "—".into(),
+    }
+}
+
 /// The human-readable summary.
 pub fn to_text(d: &Discovery) -> String {
     let r = &d.report;
@@ -173,6 +182,7 @@ pub fn to_text(d: &Discovery) -> String {
             "heel effects not screened on the replays: the {ch} equation is left unexplained, so the replays miss the turn that drives the heel"
         );
     }
+    steering_screen_text(&mut s, &r["steering_screen"]);
     let table = |s: &mut String, part: &Value, label: &str| {
         if let Some(b) = part["rms_before"].as_object() {
             for (run, ch) in b {
@@ -190,6 +200,68 @@ pub fn to_text(d: &Discovery) -> String {
     table(&mut s, r, "fit");
     table(&mut s, &r["holdout"], "holdout");
     s
+}
+
+/// The steering screen's lines: the effect the replays favour, with its evidence and its
+/// held-out replays, and the runners-up. Nothing when the screen did not run.
+fn steering_screen_text(s: &mut String, sc: &Value) {
+    if sc.is_null() {
+        return;
+    }
+    let eq = sc["for_unexplained"].as_str().unwrap_or("");
+    let params = |e: &Value| {
+        let p: Vec<String> =
+            e["params"].as_object().into_iter().flatten().map(|(k, v)| format!("{k} = {}", sig(v))).collect();
+        p.join(", ")
+    };
+    let Some(best) = sc["best"].as_object() else {
+        let _ = writeln!(
+            s,
+            "steering screen (the {eq} equation is left unexplained): no steering effect makes the replays steer closer to the runs"
+        );
+        return;
+    };
+    let _ = writeln!(
+        s,
+        "steering screen (the {eq} equation is left unexplained): refitted alone on the replays' heading and yaw rate, {} {} takes their cost × {}, ΔBIC {} on {} effective samples. Not named: no library effect has the form of what is left, so this is what a replay fit would take to make up for it, not what is missing",
+        best["effect"].as_str().unwrap_or(""),
+        params(&sc["best"]),
+        f(&best["cost_ratio"]),
+        f(&best["delta_bic"]),
+        f(&best["n_eff"]),
+    );
+    for h in best["holdout"].as_array().into_iter().flatten() {
+        let _ = writeln!(
+            s,
+            "  held out {}: heading RMS {} → {} deg, yaw rate {} → {} deg/s",
+            h["run"].as_str().unwrap_or(""),
+            f(&h["heading_deg"][0]),
+            f(&h["heading_deg"][1]),
+            f(&h["yaw_rate_degps"][0]),
+            f(&h["yaw_rate_degps"][1]),
+        );
+    }
+    let next: Vec<String> = sc["effects"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .skip(1)
+        .take(3)
+        .map(|e| format!("{} {} (ΔBIC {})", e["effect"].as_str().unwrap_or(""), params(e), f(&e["delta_bic"])))
+        .collect();
+    if !next.is_empty() {
+        let _ = writeln!(s, "  next: {}", next.join("; "));
+    }
+    if let Some(m) = sc["close_rival"]["separating_manoeuvre"].as_str() {
+        let pair: Vec<&str> =
+            sc["close_rival"]["effects"].as_array().into_iter().flatten().filter_map(|e| e.as_str()).collect();
+        let _ = writeln!(
+            s,
+            "  {} and {} are barely told apart; to separate them: {m}",
+            pair.first().unwrap_or(&""),
+            pair.get(1).unwrap_or(&"")
+        );
+    }
 }
 
 /// A channel whose RMS before is within this many times its noise had no gap to close: its
