@@ -409,6 +409,8 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
             "channel_consistency": d.report["channel_consistency"],
             "unexplained": d.report["unexplained"].as_array().into_iter().flatten().map(|u| json!({"channel": u["channel"], "whitened_rms": u["whitened_rms"], "signature": u["signature"], "term": u["term"]})).collect::<Vec<_>>(),
             "inertia_rival": d.report["inertia_rival"],
+            // What the steering screen favoured (it names nothing): the best, without its replays.
+            "steering_screen_best": d.report["steering_screen"]["best"].as_object().map(|b| json!({"effect": b["effect"], "params": b["params"], "delta_bic": b["delta_bic"], "n_eff": b["n_eff"]})),
         }),
         Err(e) => {
             json!({"ship": case.ship_file, "case": case.label, "size": case.size, "kind": case.kind, "seed": seed, "error": e})
