@@ -1890,12 +1890,16 @@ fn steering_screen_report(
     let params = |c: &Candidate, r: &output_error::Refinement| -> Map<String, Value> {
         c.physical(&r.values[0]).into_iter().map(|(k, v)| (k, json!(v))).collect()
     };
-    let effects: Vec<Value> = rows
-        .iter()
-        .map(|(c, r)| {
-            json!({"effect": c.key, "params": params(c, r), "delta_bic": r.delta_bic(), "cost_ratio": r.cost_after / r.cost_before, "n_eff": r.n_eff})
-        })
-        .collect();
+    let row = |c: &Candidate, r: &output_error::Refinement| -> Map<String, Value> {
+        let mut m = Map::new();
+        m.insert("effect".into(), json!(c.key));
+        m.insert("params".into(), Value::Object(params(c, r)));
+        m.insert("delta_bic".into(), json!(r.delta_bic()));
+        m.insert("cost_ratio".into(), json!(r.cost_after / r.cost_before));
+        m.insert("n_eff".into(), json!(r.n_eff));
+        m
+    };
+    let effects: Vec<Value> = rows.iter().map(|(c, r)| Value::Object(row(c, r))).collect();
     let best = rows.first().filter(|(_, r)| r.cost_after < r.cost_before).map(|(c, r)| {
         let with = analysis::ship_with(ship, &[*c], &r.values);
         let holdout: Vec<Value> = match (steering_rms(ship, holdout_runs), steering_rms(&with, holdout_runs)) {
@@ -1906,7 +1910,9 @@ fn steering_screen_report(
                 .collect(),
             _ => Vec::new(),
         };
-        json!({"effect": c.key, "params": params(c, r), "delta_bic": r.delta_bic(), "cost_ratio": r.cost_after / r.cost_before, "n_eff": r.n_eff, "holdout": holdout})
+        let mut b = row(c, r);
+        b.insert("holdout".into(), json!(holdout));
+        Value::Object(b)
     });
     // Two the replays barely tell apart (ΔBIC within 2, "not worth more than a bare mention",
     // Kass & Raftery 1995): the manoeuvre that would.
