@@ -1864,7 +1864,7 @@ fn steering_rms(ship: &Ship, runs: &[(Measured, [f64; 7])]) -> Option<Vec<[f64; 
 }
 
 /// The steering screen's report: each steering candidate not named
-/// ([`output_error::STEERING_EFFECTS`]) refitted alone on the fit runs' replays from `ship` (the
+/// ([`output_error::is_steering_effect`]) refitted alone on the fit runs' replays from `ship` (the
 /// baseline with what is named), ranked by replay ΔBIC, and the best one's replays of the
 /// held-out runs beside `ship`'s. `equation` is the one left unexplained.
 fn steering_screen_report(
@@ -1879,7 +1879,7 @@ fn steering_screen_report(
     let picked: Vec<&Candidate> = cands
         .iter()
         .enumerate()
-        .filter(|(i, c)| !kept.contains(i) && output_error::STEERING_EFFECTS.contains(&c.key.as_str()))
+        .filter(|(i, c)| !kept.contains(i) && output_error::is_steering_effect(&c.key))
         .map(|(_, c)| c)
         .collect();
     let fits = output_error::steering_screen(ship, &picked, fit_runs, iterations);

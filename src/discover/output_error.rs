@@ -46,7 +46,7 @@
 
 use super::analysis::{self, DELTA_BIC_MIN, Fit, delta_bic, gram, levenberg_marquardt, n_eff, ship_with, unflatten};
 use super::estimate::trimmed;
-use super::library::Candidate;
+use super::library::{self, Candidate};
 use crate::data::Measured;
 use crate::data::compare::{Quantity, compare};
 use crate::model::Ship;
@@ -258,22 +258,16 @@ pub fn screen(
 /// samples on both against 2.5 on the heading alone).
 pub const STEERING_CHANNELS: [Quantity; 2] = [Quantity::Heading, Quantity::YawRate];
 
-/// Effects the steering screen refits: the library's effects on the sway and yaw balance and the
-/// linear sway and yaw derivatives (the nonlinear ones act only where the linear ones already
-/// do, and each refit costs replays).
-pub const STEERING_EFFECTS: [&str; 11] = [
-    "wind",
-    "current",
-    "roll_coupling",
-    "rudder_lift",
-    "rudder_offset",
-    "steering_delay",
-    "yaw_moment",
-    "hull.corrections.y_v",
-    "hull.corrections.y_r",
-    "hull.corrections.n_v",
-    "hull.corrections.n_r",
-];
+/// The derivative corrections the steering screen refits: the linear sway and yaw derivatives
+/// (the nonlinear ones act only where the linear ones already do, and each refit costs replays).
+const STEERING_CORRECTIONS: [&str; 4] =
+    ["hull.corrections.y_v", "hull.corrections.y_r", "hull.corrections.n_v", "hull.corrections.n_r"];
+
+/// Whether the steering screen refits `key`: the library's effects ([`library::EFFECT_KEYS`])
+/// but those on the heel alone ([`HEEL_EFFECTS`]), and [`STEERING_CORRECTIONS`].
+pub fn is_steering_effect(key: &str) -> bool {
+    (library::EFFECT_KEYS.contains(&key) && !HEEL_EFFECTS.contains(&key)) || STEERING_CORRECTIONS.contains(&key)
+}
 
 /// Refits each candidate alone, from its value in `ship`, on the replays' heading and yaw rate
 /// ([`STEERING_CHANNELS`]) of `runs`, in at most `iterations` Levenberg–Marquardt iterations:
@@ -348,4 +342,29 @@ fn covariance(z: &[f64], parts: &[Vec<f64>], jac: &[Vec<f64>]) -> Option<DMatrix
     let (rho, _) = lag1(z, parts, 1);
     let s2 = rss / (n - p) as f64 * (1.0 + rho) / (1.0 - rho);
     jtj.try_inverse().map(|inv| inv * s2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The steering screen takes the library's effects on the sway and yaw balance and the linear
+    /// derivatives, not the heel-only effects, nonlinear derivatives, or the test-only effect.
+    #[test]
+    fn the_steering_screen_takes_the_sway_and_yaw_effects() {
+        for k in ["wind", "current", "roll_coupling", "rudder_lift", "rudder_offset", "steering_delay", "yaw_moment"] {
+            assert!(is_steering_effect(k), "{k}");
+        }
+        for k in STEERING_CORRECTIONS {
+            assert!(is_steering_effect(k), "{k}");
+        }
+        for k in HEEL_EFFECTS.iter().copied().chain([
+            "hull.corrections.y_vvv",
+            "hull.corrections.x_vv",
+            "test_roll_rate_yaw",
+            "power_limit",
+        ]) {
+            assert!(!is_steering_effect(k), "{k}");
+        }
+    }
 }
