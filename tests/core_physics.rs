@@ -316,3 +316,32 @@ fn esso_osaka_turn_depends_on_the_rudder_hull_interaction_as_model_md_says() {
         );
     }
 }
+
+/// The rudder's own roll lever (`effects.rudder_roll_lever`) moves the rudder's heeling moment
+/// alone: K_R doubles with the scale, the hull's and fin's K stay, and, with no heel-induced
+/// force in the model, the track and heading are those of the ship without it, bit for bit.
+/// A lower rudder force heels the ship further inwards at first and less outwards in the turn.
+#[test]
+fn the_rudders_roll_lever_moves_the_heel_alone() {
+    let cfg = RunConfig { duration_s: 300.0, ..Default::default() };
+    let plain = ship("ships/otello_ballast.toml", &[]);
+    let low = ship("ships/otello_ballast.toml", &[("effects.rudder_roll_lever.scale", "2.0")]);
+    let (ra, ma) = turn(&plain, 20.0, cfg.clone());
+    let (rb, mb) = turn(&low, 20.0, cfg);
+    assert_eq!(ra.samples.len(), rb.samples.len());
+    let mut heel_differs = false;
+    for (a, b) in ra.samples.iter().zip(&rb.samples) {
+        assert_eq!((a.x, a.y, a.psi, a.u, a.v, a.r), (b.x, b.y, b.psi, b.u, b.v, b.r), "t = {}", a.t);
+        assert_eq!((a.forces.hull.y, a.forces.rudder.y), (b.forces.hull.y, b.forces.rudder.y), "t = {}", a.t);
+        assert_eq!(a.forces.hull.k, b.forces.hull.k, "hull K at t = {}", a.t);
+        assert_eq!(a.forces.fin.k, b.forces.fin.k, "fin K at t = {}", a.t);
+        let want = 2.0 * a.forces.rudder.k;
+        assert!((b.forces.rudder.k - want).abs() <= 1e-12 * want.abs(), "rudder K at t = {}", a.t);
+        heel_differs |= a.phi != b.phi;
+    }
+    assert!(heel_differs);
+    let (inward_a, inward_b) = (ma.first_inward_heel_deg.unwrap(), mb.first_inward_heel_deg.unwrap());
+    assert!(inward_b > inward_a && inward_a > 0.0, "first inward heel {inward_a}° → {inward_b}°");
+    let (out_a, out_b) = (ma.steady_heel_deg.unwrap(), mb.steady_heel_deg.unwrap());
+    assert!(out_b.abs() < out_a.abs(), "steady outward heel {out_a}° → {out_b}°");
+}

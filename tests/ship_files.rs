@@ -333,6 +333,7 @@ bad_ships! {
     wind_without_windage              => 37, "`effects.wind`: the wind effect needs the ship's [windage] data";
     windage_without_loa               => 6,  "`hull.loa_m`: the wind model needs the length over all";
     power_limit_without_engine        => 37, "`effects.power_limit`: needs the [engine] section";
+    rudder_roll_lever_without_roll    => 37, "`effects.rudder_roll_lever`: needs the [roll] section";
     control_step_shorter_than_dt      => 39, "`numerics.control_dt_s`: control step 0.05 s is shorter than the integration step";
     nan_value                         => 8,  "`hull.beam_m`: must be a finite number";
     rudder_asymmetry_out_of_range     => 30, "`rudder.c_r_asymmetry`: must lie in [0, 0.5], got 1.2";

@@ -277,7 +277,8 @@ pub struct CalibrateArgs {
     pub targets: PathBuf,
     /// One to three free parameters by ship-file key, each once: correction factors
     /// hull.corrections.NAME or effects.rudder_lift.scale, effects.roll_lever.scale,
-    /// effects.roll_damping.scale, effects.rudder_offset.deg, effects.yaw_moment.n0
+    /// effects.rudder_roll_lever.scale, effects.roll_damping.scale, effects.rudder_offset.deg,
+    /// effects.yaw_moment.n0
     #[arg(long, value_delimiter = ',', required = true)]
     pub free: Vec<String>,
     #[command(flatten)]

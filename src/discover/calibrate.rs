@@ -347,9 +347,10 @@ pub fn with_values(base: &Ship, free: &[String], x: &[f64]) -> Result<Ship, Stri
 
 /// The effect parameters `--free` accepts besides the correction factors `hull.corrections.NAME`
 /// (those [`current_value`] knows; the others are conditions, such as a wind, not corrections).
-pub const FREE_EFFECTS: [&str; 5] = [
+pub const FREE_EFFECTS: [&str; 6] = [
     "effects.rudder_lift.scale",
     "effects.roll_lever.scale",
+    "effects.rudder_roll_lever.scale",
     "effects.roll_damping.scale",
     "effects.rudder_offset.deg",
     "effects.yaw_moment.n0",
@@ -402,6 +403,7 @@ fn current_value(base: &Ship, name: &str) -> f64 {
     match name {
         "effects.rudder_lift.scale" => e.rudder_lift_scale,
         "effects.roll_lever.scale" => e.roll_lever_scale,
+        "effects.rudder_roll_lever.scale" => e.rudder_roll_lever_scale,
         "effects.roll_damping.scale" => e.roll_damping_scale,
         "effects.rudder_offset.deg" => e.rudder_offset_rad.to_degrees(),
         "effects.yaw_moment.n0" => e.yaw_moment_n0,

@@ -19,7 +19,9 @@ pub const CHANNELS: [&str; 4] = ["X", "Y", "N", "K"];
 
 /// Effect keys of the library (MODEL.md §10 without `test_roll_rate_yaw`, which the library must
 /// not contain, and without `power_limit`, which needs no force term when n is measured: see
-/// [`NOT_IDENTIFIABLE`]). Derivative corrections are added per ship as `hull.corrections.NAME`.
+/// [`NOT_IDENTIFIABLE`]). `rudder_roll_lever`, not in MODEL.md §10, is not in it either: on the
+/// MARIN runs it helps the zig-zags' heel and harms the held-out turn's (README), and the
+/// protocol has no case for it. Derivative corrections are added per ship as `hull.corrections.NAME`.
 pub const EFFECT_KEYS: [&str; 9] = [
     "wind",
     "current",

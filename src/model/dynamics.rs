@@ -220,7 +220,7 @@ fn forces_with_heading(ship: &Ship, s: &State, inputs: &Inputs, heading: Option<
             Formulation::Mmg => hull.y - ship.m_x * s.u * s.r,
         };
         hull.k = heeling_moment(z_h, y_hull_for_heel);
-        rudder.k = heeling_moment(z_h, rudder.y);
+        rudder.k = heeling_moment(z_h * eff.rudder_roll_lever_scale, rudder.y);
         fin.k = heeling_moment(z_h, fin.y);
         roll = restoring_moment(rl, eff.roll_damping_scale, s.p, s.phi);
         if let Some((y_phi, n_phi)) = eff.roll_coupling {

@@ -6,13 +6,20 @@
 //! angle the hydrodynamics see, `roll_lever` scales z_H, `roll_damping` scales b_44,
 //! `power_limit` scales P_lim, and `current` enters the kinematics (the equations of motion are
 //! written in velocities through the water, which is exact for a uniform steady current).
+//!
+//! `rudder_roll_lever` is not in MODEL.md §10: it scales the lever of the rudder's lateral force
+//! alone in K (z_R = scale × z_H, on top of `roll_lever`). MODEL.md §3 puts every lateral force
+//! at half draft, but a rudder's centre of pressure is near its own mid-span, low at the stern:
+//! on the KVLCC2 (draft 21.0 m, KG 18.6 m, rudder 15.8 m high from about the keel) it is some
+//! 8.4 m above the keel against half draft's 10.5 m, z_R ≈ 1.26 z_H. The MARIN zig-zags show
+//! it: the inward heel after each rudder order is about three times the model's.
 
 use super::forces::{Forces, angle_of};
 use crate::units::RHO_AIR_KGPM3;
 use std::f64::consts::FRAC_PI_2;
 
 /// Effect keys as in the ship file (`[effects.KEY]`) and in `discover`.
-pub const EFFECT_KEYS: [&str; 11] = [
+pub const EFFECT_KEYS: [&str; 12] = [
     "wind",
     "current",
     "roll_coupling",
@@ -21,6 +28,7 @@ pub const EFFECT_KEYS: [&str; 11] = [
     "steering_delay",
     "yaw_moment",
     "roll_lever",
+    "rudder_roll_lever",
     "roll_damping",
     "power_limit",
     "test_roll_rate_yaw",
@@ -44,6 +52,8 @@ pub struct Effects {
     /// Constant N'.
     pub yaw_moment_n0: f64,
     pub roll_lever_scale: f64,
+    /// Multiplies the rudder force's lever in K on top of `roll_lever_scale`.
+    pub rudder_roll_lever_scale: f64,
     pub roll_damping_scale: f64,
     pub power_limit_scale: f64,
     /// N' per p' = pL/U (test only, outside the discovery library).
@@ -92,6 +102,7 @@ impl Effects {
         Effects {
             rudder_lift_scale: 1.0,
             roll_lever_scale: 1.0,
+            rudder_roll_lever_scale: 1.0,
             roll_damping_scale: 1.0,
             power_limit_scale: 1.0,
             ..Default::default()

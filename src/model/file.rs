@@ -480,6 +480,8 @@ pub struct EffectsSection {
     pub steering_delay: Option<SteeringDelayEffect>,
     pub yaw_moment: Option<YawMomentEffect>,
     pub roll_lever: Option<ScaleEffect>,
+    /// Not in MODEL.md §10: see [`crate::model::effects`].
+    pub rudder_roll_lever: Option<ScaleEffect>,
     pub roll_damping: Option<ScaleEffect>,
     pub power_limit: Option<ScaleEffect>,
     pub test_roll_rate_yaw: Option<TestRollRateYawEffect>,

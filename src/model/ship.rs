@@ -1273,6 +1273,13 @@ fn effects(
         out.roll_lever_scale = scale("effects.roll_lever.scale", s.scale)?;
         out.active.push("roll_lever");
     }
+    if let Some(s) = &e.rudder_roll_lever {
+        if !has_roll {
+            return Err(at.at("effects.rudder_roll_lever", "needs the [roll] section"));
+        }
+        out.rudder_roll_lever_scale = scale("effects.rudder_roll_lever.scale", s.scale)?;
+        out.active.push("rudder_roll_lever");
+    }
     if let Some(s) = &e.roll_damping {
         out.roll_damping_scale = scale("effects.roll_damping.scale", s.scale)?;
         out.active.push("roll_damping");
