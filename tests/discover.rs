@@ -74,6 +74,12 @@ fn run_case(truth_set: &[(&str, &str)], base_set: &[(&str, &str)], turns: bool) 
 
 /// The pass rules "named" and "fitted" (large sizes: within 10 %), and honest confusion sets.
 fn assert_named(d: &Discovery, effect: &str, param: &str, truth: f64) {
+    assert_named_within(d, effect, param, truth, 0.1);
+}
+
+/// [`assert_named`] with the fitted value within `tol` of the truth, relative (0.25 for the
+/// small sizes).
+fn assert_named_within(d: &Discovery, effect: &str, param: &str, truth: f64, tol: f64) {
     let first = d.named.first().unwrap_or_else(|| panic!("nothing named; expected {effect}"));
     assert!(
         first.effect == effect || first.confusion_set.iter().any(|e| e == effect),
@@ -91,7 +97,7 @@ fn assert_named(d: &Discovery, effect: &str, param: &str, truth: f64) {
     }
     if first.effect == effect {
         let v = first.params[param].as_f64().expect("a fitted value");
-        assert!((v - truth).abs() <= 0.1 * truth.abs(), "{effect}.{param} = {v}, truth {truth}");
+        assert!((v - truth).abs() <= tol * truth.abs(), "{effect}.{param} = {v}, truth {truth}");
     }
     honest_sets(d);
 }
@@ -242,6 +248,18 @@ fn large_roll_damping() {
     let ci = d.named[0].ci95["scale"].as_array().expect("an interval").clone();
     let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
     assert!(lo <= 2.0 && 2.0 <= hi && hi - lo < 2.0, "95 % interval [{lo}, {hi}] for a scale of 2");
+}
+
+/// The small size (× 1.3) is named too: the heel screen counts its evidence on the effective
+/// samples of the heel error the refined ship leaves, about 1,500 on these runs (thinned to one
+/// per two smoother half-widths, as the steering channels are, 84: replay ΔBIC 2.8, unnamed).
+#[test]
+fn small_roll_damping_is_named_by_the_heel_screen() {
+    let d = run_case(&[("effects.roll_damping.scale", "1.3")], &[], true);
+    assert_named_within(&d, "roll_damping", "scale", 1.3, 0.25);
+    let ci = d.named[0].ci95["scale"].as_array().expect("an interval").clone();
+    let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+    assert!(lo <= 1.3 && 1.3 <= hi && lo > 1.0, "95 % interval [{lo}, {hi}] for a scale of 1.3");
 }
 
 #[test]

@@ -68,7 +68,8 @@ pub struct Refinement {
     /// inflated by (1 + ρ)/(1 − ρ) for the lag-1 autocorrelation ρ of the replay error (a
     /// replay's error is one slow wander, not independent samples); `None` if singular.
     pub covariance: Option<DMatrix<f64>>,
-    /// Effective sample count of the replay error at the start (see [`effective_samples`]).
+    /// Effective sample count of the replay error: at the start, thinned ([`effective_samples`]),
+    /// or, for the heel screen, at the refined values ([`integrated_effective_samples`]).
     pub n_eff: f64,
     /// The refinement is kept: n_eff ln(cost_before / cost_after) > p ln(n_eff), the BIC rule
     /// of the selection on the effective sample count. An open-loop replay carries the rudder
@@ -151,7 +152,20 @@ pub fn refine(
     runs: &[(Measured, [f64; 7])],
     iterations: usize,
 ) -> Option<Refinement> {
-    refine_on(base, set, x0, runs, iterations, &CHANNELS)
+    refine_on(base, set, x0, runs, iterations, &CHANNELS, SampleCount::ThinnedStart)
+}
+
+/// How a refinement counts its effective samples, which weigh its replay ΔBIC and interval.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum SampleCount {
+    /// The start's replay error thinned to nearly independent samples, then its lag-1
+    /// autocorrelation ([`effective_samples`]): for the heading and yaw rate, whose replay error
+    /// is one slow wander of the rudder noise that the white sensor noise would hide.
+    ThinnedStart,
+    /// The refined replay error's integrated autocorrelation time
+    /// ([`integrated_effective_samples`]): for the heel, whose replay error is mostly the
+    /// sensor noise's (see [`HEEL_EFFECTS`]).
+    IntegratedFitted,
 }
 
 /// [`refine`] comparing the replays' `channels` (a subset of [`CHANNELS`]).
@@ -162,6 +176,7 @@ fn refine_on(
     runs: &[(Measured, [f64; 7])],
     iterations: usize,
     channels: &[Quantity],
+    samples: SampleCount,
 ) -> Option<Refinement> {
     let specs: Vec<_> = set.iter().flat_map(|c| c.params.iter().cloned()).collect();
     let start = x0.concat();
@@ -173,7 +188,10 @@ fn refine_on(
     let cost_before = cost(&scaled(&first, &s));
     let Fit { x, residual: z, jacobian } = levenberg_marquardt(&residual, &start, &specs, iterations)?;
     let cost_after = cost(&z);
-    let ne = effective_samples(&scaled(&first, &s), &first, thin(runs));
+    let ne = match samples {
+        SampleCount::ThinnedStart => effective_samples(&scaled(&first, &s), &first, thin(runs)),
+        SampleCount::IntegratedFitted => integrated_effective_samples(&z, &first),
+    };
     let significant = cost_after < cost_before && delta_bic(ne, cost_before, cost_after, start.len()) > 0.0;
     Some(Refinement {
         values: unflatten(set, &x),
@@ -193,7 +211,14 @@ fn refine_on(
 /// acceleration ṗ, the heel differentiated twice, whose noise at trial-like heel noise (0.1°)
 /// is ten times what doubling the Otello's roll damping changes (b_44 p/I_44 ≈ 4e-5 rad/s²
 /// against ≈ 4e-4); a replay compares the heel itself, where the same change is 1.5 times the
-/// noise. So these are screened by output error on the heel (see [`screen`]). The roll
+/// noise. So these are screened by output error on the heel (see [`screen`]), their evidence
+/// counted on the effective samples of the heel error the refined ship leaves (its integrated
+/// autocorrelation time): that error is the sensor noise's, about 1.5 s long, not a wander.
+/// Thinned to one sample per two smoother half-widths, as the steering channels are, the
+/// Otello's three runs gave 84 samples where their heel error holds 1,100–1,600, and roll
+/// damping × 1.3, fitted at 1.32–1.35, stayed at replay ΔBIC 0.1–3.0 and unnamed
+/// (twenty-first session; × 1.3 is then named at ΔBIC 86–126, while the null cases' best heel
+/// effect stays below ΔBIC 5 and inclusion 0.2). The roll
 /// coupling is not: its n_φ is a yaw moment, seen in the replays' heading, and there the
 /// rudder noise's wander let it absorb the protocol's ±5 % added-mass perturbation (named in
 /// 3 of 10 null seeds when screened on heading and heel).
@@ -226,7 +251,15 @@ pub fn screen(
     resamples: usize,
     seed: u64,
 ) -> Option<Screened> {
-    let r = refine_on(ship, &[cand], std::slice::from_ref(&cand.base), runs, iterations, &SCREEN_CHANNELS)?;
+    let r = refine_on(
+        ship,
+        &[cand],
+        std::slice::from_ref(&cand.base),
+        runs,
+        iterations,
+        &SCREEN_CHANNELS,
+        SampleCount::IntegratedFitted,
+    )?;
     let mut starts = Vec::new();
     let mut at = 0;
     for &n in &r.series_lengths {
@@ -292,7 +325,10 @@ pub fn steering_screen(
     use rayon::prelude::*;
     cands
         .par_iter()
-        .map(|c| refine_on(ship, &[*c], std::slice::from_ref(&c.base), runs, iterations, &STEERING_CHANNELS))
+        .map(|c| {
+            let x0 = std::slice::from_ref(&c.base);
+            refine_on(ship, &[*c], x0, runs, iterations, &STEERING_CHANNELS, SampleCount::ThinnedStart)
+        })
         .collect()
 }
 
@@ -314,6 +350,37 @@ fn thin(runs: &[(Measured, [f64; 7])]) -> usize {
 fn effective_samples(z: &[f64], parts: &[Vec<f64>], thin: usize) -> f64 {
     let (rho, n) = lag1(z, parts, thin);
     n_eff(n, rho)
+}
+
+/// Effective sample count of the stacked series `z` (lengths as in `parts`) from its integrated
+/// autocorrelation time: n / (1 + 2 Σ ρ_k), the autocorrelations pooled over the series and
+/// summed while consecutive pairs ρ_{2m} + ρ_{2m+1} stay positive (Geyer's initial positive
+/// sequence, 1992).
+fn integrated_effective_samples(z: &[f64], parts: &[Vec<f64>]) -> f64 {
+    let n: usize = parts.iter().map(|p| p.len()).sum();
+    let max_lag = parts.iter().map(|p| p.len()).min().unwrap_or(0) / 4;
+    let autocov = |k: usize| {
+        let mut at = 0;
+        let mut sum = 0.0;
+        for p in parts {
+            let seg = &z[at..at + p.len()];
+            sum += seg.iter().zip(&seg[k..]).map(|(a, b)| a * b).sum::<f64>();
+            at += p.len();
+        }
+        sum
+    };
+    let c0 = autocov(0).max(1e-300);
+    let mut tau = 1.0;
+    let mut m = 0;
+    while 2 * m + 2 <= max_lag {
+        let pair = if m == 0 { autocov(1) / c0 } else { (autocov(2 * m) + autocov(2 * m + 1)) / c0 };
+        if pair <= 0.0 {
+            break;
+        }
+        tau += 2.0 * pair;
+        m += 1;
+    }
+    n_eff((n as f64 / tau) as usize, 0.0)
 }
 
 /// The lag-1 autocorrelation, within each series, of the stacked series `z` (lengths as in
