@@ -415,6 +415,31 @@ fn covariance(z: &[f64], parts: &[Vec<f64>], jac: &[Vec<f64>]) -> Option<DMatrix
 mod tests {
     use super::*;
 
+    /// The integrated autocorrelation time's sample count: n for white noise, n (1 − ρ)/(1 + ρ)
+    /// for an AR(1) series of coefficient ρ (the estimate's own scatter is about 9 % here), each
+    /// within 15 % over 20,000 samples in two series.
+    #[test]
+    fn the_integrated_sample_count_follows_the_correlation_time() {
+        let mut rng = super::super::rng::Rng::new(7);
+        let white: Vec<f64> = (0..20_000).map(|_| rng.normal()).collect();
+        let parts = vec![vec![0.0; 10_000]; 2];
+        let n_white = integrated_effective_samples(&white, &parts);
+        assert!((n_white / 20_000.0 - 1.0).abs() < 0.15, "white: {n_white}");
+        let rho: f64 = 0.9;
+        let mut ar = Vec::with_capacity(20_000);
+        for _ in 0..2 {
+            // Each series starts from the stationary distribution.
+            let mut x = rng.normal() / (1.0 - rho * rho).sqrt();
+            for _ in 0..10_000 {
+                ar.push(x);
+                x = rho * x + rng.normal();
+            }
+        }
+        let want = 20_000.0 * (1.0 - rho) / (1.0 + rho);
+        let n_ar = integrated_effective_samples(&ar, &parts);
+        assert!((n_ar / want - 1.0).abs() < 0.15, "AR(1) 0.9: {n_ar}, want {want}");
+    }
+
     /// The steering screen takes the library's effects on the sway and yaw balance and the linear
     /// derivatives, not the heel-only effects, nonlinear derivatives, or the test-only effect.
     #[test]
