@@ -40,6 +40,12 @@
 //!   × 1.05–1.08: 8.1° → 4.9–5.3°), the offset alone makes it grow. Below ΔBIC 10 either way, and
 //!   where the screen does pass 10 (the out-of-library case, see [`steering_screen`]) the truth
 //!   is outside the library.
+//! - Counting the steering screen's samples as the heel screen does, on the integrated
+//!   autocorrelation of the refined error (twenty-first session, Otello): the roll coupling
+//!   × 0.02, seed 1, would rise from ΔBIC 23 to 51 (n_φ 0.0195) and the out-of-library case's
+//!   rudder lift fall from 10.3–10.4 to 8.7–9.0, but its seed 2 would then take a roll coupling
+//!   (y_φ 0.11, n_φ −0.0005) at 11.6. The heading's error is a wander either way, and the
+//!   screen still names nothing.
 //! - Cross-run consistency of a heel-screened effect (the same value in every run): the
 //!   Otello outside-the-library seed whose heel screen names roll damping × 2.66 has per-run
 //!   values 3.3, 4.0, 3.0, 1.5 (± 1.7, 2.0, 1.2, 0.5), χ²/dof 1.0 — no contradiction to catch.
