@@ -223,8 +223,13 @@ fn refine_on(
 /// Thinned to one sample per two smoother half-widths, as the steering channels are, the
 /// Otello's three runs gave 84 samples where their heel error holds 1,100–1,600, and roll
 /// damping × 1.3, fitted at 1.32–1.35, stayed at replay ΔBIC 0.1–3.0 and unnamed
-/// (twenty-first session; × 1.3 is then named at ΔBIC 86–126, while the null cases' best heel
-/// effect stays below ΔBIC 5 and inclusion 0.2). The roll
+/// (twenty-first session; × 1.3 is then named at ΔBIC 72–126 in five seeds of five, while the null cases' best heel
+/// effect stays below ΔBIC 5 and inclusion 0.2). Its one false name in the protocol's 255 runs:
+/// the Aida's 12 m/s wind, seed 5, where the wind is named right (11.98 m/s from 44.4°) and the
+/// heel screen adds roll damping × 1.10 (ΔBIC 15.6, inclusion 0.86) on a 2.3 % cut of the
+/// heel's replay cost; the candidate is refitted with the named effects held, so it takes up
+/// what their small errors leave in the heel. (Counting the samples of the score, error times
+/// fingerprint, instead of the error alone raised that case to 20.5.) The roll
 /// coupling is not: its n_φ is a yaw moment, seen in the replays' heading, and there the
 /// rudder noise's wander let it absorb the protocol's ±5 % added-mass perturbation (named in
 /// 3 of 10 null seeds when screened on heading and heel).
