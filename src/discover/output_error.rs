@@ -227,9 +227,11 @@ fn refine_on(
 /// effect stays below ΔBIC 5 and inclusion 0.2). Its one false name in the protocol's 255 runs:
 /// the Aida's 12 m/s wind, seed 5, where the wind is named right (11.98 m/s from 44.4°) and the
 /// heel screen adds roll damping × 1.10 (ΔBIC 15.6, inclusion 0.86) on a 2.3 % cut of the
-/// heel's replay cost; the candidate is refitted with the named effects held, so it takes up
-/// what their small errors leave in the heel. (Counting the samples of the score, error times
-/// fingerprint, instead of the error alone raised that case to 20.5.) The roll
+/// heel's replay cost. Not the wind's error: refitted on the heel beside it, roll damping still
+/// gains ΔBIC 17.2. The truth's own replay misses that heel by more than the sensor noise
+/// (0.133° against 0.083°), the rudder noise passed through the roll dynamics that roll damping
+/// changes. (Counting the samples of the score, error times fingerprint, instead of the error
+/// alone raised the case to 20.5.) The roll
 /// coupling is not: its n_φ is a yaw moment, seen in the replays' heading, and there the
 /// rudder noise's wander let it absorb the protocol's ±5 % added-mass perturbation (named in
 /// 3 of 10 null seeds when screened on heading and heel).
