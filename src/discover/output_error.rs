@@ -229,8 +229,8 @@ fn refine_on(
 /// heel screen adds roll damping × 1.10 (ΔBIC 15.6, inclusion 0.86) on a 2.3 % cut of the
 /// heel's replay cost. Not the wind's error: refitted on the heel beside it, roll damping still
 /// gains ΔBIC 17.2. The truth's own replay misses that heel by more than the sensor noise
-/// (0.133° against 0.083°), the rudder noise passed through the roll dynamics that roll damping
-/// changes. (Counting the samples of the score, error times fingerprint, instead of the error
+/// (0.133° against 0.083°): the replay carries the rudder and rpm noise and the start's error
+/// through the roll dynamics, which roll damping changes. (Counting the samples of the score, error times fingerprint, instead of the error
 /// alone raised the case to 20.5.) The roll
 /// coupling is not: its n_φ is a yaw moment, seen in the replays' heading, and there the
 /// rudder noise's wander let it absorb the protocol's ±5 % added-mass perturbation (named in
