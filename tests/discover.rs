@@ -9,7 +9,7 @@
 //! with `cargo test --release --test discover -- --ignored`.
 
 use helmsman::data::Measured;
-use helmsman::discover::protocol::synthetic_trial;
+use helmsman::discover::protocol::{case_runs, find_case, synthetic_trial};
 use helmsman::discover::synth::NoiseLevel;
 use helmsman::discover::{Discovery, Options, discover};
 use helmsman::model::Ship;
@@ -260,6 +260,26 @@ fn small_roll_damping_is_named_by_the_heel_screen() {
     let ci = d.named[0].ci95["scale"].as_array().expect("an interval").clone();
     let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
     assert!(lo <= 1.3 && 1.3 <= hi && lo > 1.0, "95 % interval [{lo}, {hi}] for a scale of 1.3");
+}
+
+/// The heel screen's value is corrected for its estimator's bias, measured on the fitted ship's
+/// own noisy replays, and then judged by the interval rule. In the protocol's Aida case with a
+/// 12 m/s wind, seed 5, the wind is named right and the screen took roll damping × 1.10 from
+/// the heel's replays (ΔBIC 15.6, inclusion 0.86); the same screen on the ship's own replays
+/// with × 1.10 finds 1.17, so the corrected value is 1.03 and no change is inside its interval.
+#[test]
+fn the_heel_screen_names_nothing_its_bias_accounts_for() {
+    let case = find_case("ships/aida_ballast.toml", "wind", "large").expect("the protocol case");
+    let runs = case_runs(&case, 5).expect("the runs");
+    let d = discover(&runs.base, &runs.fit, &runs.hold, &Options { seed: 5, resimulate: false, ..Options::default() })
+        .expect("discovery");
+    let names: Vec<&str> = d.named.iter().map(|n| n.effect.as_str()).collect();
+    assert_eq!(names, ["wind"], "named {names:?}");
+    let c = &d.report["output_error_screen"]["bias_correction"];
+    assert_eq!(c["effect"], "roll_damping", "{c}");
+    assert_eq!(c["clear_of_baseline"], false, "{c}");
+    let (screened, corrected) = (c["screened"][0].as_f64().unwrap(), c["corrected"][0].as_f64().unwrap());
+    assert!(screened > 1.05 && (corrected - 1.0).abs() < 0.05, "{c}");
 }
 
 #[test]

@@ -1271,6 +1271,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // × 2.66 named, with the yaw equation's whitened RMS at 1.66; in the cases with a real heel
     // effect nothing is left unexplained).
     let mut oe_named: Vec<(usize, f64)> = Vec::new();
+    let mut screen_correction: Option<Value> = None;
     let mut screen_report = Vec::new();
     let thin = analysis::thinning(h, dt_grid);
     let screen_on = opt.output_error_screen_iterations > 0 && base.roll.is_some();
@@ -1312,18 +1313,56 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             }
         }
         if let Some((i, sc)) = best {
-            let widths_before: usize = kept.iter().map(|&k| cands[k].params.len()).sum();
-            oe_half_widths.resize(widths_before, None);
             let np = cands[i].params.len();
-            oe_half_widths
-                .extend((0..np).map(|j| sc.refinement.covariance_on_n_eff().map(|c| 1.96 * c[(j, j)].max(0.0).sqrt())));
-            vals[i] = sc.refinement.values[0].clone();
-            cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
-            z_cur = pb.whitened(&ship_cur);
-            inclusion[i] = sc.inclusion;
-            set_inclusion[i] = sc.inclusion;
-            kept.push(i);
-            oe_named.push((i, sc.refinement.delta_bic()));
+            let mut values = sc.refinement.values[0].clone();
+            let mut half: Vec<Option<f64>> = (0..np)
+                .map(|j| sc.refinement.covariance_on_n_eff().map(|c| 1.96 * c[(j, j)].max(0.0).sqrt()))
+                .collect();
+            // The screen's estimator is biased on noisy runs, as the inverse dynamics' is: on the
+            // fitted ship's own replays with fresh noise, screened from the same ship, the
+            // Aida's roll damping comes out 0.07 above the value it was replayed with (12 m/s
+            // wind, seed 5, where × 1.10 was named on a ship without it), the Otello's × 1.3
+            // about 0.04. The correction of `bias` is applied to the value the screen names, its
+            // interval widened for the replicates' mean, and the interval rule judges the
+            // corrected value.
+            let mut clear = true;
+            if opt.bias_correction && opt.bias_replicates > 0 {
+                let replayed = cands[i].apply(&ship_cur, &values);
+                let iterations = opt.output_error_screen_iterations;
+                let refitted = bias::simulated_runs(&replayed, base, fit).and_then(|sim| {
+                    bias::refit_mean(&sim, &noise_models, opt.bias_replicates, opt.seed, |runs| {
+                        let runs = floors_of(base, runs, h);
+                        output_error::screen(&ship_cur, &cands[i], &runs, iterations, 0, opt.seed)
+                            .map(|x| x.refinement.values)
+                    })
+                });
+                if let Some(r) = refitted {
+                    let bounds: Vec<(f64, f64)> = cands[i].params.iter().map(|p| (p.lo, p.hi)).collect();
+                    let fixed = bias::corrected(&values, &r[0], &bounds);
+                    half = half.iter().map(|w| w.map(|w| w * widen)).collect();
+                    clear = (0..np).any(|j| {
+                        let w = half[j].unwrap_or(0.0);
+                        baseline_clearance(fixed[j], base_vals[i][j], -w, w) > 1.0
+                    });
+                    screen_correction = Some(json!({
+                        "effect": keys[i], "screened": values, "refitted_on_own_replays": r[0],
+                        "corrected": fixed, "replicates": opt.bias_replicates, "clear_of_baseline": clear,
+                    }));
+                    values = fixed;
+                }
+            }
+            if clear {
+                let widths_before: usize = kept.iter().map(|&k| cands[k].params.len()).sum();
+                oe_half_widths.resize(widths_before, None);
+                oe_half_widths.extend(half);
+                vals[i] = values;
+                cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
+                z_cur = pb.whitened(&ship_cur);
+                inclusion[i] = sc.inclusion;
+                set_inclusion[i] = sc.inclusion;
+                kept.push(i);
+                oe_named.push((i, sc.refinement.delta_bic()));
+            }
         }
     }
 
@@ -1621,6 +1660,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         json!({
             "effects": screen_report,
             "named": oe_named.iter().map(|(i, _)| keys[*i].clone()).collect::<Vec<_>>(),
+            "bias_correction": screen_correction,
             "skipped_for_unexplained": steering_gap,
         }),
     );

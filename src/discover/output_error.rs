@@ -224,14 +224,16 @@ fn refine_on(
 /// Otello's three runs gave 84 samples where their heel error holds 1,100–1,600, and roll
 /// damping × 1.3, fitted at 1.32–1.35, stayed at replay ΔBIC 0.1–3.0 and unnamed
 /// (twenty-first session; × 1.3 is then named at ΔBIC 72–126 in five seeds of five, while the null cases' best heel
-/// effect stays below ΔBIC 5 and inclusion 0.2). Its one false name in the protocol's 255 runs:
-/// the Aida's 12 m/s wind, seed 5, where the wind is named right (11.98 m/s from 44.4°) and the
-/// heel screen adds roll damping × 1.10 (ΔBIC 15.6, inclusion 0.86) on a 2.3 % cut of the
-/// heel's replay cost. Not the wind's error: refitted on the heel beside it, roll damping still
-/// gains ΔBIC 17.2. The truth's own replay misses that heel by more than the sensor noise
-/// (0.133° against 0.083°): the replay carries the rudder and rpm noise and the start's error
-/// through the roll dynamics, which roll damping changes. (Counting the samples of the score, error times fingerprint, instead of the error
-/// alone raised the case to 20.5.) The roll
+/// effect stays below ΔBIC 5 and inclusion 0.2). That count made one false name in the
+/// protocol's 255 runs: beside the Aida's 12 m/s wind, seed 5, named right, roll damping × 1.10
+/// (ΔBIC 15.6, inclusion 0.86) on a 2.3 % cut of the heel's replay cost. It was neither the
+/// wind's error (refitted on the heel beside it, roll damping still gained ΔBIC 17.2) nor
+/// chance: the screen's estimator is biased on noisy runs (the replay carries the rudder and
+/// rpm noise and the start's error through the roll dynamics, which roll damping changes), and
+/// on the ship's own noisy replays with × 1.10 it finds 1.17. So the value it names is
+/// corrected for that bias and judged by the interval rule (see `discover`), which drops the
+/// Aida's 1.03. (Counting the samples of the score, error times fingerprint, instead of the
+/// error alone raised the case to 20.5.) The roll
 /// coupling is not: its n_φ is a yaw moment, seen in the replays' heading, and there the
 /// rudder noise's wander let it absorb the protocol's ±5 % added-mass perturbation (named in
 /// 3 of 10 null seeds when screened on heading and heel).
