@@ -280,6 +280,8 @@ fn the_heel_screen_names_nothing_its_bias_accounts_for() {
     assert_eq!(c["clear_of_baseline"], false, "{c}");
     let (screened, corrected) = (c["screened"][0].as_f64().unwrap(), c["corrected"][0].as_f64().unwrap());
     assert!(screened > 1.05 && (corrected - 1.0).abs() < 0.05, "{c}");
+    let text = helmsman::discover::report::to_text(&d);
+    assert!(text.contains("not named (the heel screen's value, corrected for its bias"), "{text}");
 }
 
 #[test]

@@ -116,6 +116,15 @@ pub fn to_text(d: &Discovery) -> String {
         if screened {
             let _ =
                 writeln!(s, "       found by the output-error screen on the replays' heel (ΔBIC and inclusion there)");
+            let c = &r["output_error_screen"]["bias_correction"];
+            if c["effect"] == n.effect.as_str() {
+                let _ = writeln!(
+                    s,
+                    "       screened at {}, {} on its own noisy replays: corrected for that bias",
+                    sig(&c["screened"][0]),
+                    sig(&c["refitted_on_own_replays"][0])
+                );
+            }
         }
         let look = &r["steady_bias_look"];
         if look["named"] == n.effect.as_str() {
@@ -174,6 +183,17 @@ pub fn to_text(d: &Discovery) -> String {
             u["channel"].as_str().unwrap_or(""),
             f(&u["whitened_rms"]),
             u["signature"].as_str().unwrap_or("")
+        );
+    }
+    let c = &r["output_error_screen"]["bias_correction"];
+    if c["clear_of_baseline"] == false {
+        let _ = writeln!(
+            s,
+            "not named (the heel screen's value, corrected for its bias, holds no change within its interval): {} screened at {}, {} on its own noisy replays, corrected {}",
+            c["effect"].as_str().unwrap_or(""),
+            sig(&c["screened"][0]),
+            sig(&c["refitted_on_own_replays"][0]),
+            sig(&c["corrected"][0])
         );
     }
     if let Some(ch) = r["output_error_screen"]["skipped_for_unexplained"].as_str() {
