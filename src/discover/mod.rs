@@ -1322,7 +1322,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             // fitted ship's own replays with fresh noise, screened from the same ship, the
             // Aida's roll damping comes out 0.07 above the value it was replayed with (12 m/s
             // wind, seed 5, where × 1.10 was named on a ship without it), the Otello's × 1.3
-            // about 0.04. The correction of `bias` is applied to the value the screen names, its
+            // 0.045–0.057 above. The correction of `bias` is applied to the value the screen names, its
             // interval widened for the replicates' mean, and the interval rule judges the
             // corrected value.
             let mut clear = true;
