@@ -185,6 +185,11 @@ pub fn library(ship: &Ship, only: Option<&[String]>) -> (Vec<Candidate>, Vec<(St
 impl Candidate {
     /// A value at a bound of its range: the fit ended there, so the effect is not identified
     /// (the data want something it cannot give: a steering delay of 0 s, a factor at its limit).
+    /// Each parameter's range (lo, hi).
+    pub fn bounds(&self) -> Vec<(f64, f64)> {
+        self.params.iter().map(|p| (p.lo, p.hi)).collect()
+    }
+
     pub fn at_bound(&self, values: &[f64]) -> bool {
         self.params.iter().zip(values).any(|(p, v)| {
             let tol = 1e-4 * (p.hi - p.lo);

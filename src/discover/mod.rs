@@ -1201,8 +1201,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             bias_report.clear();
             corrected = true;
             for (k, &i) in kept.iter().enumerate() {
-                let bounds: Vec<(f64, f64)> = cands[i].params.iter().map(|p| (p.lo, p.hi)).collect();
-                let fixed = bias::corrected(&vals[i], &x_sim[k], &bounds);
+                let fixed = bias::corrected(&vals[i], &x_sim[k], &cands[i].bounds());
                 bias_report.push(json!({"effect": keys[i], "fitted": vals[i], "refitted_on_own_replays": x_sim[k], "replicates": opt.bias_replicates, "corrected": fixed}));
                 vals[i] = fixed;
                 cands[i].apply_in_place(&mut ship_cur, base, &vals[i]);
@@ -1315,16 +1314,16 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         if let Some((i, sc)) = best {
             let np = cands[i].params.len();
             let mut values = sc.refinement.values[0].clone();
-            let mut half: Vec<Option<f64>> = (0..np)
-                .map(|j| sc.refinement.covariance_on_n_eff().map(|c| 1.96 * c[(j, j)].max(0.0).sqrt()))
-                .collect();
+            let cov = sc.refinement.covariance_on_n_eff();
+            let mut half: Vec<Option<f64>> =
+                (0..np).map(|j| cov.as_ref().map(|c| 1.96 * c[(j, j)].max(0.0).sqrt())).collect();
             // The screen's estimator is biased on noisy runs, as the inverse dynamics' is: on the
             // fitted ship's own replays with fresh noise, screened from the same ship, the
             // Aida's roll damping comes out 0.07 above the value it was replayed with (12 m/s
             // wind, seed 5, where × 1.10 was named on a ship without it), the Otello's × 1.3
-            // 0.045–0.057 above. The correction of `bias` is applied to the value the screen names, its
-            // interval widened for the replicates' mean, and the interval rule judges the
-            // corrected value.
+            // 0.045–0.057 above. The correction of `bias` is applied to the value the screen
+            // names, its interval widened for the replicates' mean, and the interval rule judges
+            // the corrected value.
             let mut clear = true;
             if opt.bias_correction && opt.bias_replicates > 0 {
                 let replayed = cands[i].apply(&ship_cur, &values);
@@ -1337,8 +1336,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                     })
                 });
                 if let Some(r) = refitted {
-                    let bounds: Vec<(f64, f64)> = cands[i].params.iter().map(|p| (p.lo, p.hi)).collect();
-                    let fixed = bias::corrected(&values, &r[0], &bounds);
+                    let fixed = bias::corrected(&values, &r[0], &cands[i].bounds());
                     half = half.iter().map(|w| w.map(|w| w * widen)).collect();
                     clear = (0..np).any(|j| {
                         let w = half[j].unwrap_or(0.0);

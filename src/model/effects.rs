@@ -9,10 +9,13 @@
 //!
 //! `rudder_roll_lever` is not in MODEL.md §10: it scales the lever of the rudder's lateral force
 //! alone in K (z_R = scale × z_H, on top of `roll_lever`). MODEL.md §3 puts every lateral force
-//! at half draft, but a rudder's centre of pressure is near its own mid-span, low at the stern:
-//! on the KVLCC2 (draft 21.0 m, KG 18.6 m, rudder 15.8 m high from about the keel) it is some
-//! 8.4 m above the keel against half draft's 10.5 m, z_R ≈ 1.26 z_H. The MARIN zig-zags show
-//! it: the inward heel after each rudder order is about three times the model's.
+//! at half draft, but a rudder's centre of pressure is near its own mid-span, low at the stern,
+//! and 4-DOF MMG models carry it as a lever z_R of its own. On the KVLCC2 (draft 21.0 m and
+//! rudder 15.8 m high from DATA.md §3 at λ = 45.714, KG 18.6 m its assumption) the rudder's
+//! centre is some 8.4 m above the keel against half draft's 10.5 m, z_R ≈ 1.26 z_H: an estimate
+//! that takes the rudder's lower edge at the keel, which no source here gives. Off by default
+//! (scale 1); the MARIN zig-zags ask for a larger z_R (their inward heel after each rudder
+//! order is about three times the model's) and the held-out turn does not (README).
 
 use super::forces::{Forces, angle_of};
 use crate::units::RHO_AIR_KGPM3;
