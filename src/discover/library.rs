@@ -54,8 +54,12 @@ pub struct ParamSpec {
 #[derive(Debug, Clone)]
 pub struct Candidate {
     pub key: String,
+    /// The parameters the fit moves.
     pub params: Vec<ParamSpec>,
     pub base: Vec<f64>,
+    /// Parameters of the effect held at their baseline value (name, value), because the data do
+    /// not pay for them ([`Candidate::keeping`]); empty for most candidates.
+    pub held: Vec<(&'static str, f64)>,
     /// Index into the derivatives for `hull.corrections.NAME`.
     derivative: Option<usize>,
 }
@@ -92,6 +96,7 @@ pub fn library(ship: &Ship, only: Option<&[String]>) -> (Vec<Candidate>, Vec<(St
                     key: key.into(),
                     params: vec![p("north_mps", 0.5, -40.0, 40.0), p("east_mps", 0.5, -40.0, 40.0)],
                     base: vec![sp * from.cos(), sp * from.sin()],
+                    held: Vec::new(),
                     derivative: None,
                 }
             }
@@ -104,6 +109,7 @@ pub fn library(ship: &Ship, only: Option<&[String]>) -> (Vec<Candidate>, Vec<(St
                         p("east_mps", 0.02 * u_scale, -3.0 * u_scale, 3.0 * u_scale),
                     ],
                     base: vec![e.current_ne_mps.0, e.current_ne_mps.1],
+                    held: Vec::new(),
                     derivative: None,
                 }
             }
@@ -117,6 +123,7 @@ pub fn library(ship: &Ship, only: Option<&[String]>) -> (Vec<Candidate>, Vec<(St
                     key: key.into(),
                     params: vec![p("y_phi", 0.002, -0.5, 0.5), p("n_phi", 0.002, -0.5, 0.5)],
                     base: vec![y, n],
+                    held: Vec::new(),
                     derivative: None,
                 }
             }
@@ -124,36 +131,42 @@ pub fn library(ship: &Ship, only: Option<&[String]>) -> (Vec<Candidate>, Vec<(St
                 key: key.into(),
                 params: vec![p("scale", 0.02, 0.1, 3.0)],
                 base: vec![e.rudder_lift_scale],
+                held: Vec::new(),
                 derivative: None,
             },
             "rudder_offset" => Candidate {
                 key: key.into(),
                 params: vec![p("deg", 0.1, -10.0, 10.0)],
                 base: vec![e.rudder_offset_rad.to_degrees()],
+                held: Vec::new(),
                 derivative: None,
             },
             "steering_delay" => Candidate {
                 key: key.into(),
                 params: vec![p("s", 0.2 / time_scale, 0.0, 15.0 / time_scale)],
                 base: vec![e.steering_delay_s],
+                held: Vec::new(),
                 derivative: None,
             },
             "yaw_moment" => Candidate {
                 key: key.into(),
                 params: vec![p("n0", 1e-4, -0.05, 0.05)],
                 base: vec![e.yaw_moment_n0],
+                held: Vec::new(),
                 derivative: None,
             },
             "roll_lever" => Candidate {
                 key: key.into(),
                 params: vec![p("scale", 0.02, 0.1, 5.0)],
                 base: vec![e.roll_lever_scale],
+                held: Vec::new(),
                 derivative: None,
             },
             "roll_damping" => Candidate {
                 key: key.into(),
                 params: vec![p("scale", 0.02, 0.1, 10.0)],
                 base: vec![e.roll_damping_scale],
+                held: Vec::new(),
                 derivative: None,
             },
             _ => unreachable!(),
@@ -176,6 +189,7 @@ pub fn library(ship: &Ship, only: Option<&[String]>) -> (Vec<Candidate>, Vec<(St
             key,
             params: vec![p("factor", 0.02, -3.0, 5.0)],
             base: vec![info.correction],
+            held: Vec::new(),
             derivative: Some(idx),
         });
     }
@@ -183,13 +197,42 @@ pub fn library(ship: &Ship, only: Option<&[String]>) -> (Vec<Candidate>, Vec<(St
 }
 
 impl Candidate {
-    /// A value at a bound of its range: the fit ended there, so the effect is not identified
-    /// (the data want something it cannot give: a steering delay of 0 s, a factor at its limit).
     /// Each parameter's range (lo, hi).
     pub fn bounds(&self) -> Vec<(f64, f64)> {
         self.params.iter().map(|p| (p.lo, p.hi)).collect()
     }
 
+    /// Whether each of the effect's parameters is a force term of its own, so that the effect
+    /// with only some of them is a model in its own right: the roll coupling's Y'_φ and N'_φ
+    /// (MODEL.md §10) are two coefficients, as two derivative corrections are. The wind's and the
+    /// current's two parameters are the components of one vector, and neither alone is a model.
+    pub fn separable(&self) -> bool {
+        self.key == "roll_coupling"
+    }
+
+    /// This effect with only the parameters `keep` (indices into `params`) free, the others held
+    /// at their baseline values.
+    pub fn keeping(&self, keep: &[usize]) -> Candidate {
+        let mut c = self.clone();
+        c.params = keep.iter().map(|&j| self.params[j].clone()).collect();
+        c.base = keep.iter().map(|&j| self.base[j]).collect();
+        c.held.extend(
+            (0..self.params.len()).filter(|j| !keep.contains(j)).map(|j| (self.params[j].name, self.base[j])),
+        );
+        c
+    }
+
+    /// The value of the parameter `name`: from `values` (in the order of `params`) when it is
+    /// free, its held value otherwise.
+    fn value(&self, values: &[f64], name: &str) -> f64 {
+        match self.params.iter().position(|p| p.name == name) {
+            Some(j) => values[j],
+            None => self.held.iter().find(|(n, _)| *n == name).map_or(0.0, |(_, v)| *v),
+        }
+    }
+
+    /// A value at a bound of its range: the fit ended there, so the effect is not identified
+    /// (the data want something it cannot give: a steering delay of 0 s, a factor at its limit).
     pub fn at_bound(&self, values: &[f64]) -> bool {
         self.params.iter().zip(values).any(|(p, v)| {
             let tol = 1e-4 * (p.hi - p.lo);
@@ -214,7 +257,7 @@ impl Candidate {
                 e.wind = Some(TrueWind::new(sp, east.atan2(n)));
             }
             "current" => e.current_ne_mps = (values[0], values[1]),
-            "roll_coupling" => e.roll_coupling = Some((values[0], values[1])),
+            "roll_coupling" => e.roll_coupling = Some((self.value(values, "y_phi"), self.value(values, "n_phi"))),
             "rudder_lift" => e.rudder_lift_scale = values[0],
             "rudder_offset" => e.rudder_offset_rad = values[0].to_radians(),
             "steering_delay" => e.steering_delay_s = values[0].max(0.0),
@@ -232,9 +275,10 @@ impl Candidate {
         }
     }
 
-    /// The §10 parameter names and values of the fit (physical units).
+    /// The §10 parameter names and values of the fit (physical units), held ones included.
     pub fn physical(&self, values: &[f64]) -> Vec<(String, f64)> {
         match self.key.as_str() {
+            "roll_coupling" => ["y_phi", "n_phi"].iter().map(|&n| (n.to_string(), self.value(values, n))).collect(),
             "wind" => {
                 let sp = values[0].hypot(values[1]);
                 vec![

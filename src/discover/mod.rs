@@ -111,9 +111,14 @@ impl Default for Options {
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Named {
     pub effect: String,
-    /// The §10 parameter names with fitted values.
+    /// The §10 parameter names with fitted values (and the held ones' values).
     pub params: Map<String, Value>,
+    /// The fitted parameters' 95 % intervals.
     pub ci95: Map<String, Value>,
+    /// Parameters held at their baseline value because the data did not pay for them
+    /// ([`hold_unpaid_parameters`]); omitted when empty.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub held: Vec<String>,
     /// Fraction of the stability-selection resamples that select this effect.
     pub inclusion: f64,
     /// Fraction that select any member of its confusion set (what the 80 % rule is applied to).
@@ -770,6 +775,54 @@ fn signature_terms(series: &[(&'static str, Vec<f64>)], z: &[f64], starts: &[(us
     (0..4).map(|c| signature_delta_bics(series, z, c, starts)).collect()
 }
 
+/// Holds at their baseline value the parameters of a separable effect ([`Candidate::separable`])
+/// that the data do not pay for: each non-empty subset of the effect's parameter columns in
+/// `g` is fitted alone to the baseline residual `z` (runs laid out as `starts`) as the
+/// selection's first step would, and where a subset earns a larger ΔBIC than all of them the
+/// candidate keeps only that subset (its columns in `g` too). Returns what was held, with the
+/// two ΔBICs.
+///
+/// BIC charges ln n_eff for each parameter (about 7 on the protocol's runs), so an effect
+/// of two coefficients of which the data hold one loses that much against a one-coefficient
+/// rival. On the Otello with N'_φ = 0.02 and Y'_φ = 0 the roll coupling with both earned ΔBIC
+/// 92.5 against N'_v's 91.4 (|cos| 0.89), and the resamples split 0.6 / 0.4 between them: no
+/// name. With N'_φ alone, 99.4, inclusion 0.9 (twenty-second session). The choice is made once,
+/// at the baseline; derivative corrections are one coefficient each already.
+fn hold_unpaid_parameters(cands: &mut [Candidate], g: &mut [Vec<Vec<f64>>], z: &[f64], starts: &[(usize, usize)]) -> Vec<Value> {
+    let rows: Vec<usize> = (0..z.len() / 4).collect();
+    let (_, rss0, _) = analysis::lstsq(&[], z, &rows);
+    let gain = |cols: &[&Vec<f64>]| {
+        let (_, rss, res) = analysis::lstsq(cols, z, &rows);
+        analysis::delta_bic(analysis::n_eff(z.len(), analysis::ar1(&res, starts)), rss0, rss, cols.len())
+    };
+    let mut held = Vec::new();
+    for (c, gc) in cands.iter_mut().zip(g.iter_mut()) {
+        let p = c.params.len();
+        if !c.separable() || p < 2 || gc.iter().all(|col| col.iter().all(|x| *x == 0.0)) {
+            continue;
+        }
+        let subsets = (1..1usize << p).map(|m| (0..p).filter(|j| m >> j & 1 == 1).collect::<Vec<_>>());
+        let scored: Vec<(Vec<usize>, f64)> =
+            subsets.map(|keep| { let d = gain(&keep.iter().map(|&j| &gc[j]).collect::<Vec<_>>()); (keep, d) }).collect();
+        let full = scored.last().map_or(f64::NAN, |s| s.1);
+        let Some((keep, d)) = scored.iter().filter(|s| s.1.is_finite()).max_by(|a, b| a.1.total_cmp(&b.1)) else {
+            continue;
+        };
+        if keep.len() < p && *d > full {
+            let reduced = c.keeping(keep);
+            held.push(json!({
+                "effect": c.key,
+                "held": reduced.held.iter().map(|(n, v)| json!({"param": n, "value": v})).collect::<Vec<_>>(),
+                "delta_bic_all": full,
+                "delta_bic_kept": d,
+            }));
+            *gc = keep.iter().map(|&j| gc[j].clone()).collect();
+            *c = reduced;
+        }
+    }
+    held
+}
+
 /// Runs discovery on `fit` runs (validated on `holdout`) starting from `base`.
 pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Options) -> Result<Discovery, String> {
     if fit.is_empty() {
@@ -813,7 +866,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     }
 
     // Library and the audit at the baseline.
-    let (cands, left_out) = library(base, opt.effects.as_deref());
+    let (mut cands, left_out) = library(base, opt.effects.as_deref());
     if let Some(only) = &opt.effects {
         for k in only {
             if !cands.iter().any(|c| &c.key == k) && !left_out.iter().any(|(l, _)| l == k) {
@@ -824,9 +877,13 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             }
         }
     }
+    // The selection judges the residual less the smoother's own (see [`smoother_offset`]); the
+    // fits do not (the estimator's bias of the values is taken off by the bias correction).
+    let offset = if opt.smoother_offset { smoother_offset(base, prop, fit, &ests, h, sigma) } else { Vec::new() };
+    let mut g0 = analysis::fingerprints(&pb, base, &cands, &cands.iter().map(|c| c.base.clone()).collect::<Vec<_>>(), &z_base);
+    let held_report = hold_unpaid_parameters(&mut cands, &mut g0, &less(&z_base, &offset), &starts);
     let base_vals: Vec<Vec<f64>> = cands.iter().map(|c| c.base.clone()).collect();
     let from_base = FromBase { pb: &pb, base, cands: &cands, base_vals: &base_vals, z_base: &z_base, opt };
-    let g0 = analysis::fingerprints(&pb, base, &cands, &base_vals, &z_base);
     let aud = analysis::audit(&cands, &g0);
     let keys: Vec<String> = cands.iter().map(|c| c.key.clone()).collect();
 
@@ -863,9 +920,6 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         })
         .collect();
     let mut inertia_rival: Option<Value> = None;
-    // The selection judges the residual less the smoother's own (see [`smoother_offset`]); the
-    // fits do not (the estimator's bias of the values is taken off by the bias correction).
-    let offset = if opt.smoother_offset { smoother_offset(base, prop, fit, &ests, h, sigma) } else { Vec::new() };
     for round in 0..opt.max_effects {
         let z_sel = less(&z_cur, &offset);
         // Linearised at the current fit: the residual z_cur plus what the selected effects now
@@ -1413,8 +1467,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                 json!([dir0 + dev.iter().copied().fold(0.0, f64::min), dir0 + dev.iter().copied().fold(0.0, f64::max)]),
             );
         } else {
-            for (j, (n, _)) in phys.iter().enumerate() {
-                ci.insert(n.clone(), json!([lo_hi[j].0, lo_hi[j].1]));
+            for (j, p) in c.params.iter().enumerate() {
+                ci.insert(p.name.to_string(), json!([lo_hi[j].0, lo_hi[j].1]));
             }
         }
         let params: Map<String, Value> = phys.iter().map(|(n, v)| (n.clone(), json!(v))).collect();
@@ -1430,6 +1484,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
                         .map(|a| (a[0].as_f64().unwrap_or(0.0), a[1].as_f64().unwrap_or(0.0)));
                     match r {
                         Some((a, b)) => format!("{n} = {v:.4} (95 % {a:.4} … {b:.4})"),
+                        None if c.held.iter().any(|(h, _)| h == n) => format!("{n} = {v:.4} (held)"),
                         None => format!("{n} = {v:.4}"),
                     }
                 })
@@ -1451,6 +1506,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             separating_manoeuvre: separating_manoeuvre(&set),
             confusion_set: set,
             sentence,
+            held: c.held.iter().map(|(n, _)| n.to_string()).collect(),
             values: vals[i].clone(),
         });
     }
@@ -1607,6 +1663,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     );
     report.insert("gaps".into(), json!(gap_list));
     report.insert("audit".into(), serde_json::to_value(&aud).unwrap_or(Value::Null));
+    report.insert("held_parameters".into(), json!(held_report));
     report.insert(
         "first_step_delta_bic".into(),
         json!(
