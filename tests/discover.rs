@@ -129,10 +129,16 @@ fn large_current() {
     assert_named(&d, "current", "speed_mps", 0.5);
 }
 
+/// The truth is N'_φ alone; Y'_φ, which the data do not pay for, is held at its baseline 0 (with
+/// both free the effect earned less ΔBIC than N'_v and was named in 4 of the protocol's 5 seeds).
 #[test]
 fn large_roll_coupling() {
     let d = run_case(&[("effects.roll_coupling.n_phi", "0.02")], &[], true);
     assert_named(&d, "roll_coupling", "n_phi", 0.02);
+    assert_eq!(d.named[0].held, ["y_phi"]);
+    assert_eq!(d.named[0].params["y_phi"].as_f64(), Some(0.0));
+    assert!(!d.named[0].ci95.contains_key("y_phi"), "a held parameter has no interval");
+    assert!(helmsman::discover::report::to_text(&d).contains("held at the baseline: roll_coupling y_phi = 0"));
 }
 
 /// The smoother's own residual, taken off before the selection, is what lets the roll coupling be

@@ -216,9 +216,8 @@ impl Candidate {
         let mut c = self.clone();
         c.params = keep.iter().map(|&j| self.params[j].clone()).collect();
         c.base = keep.iter().map(|&j| self.base[j]).collect();
-        c.held.extend(
-            (0..self.params.len()).filter(|j| !keep.contains(j)).map(|j| (self.params[j].name, self.base[j])),
-        );
+        c.held
+            .extend((0..self.params.len()).filter(|j| !keep.contains(j)).map(|j| (self.params[j].name, self.base[j])));
         c
     }
 

@@ -788,7 +788,12 @@ fn signature_terms(series: &[(&'static str, Vec<f64>)], z: &[f64], starts: &[(us
 /// 92.5 against N'_v's 91.4 (|cos| 0.89), and the resamples split 0.6 / 0.4 between them: no
 /// name. With N'_φ alone, 99.4, inclusion 0.9 (twenty-second session). The choice is made once,
 /// at the baseline; derivative corrections are one coefficient each already.
-fn hold_unpaid_parameters(cands: &mut [Candidate], g: &mut [Vec<Vec<f64>>], z: &[f64], starts: &[(usize, usize)]) -> Vec<Value> {
+fn hold_unpaid_parameters(
+    cands: &mut [Candidate],
+    g: &mut [Vec<Vec<f64>>],
+    z: &[f64],
+    starts: &[(usize, usize)],
+) -> Vec<Value> {
     let rows: Vec<usize> = (0..z.len() / 4).collect();
     let (_, rss0, _) = analysis::lstsq(&[], z, &rows);
     let gain = |cols: &[&Vec<f64>]| {
@@ -802,8 +807,12 @@ fn hold_unpaid_parameters(cands: &mut [Candidate], g: &mut [Vec<Vec<f64>>], z: &
             continue;
         }
         let subsets = (1..1usize << p).map(|m| (0..p).filter(|j| m >> j & 1 == 1).collect::<Vec<_>>());
-        let scored: Vec<(Vec<usize>, f64)> =
-            subsets.map(|keep| { let d = gain(&keep.iter().map(|&j| &gc[j]).collect::<Vec<_>>()); (keep, d) }).collect();
+        let scored: Vec<(Vec<usize>, f64)> = subsets
+            .map(|keep| {
+                let d = gain(&keep.iter().map(|&j| &gc[j]).collect::<Vec<_>>());
+                (keep, d)
+            })
+            .collect();
         let full = scored.last().map_or(f64::NAN, |s| s.1);
         let Some((keep, d)) = scored.iter().filter(|s| s.1.is_finite()).max_by(|a, b| a.1.total_cmp(&b.1)) else {
             continue;
@@ -880,7 +889,8 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
     // The selection judges the residual less the smoother's own (see [`smoother_offset`]); the
     // fits do not (the estimator's bias of the values is taken off by the bias correction).
     let offset = if opt.smoother_offset { smoother_offset(base, prop, fit, &ests, h, sigma) } else { Vec::new() };
-    let mut g0 = analysis::fingerprints(&pb, base, &cands, &cands.iter().map(|c| c.base.clone()).collect::<Vec<_>>(), &z_base);
+    let mut g0 =
+        analysis::fingerprints(&pb, base, &cands, &cands.iter().map(|c| c.base.clone()).collect::<Vec<_>>(), &z_base);
     let held_report = hold_unpaid_parameters(&mut cands, &mut g0, &less(&z_base, &offset), &starts);
     let base_vals: Vec<Vec<f64>> = cands.iter().map(|c| c.base.clone()).collect();
     let from_base = FromBase { pb: &pb, base, cands: &cands, base_vals: &base_vals, z_base: &z_base, opt };
@@ -2260,5 +2270,66 @@ mod tests {
         assert!(small.abs() > 1.2 * large.abs(), "v'/r' at 10°: {small}, at 35°: {large}");
         let pair = ["hull.corrections.n_v".to_string(), "hull.corrections.n_r".to_string()];
         assert!(separating_manoeuvre(&pair).expect("a pair has one").contains("two rudder angles"));
+    }
+
+    /// The roll coupling with only N'_φ free: Y'_φ stays at its baseline value on the ship, and
+    /// the report lists both coefficients, as a two-parameter fit would.
+    #[test]
+    fn a_held_parameter_keeps_its_baseline_value() {
+        let ship = Ship::load(
+            std::path::Path::new("ships/otello_ballast.toml"),
+            &[("effects.roll_coupling.y_phi".into(), "0.003".into())],
+        )
+        .expect("the Otello");
+        let (cands, _) = library(&ship, Some(&["roll_coupling".to_string()]));
+        let both = &cands[0];
+        assert!(both.separable() && both.held.is_empty());
+        let n_only = both.keeping(&[1]);
+        assert_eq!(n_only.params.iter().map(|p| p.name).collect::<Vec<_>>(), ["n_phi"]);
+        assert_eq!(n_only.held, [("y_phi", 0.003)]);
+        let fitted = n_only.apply(&ship, &[0.02]);
+        assert_eq!(fitted.effects.roll_coupling, Some((0.003, 0.02)));
+        assert_eq!(n_only.physical(&[0.02]), [("y_phi".to_string(), 0.003), ("n_phi".to_string(), 0.02)]);
+    }
+
+    /// A separable effect keeps the subset of its columns that earns the most ΔBIC: with a
+    /// residual made of one column and noise, that one (the other held); with a residual of both,
+    /// both. An effect whose parameters are one vector (the current) is never split.
+    #[test]
+    fn the_data_choose_which_parameters_of_a_separable_effect_to_fit() {
+        let ship = Ship::load(std::path::Path::new("ships/otello_ballast.toml"), &[]).expect("the Otello");
+        let only = ["roll_coupling".to_string(), "current".to_string()];
+        let (cands, _) = library(&ship, Some(&only));
+        let samples = 3000;
+        let mut rng = Rng::new(11);
+        let mut column = || (0..samples * 4).map(|_| rng.normal()).collect::<Vec<f64>>();
+        let (y_col, n_col, north, east) = (column(), column(), column(), column());
+        let noise = column();
+        let residual = |a: f64, b: f64| -> Vec<f64> {
+            (0..samples * 4).map(|i| a * y_col[i] + b * n_col[i] + 0.5 * north[i] + noise[i]).collect()
+        };
+        let starts = [(0, samples)];
+        let columns = |key: &str| -> Vec<Vec<f64>> {
+            if key == "roll_coupling" { vec![y_col.clone(), n_col.clone()] } else { vec![north.clone(), east.clone()] }
+        };
+        let setup = || {
+            let c = cands.clone();
+            let g: Vec<Vec<Vec<f64>>> = c.iter().map(|c| columns(&c.key)).collect();
+            (c, g)
+        };
+
+        let (mut c, mut g) = setup();
+        let held = hold_unpaid_parameters(&mut c, &mut g, &residual(0.0, 0.3), &starts);
+        let rc = c.iter().position(|c| c.key == "roll_coupling").expect("in the library");
+        assert_eq!(c[rc].params.iter().map(|p| p.name).collect::<Vec<_>>(), ["n_phi"]);
+        assert_eq!(g[rc], std::slice::from_ref(&n_col));
+        assert_eq!(held.len(), 1, "{held:?}");
+        assert!(held[0]["delta_bic_kept"].as_f64() > held[0]["delta_bic_all"].as_f64(), "{held:?}");
+        let cur = c.iter().position(|c| c.key == "current").expect("in the library");
+        assert_eq!(c[cur].params.len(), 2, "the current's east component carries nothing, but is kept");
+
+        let (mut c, mut g) = setup();
+        assert!(hold_unpaid_parameters(&mut c, &mut g, &residual(0.3, 0.3), &starts).is_empty());
+        assert_eq!(c[rc].params.len(), 2);
     }
 }

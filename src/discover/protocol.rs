@@ -399,7 +399,7 @@ pub fn run_case(case: &Case, seed: u64, resimulate: bool) -> Value {
     match result {
         Ok((d, checks)) => json!({
             "ship": case.ship_file, "case": case.label, "size": case.size, "kind": case.kind, "seed": seed,
-            "named": d.named.iter().map(|n| json!({"effect": n.effect, "params": n.params, "ci95": n.ci95, "inclusion": n.inclusion, "delta_bic": n.delta_bic, "confusion_set": n.confusion_set})).collect::<Vec<_>>(),
+            "named": d.named.iter().map(|n| json!({"effect": n.effect, "params": n.params, "ci95": n.ci95, "inclusion": n.inclusion, "delta_bic": n.delta_bic, "confusion_set": n.confusion_set, "held": n.held})).collect::<Vec<_>>(),
             "checks": checks,
             "rejected_by_replay": d.report["rejected_by_replay"],
             "refitted_by_replay": d.report.get("refitted_by_replay"),

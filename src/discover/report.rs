@@ -84,6 +84,22 @@ pub fn to_text(d: &Discovery) -> String {
             spans.join("; ")
         );
     }
+    for h in r["held_parameters"].as_array().into_iter().flatten() {
+        let held: Vec<String> = h["held"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|p| format!("{} = {}", p["param"].as_str().unwrap_or(""), f(&p["value"])))
+            .collect();
+        let _ = writeln!(
+            s,
+            "held at the baseline: {} {} — the data do not pay for it (first-step ΔBIC {} with it free, {} without)",
+            h["effect"].as_str().unwrap_or(""),
+            held.join(", "),
+            f(&h["delta_bic_all"]),
+            f(&h["delta_bic_kept"])
+        );
+    }
     let rival = &r["inertia_rival"];
     if !rival.is_null() {
         let _ = writeln!(
