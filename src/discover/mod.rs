@@ -778,9 +778,11 @@ fn signature_terms(series: &[(&'static str, Vec<f64>)], z: &[f64], starts: &[(us
 /// Holds at their baseline value the parameters of a separable effect ([`Candidate::separable`])
 /// that the data do not pay for: each non-empty subset of the effect's parameter columns in
 /// `g` is fitted alone to the baseline residual `z` (runs laid out as `starts`) as the
-/// selection's first step would, and where a subset earns a larger ΔBIC than all of them the
-/// candidate keeps only that subset (its columns in `g` too). Returns what was held, with the
-/// two ΔBICs.
+/// selection's first step would, and where a subset earns a larger ΔBIC than all of them, and
+/// enough to be selected, the candidate keeps only that subset (its columns in `g` too).
+/// Returns what was held, with the two ΔBICs. Where the effect earns too little to be selected,
+/// which of its parameters the noise favours says nothing, and both stay free (on the MARIN
+/// runs the roll coupling earns ΔBIC 1.1 with Y'_φ alone, −1.4 with both).
 ///
 /// BIC charges ln n_eff for each parameter (about 7 on the protocol's runs), so an effect
 /// of two coefficients of which the data hold one loses that much against a one-coefficient
@@ -817,7 +819,7 @@ fn hold_unpaid_parameters(
         let Some((keep, d)) = scored.iter().filter(|s| s.1.is_finite()).max_by(|a, b| a.1.total_cmp(&b.1)) else {
             continue;
         };
-        if keep.len() < p && *d > full {
+        if keep.len() < p && *d > full && *d > analysis::DELTA_BIC_MIN {
             let reduced = c.keeping(keep);
             held.push(json!({
                 "effect": c.key,
@@ -2294,7 +2296,8 @@ mod tests {
 
     /// A separable effect keeps the subset of its columns that earns the most ΔBIC: with a
     /// residual made of one column and noise, that one (the other held); with a residual of both,
-    /// both. An effect whose parameters are one vector (the current) is never split.
+    /// both; with too little of it to be selected, both. An effect whose parameters are one
+    /// vector (the current) is never split.
     #[test]
     fn the_data_choose_which_parameters_of_a_separable_effect_to_fit() {
         let ship = Ship::load(std::path::Path::new("ships/otello_ballast.toml"), &[]).expect("the Otello");
@@ -2330,6 +2333,11 @@ mod tests {
 
         let (mut c, mut g) = setup();
         assert!(hold_unpaid_parameters(&mut c, &mut g, &residual(0.3, 0.3), &starts).is_empty());
+        assert_eq!(c[rc].params.len(), 2);
+
+        // An effect too weak to be selected at all keeps both.
+        let (mut c, mut g) = setup();
+        assert!(hold_unpaid_parameters(&mut c, &mut g, &residual(0.0, 0.01), &starts).is_empty());
         assert_eq!(c[rc].params.len(), 2);
     }
 }
