@@ -139,6 +139,22 @@ pub fn delta_bic(n_eff: f64, rss_before: f64, rss_after: f64, params: usize) -> 
     n_eff * (rss_before / rss_after.max(1e-300)).ln() - params as f64 * n_eff.ln()
 }
 
+/// One forward step's ΔBIC: `cols` (the columns already in the model, then the `added` new
+/// ones) fitted to `z` over the samples `rows`, against the residual sum of squares
+/// `rss_before` of the model without the new columns, on the effective sample count of the
+/// fit's residual (runs laid out as `starts`). Returns it with that fit's RSS and residual.
+pub fn step_delta_bic(
+    cols: &[&Vec<f64>],
+    z: &[f64],
+    rows: &[usize],
+    starts: &[(usize, usize)],
+    rss_before: f64,
+    added: usize,
+) -> (f64, f64, Vec<f64>) {
+    let (_, rss, res) = lstsq(cols, z, rows);
+    (delta_bic(n_eff(rows.len() * 4, ar1(&res, starts)), rss_before, rss, added), rss, res)
+}
+
 /// JᵀJ of the columns `jac` over the samples `rows` (all samples when `None`).
 pub fn gram(jac: &[Vec<f64>], rows: Option<&[usize]>) -> DMatrix<f64> {
     let p = jac.len();

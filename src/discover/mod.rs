@@ -798,10 +798,7 @@ fn hold_unpaid_parameters(
 ) -> Vec<Value> {
     let rows: Vec<usize> = (0..z.len() / 4).collect();
     let (_, rss0, _) = analysis::lstsq(&[], z, &rows);
-    let gain = |cols: &[&Vec<f64>]| {
-        let (_, rss, res) = analysis::lstsq(cols, z, &rows);
-        analysis::delta_bic(analysis::n_eff(z.len(), analysis::ar1(&res, starts)), rss0, rss, cols.len())
-    };
+    let gain = |cols: &[&Vec<f64>]| analysis::step_delta_bic(cols, z, &rows, starts, rss0, cols.len()).0;
     let mut held = Vec::new();
     for (c, gc) in cands.iter_mut().zip(g.iter_mut()) {
         let p = c.params.len();
@@ -815,6 +812,7 @@ fn hold_unpaid_parameters(
                 (keep, d)
             })
             .collect();
+        // The last mask is every parameter.
         let full = scored.last().map_or(f64::NAN, |s| s.1);
         let Some((keep, d)) = scored.iter().filter(|s| s.1.is_finite()).max_by(|a, b| a.1.total_cmp(&b.1)) else {
             continue;
@@ -940,17 +938,13 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         let mut best: Option<(usize, f64, [f64; 4])> = None;
         let cols_sel: Vec<&Vec<f64>> = sel.iter().flat_map(|&s| g_cur[s].iter()).collect();
         let (_, rss_sel, res_sel) = analysis::lstsq(&cols_sel, &z_sel, &all_rows);
-        let n = all_rows.len() * 4;
         let mut bics = vec![f64::NAN; cands.len()];
         for e in 0..cands.len() {
             if !allowed[e] || g_cur[e].iter().all(|c| c.iter().all(|x| *x == 0.0)) {
                 continue;
             }
             let cols: Vec<&Vec<f64>> = cols_sel.iter().copied().chain(g_cur[e].iter()).collect();
-            let (_, rss, res) = analysis::lstsq(&cols, &z_sel, &all_rows);
-            let rho = analysis::ar1(&res, &starts);
-            let ne = analysis::n_eff(n, rho);
-            let d = analysis::delta_bic(ne, rss_sel, rss, g_cur[e].len());
+            let (d, _, res) = analysis::step_delta_bic(&cols, &z_sel, &all_rows, &starts, rss_sel, g_cur[e].len());
             bics[e] = d;
             if d.is_finite() && best.as_ref().is_none_or(|b| d > b.1) {
                 best = Some((e, d, channel_change(&res_sel, &res)));
@@ -972,8 +966,7 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
             // ΔBIC of the selected columns plus `extra` over the selected ones (RSS `rss0`) on `z`.
             let gain = |z: &[f64], rss0: f64, extra: &[&Vec<f64>]| {
                 let cols: Vec<&Vec<f64>> = cols_sel.iter().copied().chain(extra.iter().copied()).collect();
-                let (_, rss, res) = analysis::lstsq(&cols, z, &all_rows);
-                analysis::delta_bic(analysis::n_eff(n, analysis::ar1(&res, &starts)), rss0, rss, extra.len())
+                analysis::step_delta_bic(&cols, z, &all_rows, &starts, rss0, extra.len()).0
             };
             let rival = &[&rivals[main_channel]];
             // On the offset residual the effect's ΔBIC is the `d` it won with.

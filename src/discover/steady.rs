@@ -104,13 +104,11 @@ pub fn look(
     // One forward step: each steady bias added to the named effects' columns.
     let cols_kept: Vec<&Vec<f64>> = (0..kept.len()).flat_map(|k| g[k].iter()).collect();
     let (_, rss_kept, _) = analysis::lstsq(&cols_kept, &z, &rows);
-    let n = rows.len() * 4;
     let mut best: Option<(usize, f64)> = None;
     let mut candidates = Vec::new();
     for k in kept.len()..kept.len() + steady.len() {
         let cols: Vec<&Vec<f64>> = cols_kept.iter().copied().chain(g[k].iter()).collect();
-        let (_, rss, res) = analysis::lstsq(&cols, &z, &rows);
-        let d = analysis::delta_bic(analysis::n_eff(n, analysis::ar1(&res, &starts)), rss_kept, rss, g[k].len());
+        let d = analysis::step_delta_bic(&cols, &z, &rows, &starts, rss_kept, g[k].len()).0;
         candidates.push(json!({"effect": sub_cands[k].key, "delta_bic": d}));
         if d.is_finite() && best.is_none_or(|b| d > b.1) {
             best = Some((k, d));
