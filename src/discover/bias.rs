@@ -22,13 +22,16 @@
 //! own simulated bias.) Without replicates the replays are refitted noise-free, which measures
 //! the smoother's part alone (moving the KVLCC2 pair by 0.007).
 
+use super::analysis::{Problem, lm_fit};
+use super::guards::drop_unclear;
 use super::noise::NoiseModel;
 use super::rng::Rng;
 use super::synth::{self, NoiseLevel};
-use super::{SENSOR_CHANNELS, add_sensor_noise};
+use super::{BIAS_LM_ITERATIONS, Context, Current, SENSOR_CHANNELS, add_sensor_noise};
 use crate::data::compare::replay;
 use crate::data::{Format, Measured, ShipLimits, import::import_text};
 use crate::model::Ship;
+use serde_json::{Value, json};
 
 /// The fit runs as `ship` replays them, as noise-free measured data read for `base` the way
 /// `synth` output is read; `None` if a replay fails.
@@ -113,6 +116,69 @@ const STREAMS_PER_RUN: usize = 64;
 /// θ̂ − (θ_sim − θ̂), each value clamped to its range `[lo, hi]`.
 pub fn corrected(fitted: &[f64], refitted: &[f64], bounds: &[(f64, f64)]) -> Vec<f64> {
     fitted.iter().zip(refitted).zip(bounds).map(|((f, r), (lo, hi))| (2.0 * f - r).clamp(*lo, *hi)).collect()
+}
+
+/// What the bias correction did in [`super::discover`].
+#[derive(Debug, Default)]
+pub(super) struct Correction {
+    /// Per effect corrected: the fitted value, the mean refit on the own replays, the corrected.
+    pub report: Vec<Value>,
+    /// The effects whose values are corrected ones (their intervals are widened for the
+    /// replicates' mean, [`interval_scale`]).
+    pub corrected: Vec<usize>,
+    /// What the interval rule dropped on the way.
+    pub dropped: Vec<Value>,
+}
+
+/// The estimator's bias of the inverse-dynamics values, measured on the fitted ship's own
+/// replays of the fit runs, each with fresh noise of the measured runs' noise models, and taken
+/// off; an effect the corrected values no longer tell from its baseline is then dropped by the
+/// interval rule ([`drop_unclear`], `exempt` not judged) and the rest refitted and corrected
+/// again. Where the correction cannot be made (a replay or a refit fails), the interval rule
+/// judges the values as fitted.
+pub(super) fn correct(ctx: &Context, cur: &mut Current, exempt: &[usize]) -> Correction {
+    let (base, opt) = (ctx.base, ctx.opt);
+    let mut out = Correction::default();
+    let widen = interval_scale(opt.bias_replicates);
+    // Whether the values now held are corrected ones (a drop refits them from the baseline).
+    let mut holds_corrected = false;
+    // Each pass corrects the set and drops at most one effect, so this ends.
+    for _ in 0..=cur.kept.len() {
+        if cur.kept.is_empty() {
+            break;
+        }
+        let Some(sim_runs) = simulated_runs(&cur.fit.ship, base, ctx.fit) else { break };
+        let (set, x0) = ctx.kept_set(cur);
+        let Some(x_sim) = refit_mean(&sim_runs, &ctx.noise_models, opt.bias_replicates, opt.seed, |runs| {
+            let ests = ctx.estimates_of(runs)?;
+            let pb = Problem { ests: &ests, prop: ctx.pb.prop, sigma: ctx.pb.sigma };
+            Some(lm_fit(&pb, base, &set, &x0, BIAS_LM_ITERATIONS).0)
+        }) else {
+            break;
+        };
+        cur.fit.ship = base.clone();
+        out.report.clear();
+        holds_corrected = true;
+        for (k, &i) in cur.kept.iter().enumerate() {
+            let c = &ctx.cands[i];
+            let fixed = corrected(&cur.fit.vals[i], &x_sim[k], &c.bounds());
+            out.report.push(json!({"effect": ctx.keys[i], "fitted": cur.fit.vals[i], "refitted_on_own_replays": x_sim[k], "replicates": opt.bias_replicates, "corrected": fixed}));
+            cur.fit.vals[i] = fixed;
+            c.apply_in_place(&mut cur.fit.ship, base, &cur.fit.vals[i]);
+        }
+        cur.fit.z = ctx.pb.whitened(&cur.fit.ship);
+        let dropped = drop_unclear(ctx, &mut cur.kept, exempt, &mut cur.fit, 1, widen);
+        if dropped.is_empty() {
+            out.corrected.clone_from(&cur.kept);
+            break;
+        }
+        out.dropped.extend(dropped);
+        holds_corrected = false;
+    }
+    if !holds_corrected && !cur.kept.is_empty() {
+        out.dropped.extend(drop_unclear(ctx, &mut cur.kept, exempt, &mut cur.fit, usize::MAX, 1.0));
+    }
+    out
 }
 
 #[cfg(test)]

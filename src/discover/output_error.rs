@@ -53,10 +53,12 @@
 use super::analysis::{self, DELTA_BIC_MIN, Fit, delta_bic, gram, levenberg_marquardt, n_eff, ship_with, unflatten};
 use super::estimate::trimmed;
 use super::library::{self, Candidate};
+use super::{Context, Current};
 use crate::data::Measured;
 use crate::data::compare::{Quantity, compare};
 use crate::model::Ship;
 use nalgebra::DMatrix;
+use serde_json::{Value, json};
 
 /// The compared channels: measured directly, not estimated (see the module's note).
 pub const CHANNELS: [Quantity; 2] = [Quantity::Heading, Quantity::Roll];
@@ -424,6 +426,41 @@ fn covariance(z: &[f64], parts: &[Vec<f64>], jac: &[Vec<f64>]) -> Option<DMatrix
     let (rho, _) = lag1(z, parts, 1);
     let s2 = rss / (n - p) as f64 * (1.0 + rho) / (1.0 - rho);
     jtj.try_inverse().map(|inv| inv * s2)
+}
+
+/// The output-error refinement of what the inverse dynamics named, as a stage of
+/// [`super::discover`]: at most `output_error_iterations` iterations on the fit runs' replays,
+/// kept only if the replays match significantly better. Returns its report (null when it did
+/// not run).
+pub(super) fn refine_named(ctx: &Context, cur: &mut Current) -> Value {
+    let iterations = ctx.opt.output_error_iterations;
+    if iterations == 0 || cur.kept.is_empty() {
+        return Value::Null;
+    }
+    let id_vals = cur.fit.vals.clone();
+    let (set, x0) = ctx.kept_set(cur);
+    let Some(r) = refine(ctx.base, &set, &x0, &ctx.replay_runs, iterations) else { return Value::Null };
+    let accepted = r.significant;
+    if accepted {
+        cur.fit.ship = ctx.base.clone();
+        for (k, &i) in cur.kept.iter().enumerate() {
+            cur.fit.vals[i] = r.values[k].clone();
+            ctx.cands[i].apply_in_place(&mut cur.fit.ship, ctx.base, &cur.fit.vals[i]);
+        }
+        cur.fit.z = ctx.pb.whitened(&cur.fit.ship);
+        cur.oe_half_widths = (0..set.iter().map(|c| c.params.len()).sum())
+            .map(|j| r.covariance.as_ref().map(|c| 1.96 * c[(j, j)].max(0.0).sqrt()))
+            .collect();
+    }
+    json!({
+        "channels": CHANNELS.iter().map(|q| q.key()).collect::<Vec<_>>(),
+        "iterations": iterations,
+        "cost_before": r.cost_before,
+        "cost_after": r.cost_after,
+        "n_eff": r.n_eff,
+        "accepted": accepted,
+        "inverse_dynamics_values": cur.kept.iter().map(|&i| json!({"effect": ctx.keys[i], "values": id_vals[i]})).collect::<Vec<_>>(),
+    })
 }
 
 #[cfg(test)]

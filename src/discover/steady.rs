@@ -36,7 +36,7 @@ use super::analysis::{self, DELTA_BIC_MIN, INCLUSION_MIN, Problem};
 use super::estimate::{Estimate, estimate};
 use super::library::{Candidate, Propulsion};
 use super::rng::Rng;
-use super::{Options, check_run, noise_sigma};
+use super::{Context, Current, Options, check_run, noise_sigma};
 use crate::data::Measured;
 use crate::model::Ship;
 use serde_json::{Value, json};
@@ -160,4 +160,32 @@ pub fn look(
     }
     report["named"] = json!(c.key);
     (Some(Found { effect: sub[k], values, delta_bic: d, inclusion }), report)
+}
+
+/// The look as a stage of [`super::discover`]: what it names joins the named set at the value
+/// the look fitted (no iteration), and the residual and Jacobian are recomputed there for the
+/// intervals. Returns the effect with its ΔBIC, and the look's report.
+pub(super) fn add_to(ctx: &Context, cur: &mut Current) -> (Option<(usize, f64)>, Value) {
+    let (found, report) = look(
+        ctx.base,
+        ctx.pb.prop,
+        &cur.fit.ship,
+        ctx.fit,
+        ctx.h,
+        ctx.opt,
+        ctx.cands,
+        &cur.kept,
+        &cur.fit.vals,
+        &ctx.set_members,
+    );
+    let Some(f) = found else { return (None, report) };
+    cur.fit.vals[f.effect] = f.values;
+    ctx.cands[f.effect].apply_in_place(&mut cur.fit.ship, ctx.base, &cur.fit.vals[f.effect]);
+    cur.inclusion[f.effect] = f.inclusion;
+    cur.set_inclusion[f.effect] = f.inclusion;
+    cur.kept.push(f.effect);
+    let (set, x0) = ctx.kept_set(cur);
+    let (_, z, j) = analysis::lm_fit(&ctx.pb, ctx.base, &set, &x0, 0);
+    (cur.fit.z, cur.fit.jac) = (z, j);
+    (Some((f.effect, f.delta_bic)), report)
 }
