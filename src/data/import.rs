@@ -883,8 +883,17 @@ impl Column {
     }
 }
 
-/// Where a channel was found: column index (0-based), its label, unit (if given), sign, offset.
-type Mapped = (usize, String, Option<String>, f64, f64);
+/// Where a channel was found.
+struct MappedColumn {
+    /// Column index (0-based) and its label (the header name, else the 1-based index).
+    index: usize,
+    label: String,
+    /// The unit the format gives (else the header name's).
+    unit: Option<String>,
+    /// value = sign × raw + offset.
+    sign: f64,
+    offset: f64,
+}
 
 /// Reads and validates a measured file.
 pub fn import(path: &Path, format: &Format, limits: &ShipLimits) -> Result<Measured, DataError> {
@@ -896,6 +905,14 @@ pub fn import(path: &Path, format: &Format, limits: &ShipLimits) -> Result<Measu
 }
 
 /// Reads and validates measured-data text; `file` names it in errors.
+///
+/// The stages in order, each a function below: what the file and its format say about the ship
+/// and manoeuvre ([`identify`]), the header ([`read_header`]), which column holds each channel
+/// ([`map_columns`], [`check_required_channels`]) in which unit ([`column_units`]), the rows
+/// ([`read_rows`]), then each channel checked and converted: time ([`time_axis`]), heading
+/// ([`unwrapped_heading`]), rudder ([`checked_rudder`]), heel and propeller, positions
+/// ([`sensor_positions`]), the rates and velocities the file lacks ([`rates`],
+/// [`midship_velocity`]), and an irregular record resampled ([`resample_irregular`]).
 pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits) -> Result<Measured, DataError> {
     // A UTF-8 byte-order mark (spreadsheet exports write one) is not part of the first name.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
@@ -919,6 +936,122 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     // Title (MARIN line 2): the manoeuvre and the ship.
     let title =
         if format.marin_title { lines.get(1).map(|l| l.trim().to_string()).filter(|l| !l.is_empty()) } else { None };
+    let id = identify(format, limits, title.as_deref(), &mut notes);
+
+    // Which column holds each channel, in which unit; then the rows.
+    let header = read_header(file, &lines, format, &mut notes)?;
+    let (mapping, misfits) = map_columns(file, format, &header, &mut notes)?;
+    let positions_xy = check_required_channels(file, format, limits, &header, &mapping, &misfits)?;
+    let units = column_units(file, header.line(), &mapping)?;
+    let (columns, row_lines) = read_rows(file, &lines, format, &header, &mapping, &units, &mut repairs)?;
+    let rows = row_lines.len();
+    let have = |c: Channel| mapping.contains_key(&c);
+
+    // Each channel checked for what a ship can do, and converted.
+    let (t, median_dt) = time_axis(file, &lines, format, &columns, &row_lines, &mut repairs)?;
+    let psi = unwrapped_heading(file, format, &t, &columns, &row_lines, &mut repairs)?;
+    let delta = checked_rudder(file, format, &id, &t, &columns, &row_lines, &mut repairs)?;
+    let delta_order = columns.get(&Channel::RudderOrder).map(Column::si);
+    let checks = Checks { file, t: &t, lines: &row_lines, columns: &columns };
+    let phi = match columns.get(&Channel::Roll) {
+        Some(rc) => {
+            let phi = rc.si();
+            checks.roll(rc, &phi)?;
+            phi
+        }
+        None => {
+            notes.push(
+                "roll not measured (no roll column): heel and roll rate are taken as 0, and the heel measures of these data are not measurements"
+                    .into(),
+            );
+            vec![0.0; rows]
+        }
+    };
+    let n = columns[&Channel::Propeller].si();
+    if let Some(i) = n.iter().position(|v| *v < 0.0) {
+        return Err(err(
+            file,
+            Some(row_lines[i]),
+            col_name(&columns, Channel::Propeller),
+            "implausible value: a negative propeller speed (astern manoeuvres are outside the model)",
+        ));
+    }
+    let (mut x, mut y, position_resolution) = sensor_positions(file, positions_xy, &columns, &row_lines, &mut repairs)?;
+    let median_speed = median_chord_speed(&t, &x, &y);
+    let max_speed = checks.positions(&x, &y, &position_resolution, median_speed)?;
+    let ship_scale = at_ship_scale(median_speed, limits);
+    checks.propeller(&n, limits, ship_scale)?;
+    checks.speeds(max_speed)?;
+    // The ship's length sets the yaw-rate bound only for a record at its scale.
+    let bound_lpp = if ship_scale || limits.lpp_m.is_none() { id.lpp_m } else { None };
+    checks.rate_columns(bound_lpp, median_speed, format.max_yaw_rate_radps)?;
+    // Rates and velocities the file lacks are differentiated; with the ship's length known, by
+    // a local quadratic fit over ±0.1 L/U (a central difference of a GPS fix or a gyro at 10 Hz
+    // is mostly noise: 0.4 m of position noise is ±3 m/s).
+    let half_width = id.lpp_m.and_then(|l| median_speed.filter(|&u| u > 0.0).map(|u| 0.1 * l / u));
+    let d = Differentiation { t: &t, half_width };
+    let (r, p) = rates(&checks, &d, header.line(), &psi, &phi, have(Channel::Roll), &mut notes)?;
+    let (vx, vy) = midship_velocity(format, &d, &columns, &psi, &r, &mut x, &mut y, &mut notes, &mut repairs);
+    let velocity_from_positions = !has_velocity(&columns);
+    let (x0, y0) = (x[0], y[0]);
+    if x0 != 0.0 || y0 != 0.0 {
+        for i in 0..rows {
+            x[i] -= x0;
+            y[i] -= y0;
+        }
+        repairs.push(Repair::new(
+            "positions_relative_to_start",
+            format!("positions taken relative to the first sample ({x0:.3} m, {y0:.3} m)"),
+        ));
+    }
+    let (u, v): (Vec<f64>, Vec<f64>) = (0..rows)
+        .map(|i| (vx[i] * psi[i].cos() + vy[i] * psi[i].sin(), -vx[i] * psi[i].sin() + vy[i] * psi[i].cos()))
+        .unzip();
+    let wind = match (columns.get(&Channel::WindSpeed), columns.get(&Channel::WindDirection)) {
+        (Some(s), Some(d)) => {
+            notes.push("wind is imported but not replayed: a replay uses the ship file's wind effect, if any".into());
+            Some((s.si(), d.si()))
+        }
+        _ => None,
+    };
+
+    let channels = channel_infos(format, &mapping, &columns, &t);
+    let mut traces = Traces { t, x, y, psi, phi, delta, n, u, v, r, p, delta_order, wind };
+    if format.rebuild_dt_s.is_none() {
+        traces = resample_irregular(traces, median_dt, &mut repairs);
+    }
+
+    Ok(Measured {
+        file: file.to_string(),
+        format: format.name.clone(),
+        title,
+        manoeuvre: id.manoeuvre,
+        starts_at_order: format.starts_at_order,
+        lpp_m: id.lpp_m,
+        rows,
+        dt_s: median_dt,
+        channels,
+        repairs,
+        notes,
+        velocity_from_positions,
+        roll_measured: have(Channel::Roll),
+        yaw_rate_measured: have(Channel::YawRate),
+        traces,
+    })
+}
+
+/// What the file and its format say about the record: the manoeuvre, the ship's length, and
+/// the rudder limit the record is checked against, with where that limit comes from (for the
+/// message).
+struct Identity {
+    manoeuvre: Option<Manoeuvre>,
+    lpp_m: Option<f64>,
+    max_rudder_rad: f64,
+    rudder_limit_source: String,
+}
+
+/// The ship's limits win over the format's, and both over what a MARIN title line names.
+fn identify(format: &Format, limits: &ShipLimits, title: Option<&str>, notes: &mut Vec<String>) -> Identity {
     let mut manoeuvre = format.manoeuvre.clone();
     let mut lpp_m = limits.lpp_m.or(format.lpp_m);
     let mut max_rudder = limits.max_rudder_rad.or(format.max_rudder_rad);
@@ -929,7 +1062,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     } else {
         "the default limit (no ship given)".to_string()
     };
-    if let Some(t) = &title {
+    if let Some(t) = title {
         if manoeuvre.is_none() {
             manoeuvre = marin_manoeuvre(t);
         }
@@ -944,15 +1077,43 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
             }
         }
     }
-    let max_rudder = max_rudder.unwrap_or(DEFAULT_MAX_RUDDER_DEG.to_radians());
+    Identity {
+        manoeuvre,
+        lpp_m,
+        max_rudder_rad: max_rudder.unwrap_or(DEFAULT_MAX_RUDDER_DEG.to_radians()),
+        rudder_limit_source,
+    }
+}
 
-    // Header.
+/// The header as read.
+struct Header {
+    /// The header line (1-based) and its names, if the format has one.
+    names: Option<(usize, Vec<String>)>,
+    /// What the fields are split at (detected from the header where the format allows).
+    delimiter: Delimiter,
+    /// Index of the first line after the header (or after the skipped lines).
+    data_from: usize,
+}
+
+impl Header {
+    fn line(&self) -> Option<usize> {
+        self.names.as_ref().map(|h| h.0)
+    }
+}
+
+/// Whether `line` is a comment of the format.
+fn is_comment(format: &Format, line: &str) -> bool {
+    format.comment.as_deref().is_some_and(|c| line.trim_start().starts_with(c))
+}
+
+/// The header line after the skipped lines, blank lines and comments, split into names; a
+/// header that is one field at the delimiter, or that names a column twice, is an error.
+fn read_header(file: &str, lines: &[&str], format: &Format, notes: &mut Vec<String>) -> Result<Header, DataError> {
     let mut idx = format.skip_lines.min(lines.len());
-    let is_comment = |l: &str| format.comment.as_deref().is_some_and(|c| l.trim_start().starts_with(c));
     let mut header: Option<(usize, Vec<String>)> = None;
     let mut delimiter = format.delimiter;
     if format.header {
-        while idx < lines.len() && (lines[idx].trim().is_empty() || is_comment(lines[idx])) {
+        while idx < lines.len() && (lines[idx].trim().is_empty() || is_comment(format, lines[idx])) {
             idx += 1;
         }
         let Some(line) = lines.get(idx) else {
@@ -997,11 +1158,26 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         header = Some((idx + 1, names));
         idx += 1;
     }
+    Ok(Header { names: header, delimiter, data_from: idx })
+}
 
-    // Which column holds each channel.
-    let mut mapping: BTreeMap<Channel, Mapped> = BTreeMap::new();
+/// Header columns that look like a channel but whose unit does not parse for it: the column's
+/// name and unit.
+type Misfits = BTreeMap<Channel, (String, String)>;
+
+/// Which column holds each channel: the format's mapping, then (where the format infers from
+/// the header) every header name that reads as a channel with a unit of its kind. Also returns
+/// the names that look like a channel but carry no unit of its kind, and notes the columns not
+/// used.
+fn map_columns(
+    file: &str,
+    format: &Format,
+    header: &Header,
+    notes: &mut Vec<String>,
+) -> Result<(BTreeMap<Channel, MappedColumn>, Misfits), DataError> {
+    let mut mapping: BTreeMap<Channel, MappedColumn> = BTreeMap::new();
     for (&c, spec) in &format.channels {
-        let (i, label) = match (&spec.column, &header) {
+        let (i, label) = match (&spec.column, &header.names) {
             (ColumnRef::Index(i), Some((_, names))) => {
                 (i - 1, names.get(i - 1).cloned().unwrap_or_else(|| format!("{i}")))
             }
@@ -1030,12 +1206,12 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                 ));
             }
         };
-        mapping.insert(c, (i, label, spec.unit.clone(), spec.sign, spec.offset));
+        mapping
+            .insert(c, MappedColumn { index: i, label, unit: spec.unit.clone(), sign: spec.sign, offset: spec.offset });
     }
-    // Header columns that look like a channel but whose unit does not parse for it.
-    let mut misfits: BTreeMap<Channel, (String, String)> = BTreeMap::new();
+    let mut misfits = Misfits::new();
     if format.infer_from_header
-        && let Some((_, names)) = &header
+        && let Some((_, names)) = &header.names
     {
         for (i, name) in names.iter().enumerate() {
             if let Some((c, unit)) = infer_channel(name) {
@@ -1044,15 +1220,15 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                 let fits = unit.as_ref().is_none_or(|u| parse_unit(u, c.dimension()).is_ok());
                 if !fits {
                     misfits.entry(c).or_insert((name.clone(), unit.clone().unwrap_or_default()));
-                } else if !mapping.contains_key(&c) && !mapping.values().any(|m| m.0 == i) {
-                    mapping.insert(c, (i, name.clone(), unit, 1.0, 0.0));
+                } else if !mapping.contains_key(&c) && !mapping.values().any(|m| m.index == i) {
+                    mapping.insert(c, MappedColumn { index: i, label: name.clone(), unit, sign: 1.0, offset: 0.0 });
                 }
             }
         }
         let unused: Vec<&str> = names
             .iter()
             .enumerate()
-            .filter(|(i, _)| !mapping.values().any(|m| m.0 == *i))
+            .filter(|(i, _)| !mapping.values().any(|m| m.index == *i))
             .map(|(_, n)| n.as_str())
             .collect();
         /// Columns named in the note before it says "and N more".
@@ -1063,10 +1239,26 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
             notes.push(format!("columns not used: {}{tail}", unused[..unused.len().min(LISTED)].join(", ")));
         }
     }
-    let header_line = header.as_ref().map(|h| h.0);
+    Ok((mapping, misfits))
+}
+
+/// Heading, rudder, propeller speed, time (unless rebuilt) and a position (x and y, or lat and
+/// lon) must each have a column; roll too where the ship's replay would compare its heel. A
+/// required channel whose only candidate column has a unit that does not parse is named with
+/// that unit's problem. Returns whether the positions are x and y.
+fn check_required_channels(
+    file: &str,
+    format: &Format,
+    limits: &ShipLimits,
+    header: &Header,
+    mapping: &BTreeMap<Channel, MappedColumn>,
+    misfits: &Misfits,
+) -> Result<bool, DataError> {
+    let header_line = header.line();
     let have = |c: Channel| mapping.contains_key(&c);
     let missing = |what: &str| -> DataError {
-        let found = header.as_ref().map(|(_, n)| format!(" (the header has: {})", n.join(", "))).unwrap_or_default();
+        let found =
+            header.names.as_ref().map(|(_, n)| format!(" (the header has: {})", n.join(", "))).unwrap_or_default();
         err(
             file,
             header_line,
@@ -1076,7 +1268,6 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
             ),
         )
     };
-    // A required channel whose only candidate column has a unit that does not parse: say so.
     let misfit = |c: Channel| -> Option<DataError> {
         misfits.get(&c).map(|(name, unit)| {
             let why = parse_unit(unit, c.dimension()).err().unwrap_or_default();
@@ -1112,12 +1303,20 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         }
         return Err(missing("the position (x and y, or lat and lon)"));
     }
+    Ok(positions_xy)
+}
 
-    // Units (from the format or the header name).
-    let mut units: BTreeMap<Channel, (&'static str, f64)> = BTreeMap::new();
-    for (&c, (_, label, unit, _, _)) in &mapping {
-        let col = Some(format!("`{label}` ({})", c.key()));
-        let Some(u) = unit.clone().or_else(|| infer_channel(label).and_then(|(_, u)| u)) else {
+/// Each mapped channel's unit (from the format or the header name) as its display name and SI
+/// factor.
+fn column_units(
+    file: &str,
+    header_line: Option<usize>,
+    mapping: &BTreeMap<Channel, MappedColumn>,
+) -> Result<BTreeMap<Channel, (&'static str, f64)>, DataError> {
+    let mut units = BTreeMap::new();
+    for (&c, m) in mapping {
+        let col = Some(format!("`{}` ({})", m.label, c.key()));
+        let Some(u) = m.unit.clone().or_else(|| infer_channel(&m.label).and_then(|(_, u)| u)) else {
             return Err(err(
                 file,
                 header_line,
@@ -1128,13 +1327,27 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         let parsed = parse_unit(&u, c.dimension()).map_err(|m| err(file, header_line, col.clone(), m))?;
         units.insert(c, (parsed.1, parsed.0));
     }
+    Ok(units)
+}
 
-    // Rows.
+/// The data rows: every mapped cell a finite number, no row wider than the header (or the
+/// first row), no empty row inside a record whose time is rebuilt from the row index, at least
+/// two rows. Returns the columns and each row's file line.
+fn read_rows(
+    file: &str,
+    lines: &[&str],
+    format: &Format,
+    header: &Header,
+    mapping: &BTreeMap<Channel, MappedColumn>,
+    units: &BTreeMap<Channel, (&'static str, f64)>,
+    repairs: &mut Vec<Repair>,
+) -> Result<(BTreeMap<Channel, Column>, Vec<usize>), DataError> {
+    let delimiter = header.delimiter;
     let mut columns: BTreeMap<Channel, Column> = mapping
         .iter()
-        .map(|(&c, (_, label, _, _, _))| {
+        .map(|(&c, m)| {
             let (unit, factor) = units[&c];
-            (c, Column { label: label.clone(), unit, factor, values: Vec::new(), resolution: Vec::new() })
+            (c, Column { label: m.label.clone(), unit, factor, values: Vec::new(), resolution: Vec::new() })
         })
         .collect();
     let mut row_lines: Vec<usize> = Vec::new();
@@ -1142,10 +1355,10 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     // The fields a row may have: the header's, else the first data row's (trailing empty fields
     // aside: loggers end rows with a delimiter).
     let mut width: Option<(usize, String)> =
-        header.as_ref().map(|(l, names)| (filled_width(names), format!("the header (line {l})")));
-    for (k, line) in lines.iter().enumerate().skip(idx) {
+        header.names.as_ref().map(|(l, names)| (filled_width(names), format!("the header (line {l})")));
+    for (k, line) in lines.iter().enumerate().skip(header.data_from) {
         let n = k + 1;
-        if is_comment(line) {
+        if is_comment(format, line) {
             continue;
         }
         let cells = delimiter.split(line);
@@ -1179,12 +1392,12 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                 ),
             ));
         }
-        for (&c, (i, label, _, sign, offset)) in &mapping {
-            let col = || Some(format!("`{label}` ({})", c.key()));
-            let cell = cells.get(*i).copied().unwrap_or("");
+        for (&c, m) in mapping {
+            let col = || Some(format!("`{}` ({})", m.label, c.key()));
+            let cell = cells.get(m.index).copied().unwrap_or("");
             if cell.is_empty() {
-                let why = if *i >= cells.len() {
-                    format!("the row has {} fields; column {} is missing", cells.len(), i + 1)
+                let why = if m.index >= cells.len() {
+                    format!("the row has {} fields; column {} is missing", cells.len(), m.index + 1)
                 } else {
                     "empty cell".into()
                 };
@@ -1202,8 +1415,8 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                 return Err(err(file, Some(n), col(), format!("`{cell}` is not a finite number (NaN or infinite)")));
             }
             let column = columns.get_mut(&c).expect("every mapped channel has a column");
-            column.values.push(sign * v + offset);
-            column.resolution.push(sign.abs() * printed_resolution(cell));
+            column.values.push(m.sign * v + m.offset);
+            column.resolution.push(m.sign.abs() * printed_resolution(cell));
         }
         row_lines.push(n);
     }
@@ -1223,9 +1436,26 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
             ),
         ));
     }
-    let col_name = |c: Channel| columns.get(&c).map(|k| format!("`{}` ({})", k.label, c.key()));
+    Ok((columns, row_lines))
+}
 
-    // Time.
+/// A channel's column for a message: "`label` (channel)".
+fn col_name(columns: &BTreeMap<Channel, Column>, c: Channel) -> Option<String> {
+    columns.get(&c).map(|k| format!("`{}` ({})", k.label, c.key()))
+}
+
+/// The time axis [s] from 0, and its median step: rebuilt from the row index (checked against
+/// a recorded, rounded time column), or the recorded time, strictly increasing and without
+/// gaps beyond the format's limit.
+fn time_axis(
+    file: &str,
+    lines: &[&str],
+    format: &Format,
+    columns: &BTreeMap<Channel, Column>,
+    row_lines: &[usize],
+    repairs: &mut Vec<Repair>,
+) -> Result<(Vec<f64>, f64), DataError> {
+    let rows = row_lines.len();
     let mut t: Vec<f64>;
     let median_dt;
     if let Some(dt) = format.rebuild_dt_s {
@@ -1246,7 +1476,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                     return Err(err(
                         file,
                         Some(row_lines[i]),
-                        col_name(Channel::Time),
+                        col_name(columns, Channel::Time),
                         format!(
                             "the recorded time {tr} s disagrees with the rebuilt {expect:.4} s (row {} × {dt} s) by more than its rounding and half a step: a row is missing or the step is not {dt} s",
                             i + 1
@@ -1282,7 +1512,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                         tc.show(t[i - 1]),
                     )
                 };
-                return Err(err(file, Some(line), col_name(Channel::Time), message));
+                return Err(err(file, Some(line), col_name(columns, Channel::Time), message));
             }
         }
         let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
@@ -1295,7 +1525,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                 return Err(err(
                     file,
                     Some(row_lines[i]),
-                    col_name(Channel::Time),
+                    col_name(columns, Channel::Time),
                     format!(
                         "a gap of {step:.3} s after t = {:.3} s (line {}): more than the {max_gap:.3} s allowed ({}; validation.max_gap_s in a format file)",
                         t[i - 1],
@@ -1318,14 +1548,25 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         repairs
             .push(Repair::new("time_rebased", format!("time rebased to start at 0 (the first row is at t = {t0} s)")));
     }
+    Ok((t, median_dt))
+}
 
-    // Heading: unwrap, then check for jumps.
+/// The heading [rad], unwrapped through ±180°/360°, without a jump faster than a ship turns
+/// (beyond the record's noise).
+fn unwrapped_heading(
+    file: &str,
+    format: &Format,
+    t: &[f64],
+    columns: &BTreeMap<Channel, Column>,
+    row_lines: &[usize],
+    repairs: &mut Vec<Repair>,
+) -> Result<Vec<f64>, DataError> {
     let hc = &columns[&Channel::Heading];
     let mut psi = hc.si();
     let mut wraps = 0usize;
     let mut shift = 0.0;
     let raw_psi = psi.clone();
-    for i in 1..rows {
+    for i in 1..psi.len() {
         let d = raw_psi[i] - raw_psi[i - 1];
         if d.abs() > PI {
             let k = (d / TAU).round();
@@ -1335,12 +1576,12 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         psi[i] = raw_psi[i] + shift;
     }
     let floor = HEADING_JUMP_FLOOR_DEG.to_radians();
-    if let Some(i) = first_jump(&t, &psi, &hc.resolution_si(), format.max_yaw_rate_radps, floor) {
+    if let Some(i) = first_jump(t, &psi, &hc.resolution_si(), format.max_yaw_rate_radps, floor) {
         let (d, dt) = (psi[i] - psi[i - 1], t[i] - t[i - 1]);
         return Err(err(
             file,
             Some(row_lines[i]),
-            col_name(Channel::Heading),
+            col_name(columns, Channel::Heading),
             format!(
                 "implausible value: the heading jumps {:.1}° in {dt:.3} s from line {} ({:.0} °/s; more than the {:.0} °/s a ship turns — validation.max_yaw_rate_degps — and the record's noise)",
                 d.to_degrees(),
@@ -1356,9 +1597,21 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
             format!("heading unwrapped: {wraps} wrap(s) through ±180°/360° removed"),
         ));
     }
+    Ok(psi)
+}
 
-    // Rudder: within the limit by the indicator's accuracy and the record's own noise, and
-    // not faster than any steering gear.
+/// The rudder angle [rad]: within the limit by the indicator's accuracy and the record's own
+/// noise, and not faster than any steering gear; a rudder order within the limit too.
+fn checked_rudder(
+    file: &str,
+    format: &Format,
+    id: &Identity,
+    t: &[f64],
+    columns: &BTreeMap<Channel, Column>,
+    row_lines: &[usize],
+    repairs: &mut Vec<Repair>,
+) -> Result<Vec<f64>, DataError> {
+    let (max_rudder, rudder_limit_source) = (id.max_rudder_rad, &id.rudder_limit_source);
     let rc = &columns[&Channel::Rudder];
     let delta = rc.si();
     let tolerance = RUDDER_LIMIT_TOLERANCE_DEG.to_radians() + RANGE_NOISE_SIGMAS * sample_noise(&delta);
@@ -1367,7 +1620,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         return Err(err(
             file,
             Some(row_lines[i]),
-            col_name(Channel::Rudder),
+            col_name(columns, Channel::Rudder),
             format!(
                 "implausible value: rudder {:.1}° is beyond {rudder_limit_source} of {:.1}° (by more than {:.1}°: the indicator's {RUDDER_LIMIT_TOLERANCE_DEG}° and the record's noise)",
                 delta[i].to_degrees(),
@@ -1377,12 +1630,12 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         ));
     }
     let rudder_rate = MAX_RUDDER_RATE_DEGPS.to_radians();
-    if let Some(i) = first_jump(&t, &delta, &rc.resolution_si(), rudder_rate, RUDDER_JUMP_FLOOR_DEG.to_radians()) {
+    if let Some(i) = first_jump(t, &delta, &rc.resolution_si(), rudder_rate, RUDDER_JUMP_FLOOR_DEG.to_radians()) {
         let (d, dt) = (delta[i] - delta[i - 1], t[i] - t[i - 1]);
         return Err(err(
             file,
             Some(row_lines[i]),
-            col_name(Channel::Rudder),
+            col_name(columns, Channel::Rudder),
             format!(
                 "implausible value: the rudder jumps {:.1}° in {dt:.3} s from line {} ({:.0} °/s; more than the {MAX_RUDDER_RATE_DEGPS} °/s of any steering gear and the record's noise)",
                 d.to_degrees(),
@@ -1397,7 +1650,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
             return Err(err(
                 file,
                 Some(row_lines[i]),
-                col_name(Channel::RudderOrder),
+                col_name(columns, Channel::RudderOrder),
                 format!(
                     "implausible value: rudder order {} is beyond {rudder_limit_source} of {:.1}°",
                     oc.show(oc.si()[i]),
@@ -1414,107 +1667,133 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
             "rudder sign flipped as the format says (δ > 0 is starboard rudder in helmsman)",
         ));
     }
-    let delta_order = columns.get(&Channel::RudderOrder).map(Column::si);
-    let checks = Checks { file, t: &t, lines: &row_lines, columns: &columns };
-    let phi = match columns.get(&Channel::Roll) {
-        Some(rc) => {
-            let phi = rc.si();
-            checks.roll(rc, &phi)?;
-            phi
+    Ok(delta)
+}
+
+/// The position sensor's track north and east [m] (latitude and longitude converted to a local
+/// tangent plane at the first fix), and each sample's printed resolution [m].
+fn sensor_positions(
+    file: &str,
+    positions_xy: bool,
+    columns: &BTreeMap<Channel, Column>,
+    row_lines: &[usize],
+    repairs: &mut Vec<Repair>,
+) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), DataError> {
+    if positions_xy {
+        let (a, b) = (columns[&Channel::X].resolution_si(), columns[&Channel::Y].resolution_si());
+        let resolution = a.iter().zip(&b).map(|(a, b)| a.max(*b)).collect();
+        return Ok((columns[&Channel::X].si(), columns[&Channel::Y].si(), resolution));
+    }
+    let (lat, lon) = (columns[&Channel::Lat].si(), columns[&Channel::Lon].si());
+    for (c, v, lim) in [(Channel::Lat, &lat, PI / 2.0), (Channel::Lon, &lon, 2.0 * PI)] {
+        if let Some(i) = v.iter().position(|a| a.abs() > lim) {
+            return Err(err(
+                file,
+                Some(row_lines[i]),
+                col_name(columns, c),
+                format!("implausible value: {:.6}° is not a {}", v[i].to_degrees(), c.key()),
+            ));
         }
-        None => {
-            notes.push(
-                "roll not measured (no roll column): heel and roll rate are taken as 0, and the heel measures of these data are not measurements"
-                    .into(),
-            );
-            vec![0.0; rows]
+    }
+    let (lat0, lon0) = (lat[0], lon[0]);
+    let (xs, ys): (Vec<f64>, Vec<f64>) =
+        lat.iter().zip(&lon).map(|(&a, &b)| local_tangent_plane(lat0, lon0, a, b)).unzip();
+    repairs.push(Repair::new(
+        "lat_lon_to_local",
+        format!(
+            "latitude/longitude converted to a local tangent plane (WGS 84, north/east) at the first fix {:.6}°, {:.6}°",
+            lat0.to_degrees(),
+            lon0.to_degrees()
+        ),
+    ));
+    let (a, b) = (columns[&Channel::Lat].resolution_si(), columns[&Channel::Lon].resolution_si());
+    let resolution = a.iter().zip(&b).map(|(a, b)| a.max(*b) * EARTH_RADIUS_M).collect();
+    Ok((xs, ys, resolution))
+}
+
+/// How a channel the file lacks is differentiated: by a local quadratic fit over ± `half_width`
+/// [s] where the ship's length sets one, else by central differences.
+struct Differentiation<'a> {
+    t: &'a [f64],
+    half_width: Option<f64>,
+}
+
+impl Differentiation<'_> {
+    fn of(&self, v: &[f64]) -> Vec<f64> {
+        match self.half_width {
+            Some(h) => local_slope(self.t, v, h),
+            None => central_difference(self.t, v),
         }
-    };
-    let n = columns[&Channel::Propeller].si();
-    if let Some(i) = n.iter().position(|v| *v < 0.0) {
-        return Err(err(
-            file,
-            Some(row_lines[i]),
-            col_name(Channel::Propeller),
-            "implausible value: a negative propeller speed (astern manoeuvres are outside the model)",
-        ));
     }
 
-    // Position of the sensor, then of midship.
-    let (mut x, mut y) = if positions_xy {
-        (columns[&Channel::X].si(), columns[&Channel::Y].si())
-    } else {
-        let (lat, lon) = (columns[&Channel::Lat].si(), columns[&Channel::Lon].si());
-        for (c, v, lim) in [(Channel::Lat, &lat, PI / 2.0), (Channel::Lon, &lon, 2.0 * PI)] {
-            if let Some(i) = v.iter().position(|a| a.abs() > lim) {
-                return Err(err(
-                    file,
-                    Some(row_lines[i]),
-                    col_name(c),
-                    format!("implausible value: {:.6}° is not a {}", v[i].to_degrees(), c.key()),
-                ));
-            }
+    /// How, for the notes.
+    fn how(&self) -> String {
+        match self.half_width {
+            Some(h) => format!("by a local quadratic fit over ±{h:.2} s (0.1 L/U)"),
+            None => "by central differences (no ship length to set a smoothing width)".to_string(),
         }
-        let (lat0, lon0) = (lat[0], lon[0]);
-        let (xs, ys): (Vec<f64>, Vec<f64>) =
-            lat.iter().zip(&lon).map(|(&a, &b)| local_tangent_plane(lat0, lon0, a, b)).unzip();
-        repairs.push(Repair::new(
-            "lat_lon_to_local",
-            format!(
-                "latitude/longitude converted to a local tangent plane (WGS 84, north/east) at the first fix {:.6}°, {:.6}°",
-                lat0.to_degrees(),
-                lon0.to_degrees()
-            ),
-        ));
-        (xs, ys)
-    };
-    let position_resolution: Vec<f64> = if positions_xy {
-        let (a, b) = (columns[&Channel::X].resolution_si(), columns[&Channel::Y].resolution_si());
-        a.iter().zip(&b).map(|(a, b)| a.max(*b)).collect()
-    } else {
-        let (a, b) = (columns[&Channel::Lat].resolution_si(), columns[&Channel::Lon].resolution_si());
-        a.iter().zip(&b).map(|(a, b)| a.max(*b) * EARTH_RADIUS_M).collect()
-    };
-    let median_speed = median_chord_speed(&t, &x, &y);
-    let max_speed = checks.positions(&x, &y, &position_resolution, median_speed)?;
-    let ship_scale = at_ship_scale(median_speed, limits);
-    checks.propeller(&n, limits, ship_scale)?;
-    checks.speeds(max_speed)?;
-    // The ship's length sets the yaw-rate bound only for a record at its scale.
-    let bound_lpp = if ship_scale || limits.lpp_m.is_none() { lpp_m } else { None };
-    checks.rate_columns(bound_lpp, median_speed, format.max_yaw_rate_radps)?;
-    // Rates and velocities the file lacks are differentiated; with the ship's length known, by
-    // a local quadratic fit over ±0.1 L/U (a central difference of a GPS fix or a gyro at 10 Hz
-    // is mostly noise: 0.4 m of position noise is ±3 m/s).
-    let half_width = lpp_m.and_then(|l| median_speed.filter(|&u| u > 0.0).map(|u| 0.1 * l / u));
-    let how = match half_width {
-        Some(h) => format!("by a local quadratic fit over ±{h:.2} s (0.1 L/U)"),
-        None => "by central differences (no ship length to set a smoothing width)".to_string(),
-    };
-    let differentiate = |v: &[f64]| match half_width {
-        Some(h) => local_slope(&t, v, h),
-        None => central_difference(&t, v),
-    };
+    }
+}
+
+/// The yaw and roll rates [rad/s]: the file's columns, checked against the rates of change of
+/// the angles they are the rates of (a unit or a sign wrong in either), else differentiated.
+fn rates(
+    checks: &Checks,
+    d: &Differentiation,
+    header_line: Option<usize>,
+    psi: &[f64],
+    phi: &[f64],
+    roll_measured: bool,
+    notes: &mut Vec<String>,
+) -> Result<(Vec<f64>, Vec<f64>), DataError> {
+    let columns = checks.columns;
     let r: Vec<f64> = columns.get(&Channel::YawRate).map(Column::si).unwrap_or_else(|| {
-        notes.push(format!("yaw rate: differentiated from the heading {how} (no yaw-rate column)"));
-        differentiate(&psi)
+        notes.push(format!("yaw rate: differentiated from the heading {} (no yaw-rate column)", d.how()));
+        d.of(psi)
     });
     let p: Vec<f64> = columns.get(&Channel::RollRate).map(Column::si).unwrap_or_else(|| {
-        if !have(Channel::Roll) {
-            return vec![0.0; rows];
+        if !roll_measured {
+            return vec![0.0; psi.len()];
         }
-        notes.push(format!("roll rate: differentiated from the roll angle {how} (no roll-rate column)"));
-        differentiate(&phi)
+        notes.push(format!("roll rate: differentiated from the roll angle {} (no roll-rate column)", d.how()));
+        d.of(phi)
     });
-    // Rate columns against the angles they are the rates of: a unit or a sign wrong in either.
-    let smoothing = consistency_half_width(&t, half_width);
-    if have(Channel::YawRate) {
-        checks.rate_matches_angle(Channel::YawRate, &r, Channel::Heading, &psi, smoothing, header_line)?;
+    let smoothing = consistency_half_width(d.t, d.half_width);
+    if columns.contains_key(&Channel::YawRate) {
+        checks.rate_matches_angle(Channel::YawRate, &r, Channel::Heading, psi, smoothing, header_line)?;
     }
-    if have(Channel::RollRate) && have(Channel::Roll) {
-        checks.rate_matches_angle(Channel::RollRate, &p, Channel::Roll, &phi, smoothing, header_line)?;
+    if columns.contains_key(&Channel::RollRate) && roll_measured {
+        checks.rate_matches_angle(Channel::RollRate, &p, Channel::Roll, phi, smoothing, header_line)?;
     }
-    // Velocity over ground of the sensor, earth-fixed.
+    Ok((r, p))
+}
+
+/// Whether the file gives the velocity (north/east, speed and course, or surge and sway).
+fn has_velocity(columns: &BTreeMap<Channel, Column>) -> bool {
+    let have = |c: Channel| columns.contains_key(&c);
+    have(Channel::Vx) && have(Channel::Vy)
+        || have(Channel::Sog) && have(Channel::Cog)
+        || have(Channel::U) && have(Channel::V)
+}
+
+/// The positions `x`, `y` moved from the antenna to midship, and midship's velocity over ground
+/// north and east [m/s]: the file's (north/east, speed and course, or body-axis surge and sway
+/// rotated with the heading), moved from the antenna with the yaw rate `r`, else differentiated
+/// from the positions.
+#[allow(clippy::too_many_arguments)]
+fn midship_velocity(
+    format: &Format,
+    d: &Differentiation,
+    columns: &BTreeMap<Channel, Column>,
+    psi: &[f64],
+    r: &[f64],
+    x: &mut [f64],
+    y: &mut [f64],
+    notes: &mut Vec<String>,
+    repairs: &mut Vec<Repair>,
+) -> (Vec<f64>, Vec<f64>) {
+    let rows = psi.len();
+    let have = |c: Channel| columns.contains_key(&c);
     let ground: Option<(Vec<f64>, Vec<f64>, &str)> = if have(Channel::Vx) && have(Channel::Vy) {
         Some((columns[&Channel::Vx].si(), columns[&Channel::Vy].si(), "vx, vy"))
     } else if have(Channel::Sog) && have(Channel::Cog) {
@@ -1541,8 +1820,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         }
         repairs.push(Repair::new("antenna_to_midship", format!("positions moved from the antenna ({ax} m forward, {ay} m to starboard of midship) to midship with the heading")));
     }
-    let velocity_from_positions = ground.is_none();
-    let (vx, vy) = match ground {
+    match ground {
         Some((mut vx, mut vy, _)) => {
             if let Some((ax, ay)) = format.antenna_m {
                 // v_midship = v_antenna − ω × offset (z down, r about z), offset in north/east.
@@ -1556,32 +1834,19 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
             (vx, vy)
         }
         None => {
-            notes.push(format!("velocity over ground: differentiated from the positions {how} (no velocity, speed-and-course or surge-and-sway columns)"));
-            (differentiate(&x), differentiate(&y))
+            notes.push(format!("velocity over ground: differentiated from the positions {} (no velocity, speed-and-course or surge-and-sway columns)", d.how()));
+            (d.of(x), d.of(y))
         }
-    };
-    let (x0, y0) = (x[0], y[0]);
-    if x0 != 0.0 || y0 != 0.0 {
-        for i in 0..rows {
-            x[i] -= x0;
-            y[i] -= y0;
-        }
-        repairs.push(Repair::new(
-            "positions_relative_to_start",
-            format!("positions taken relative to the first sample ({x0:.3} m, {y0:.3} m)"),
-        ));
     }
-    let (u, v): (Vec<f64>, Vec<f64>) = (0..rows)
-        .map(|i| (vx[i] * psi[i].cos() + vy[i] * psi[i].sin(), -vx[i] * psi[i].sin() + vy[i] * psi[i].cos()))
-        .unzip();
-    let wind = match (columns.get(&Channel::WindSpeed), columns.get(&Channel::WindDirection)) {
-        (Some(s), Some(d)) => {
-            notes.push("wind is imported but not replayed: a replay uses the ship file's wind effect, if any".into());
-            Some((s.si(), d.si()))
-        }
-        _ => None,
-    };
+}
 
+/// What each channel was read from, its unit and range, and how it was derived.
+fn channel_infos(
+    format: &Format,
+    mapping: &BTreeMap<Channel, MappedColumn>,
+    columns: &BTreeMap<Channel, Column>,
+    t: &[f64],
+) -> Vec<ChannelInfo> {
     let mut channels: Vec<ChannelInfo> = columns
         .iter()
         .map(|(&c, col)| {
@@ -1589,7 +1854,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                 col.values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
             let derived = match c {
                 Channel::Time if format.rebuild_dt_s.is_some() => Some("rebuilt from the row index".to_string()),
-                Channel::Rudder if format.rudder_flip_note.is_some() || mapping[&c].3 < 0.0 => {
+                Channel::Rudder if format.rudder_flip_note.is_some() || mapping[&c].sign < 0.0 => {
                     Some("sign flipped".to_string())
                 }
                 _ => None,
@@ -1604,7 +1869,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
             }
         })
         .collect();
-    if format.rebuild_dt_s.is_some() && !have(Channel::Time) {
+    if format.rebuild_dt_s.is_some() && !columns.contains_key(&Channel::Time) {
         channels.insert(
             0,
             ChannelInfo {
@@ -1612,46 +1877,31 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
                 column: "-".into(),
                 unit: "s".into(),
                 min: t[0],
-                max: t[rows - 1],
+                max: t[t.len() - 1],
                 note: Some("rebuilt from the row index".into()),
             },
         );
     }
+    channels
+}
 
-    let mut traces = Traces { t, x, y, psi, phi, delta, n, u, v, r, p, delta_order, wind };
-    // Irregular sampling: resample to the median step.
-    if format.rebuild_dt_s.is_none() {
-        let jitter = traces.t.windows(2).map(|w| ((w[1] - w[0]) - median_dt).abs()).fold(0.0, f64::max);
-        if jitter > IRREGULAR_STEP_FRACTION * median_dt {
-            let before = traces.t.len();
-            traces = traces.resampled(median_dt);
-            repairs.push(Repair::new(
-                "resampled",
-                format!(
-                    "resampled to a uniform Δt = {median_dt} s by linear interpolation ({before} irregular rows, steps scattering up to {jitter:.4} s, to {} samples)",
-                    traces.t.len()
-                ),
-            ));
-        }
+/// An irregularly sampled record (steps scattering by more than [`IRREGULAR_STEP_FRACTION`] of
+/// the median) resampled to the median step by linear interpolation.
+fn resample_irregular(traces: Traces, median_dt: f64, repairs: &mut Vec<Repair>) -> Traces {
+    let jitter = traces.t.windows(2).map(|w| ((w[1] - w[0]) - median_dt).abs()).fold(0.0, f64::max);
+    if jitter <= IRREGULAR_STEP_FRACTION * median_dt {
+        return traces;
     }
-
-    Ok(Measured {
-        file: file.to_string(),
-        format: format.name.clone(),
-        title,
-        manoeuvre,
-        starts_at_order: format.starts_at_order,
-        lpp_m,
-        rows,
-        dt_s: median_dt,
-        channels,
-        repairs,
-        notes,
-        velocity_from_positions,
-        roll_measured: have(Channel::Roll),
-        yaw_rate_measured: have(Channel::YawRate),
-        traces,
-    })
+    let before = traces.t.len();
+    let traces = traces.resampled(median_dt);
+    repairs.push(Repair::new(
+        "resampled",
+        format!(
+            "resampled to a uniform Δt = {median_dt} s by linear interpolation ({before} irregular rows, steps scattering up to {jitter:.4} s, to {} samples)",
+            traces.t.len()
+        ),
+    ));
+    traces
 }
 
 // ---------------------------------------------------------------------------------------------
