@@ -943,16 +943,17 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     let (mapping, misfits) = map_columns(file, format, &header, &mut notes)?;
     let positions_xy = check_required_channels(file, format, limits, &header, &mapping, &misfits)?;
     let units = column_units(file, header.line(), &mapping)?;
-    let (columns, row_lines) = read_rows(file, &lines, format, &header, &mapping, &units, &mut repairs)?;
+    let record = read_rows(file, &lines, format, &header, &mapping, &units, &mut repairs)?;
+    let (columns, row_lines) = (&record.columns, &record.lines);
     let rows = row_lines.len();
     let have = |c: Channel| mapping.contains_key(&c);
 
     // Each channel checked for what a ship can do, and converted.
-    let (t, median_dt) = time_axis(file, &lines, format, &columns, &row_lines, &mut repairs)?;
-    let psi = unwrapped_heading(file, format, &t, &columns, &row_lines, &mut repairs)?;
-    let delta = checked_rudder(file, format, &id, &t, &columns, &row_lines, &mut repairs)?;
+    let (t, median_dt) = record.time_axis(&lines, &mut repairs)?;
+    let psi = record.unwrapped_heading(&t, &mut repairs)?;
+    let delta = record.checked_rudder(&id, &t, &mut repairs)?;
     let delta_order = columns.get(&Channel::RudderOrder).map(Column::si);
-    let checks = Checks { file, t: &t, lines: &row_lines, columns: &columns };
+    let checks = Checks { file, t: &t, lines: row_lines, columns };
     let phi = match columns.get(&Channel::Roll) {
         Some(rc) => {
             let phi = rc.si();
@@ -972,11 +973,11 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         return Err(err(
             file,
             Some(row_lines[i]),
-            col_name(&columns, Channel::Propeller),
+            col_name(columns, Channel::Propeller),
             "implausible value: a negative propeller speed (astern manoeuvres are outside the model)",
         ));
     }
-    let (mut x, mut y, position_resolution) = sensor_positions(file, positions_xy, &columns, &row_lines, &mut repairs)?;
+    let (mut x, mut y, position_resolution) = record.sensor_positions(positions_xy, &mut repairs)?;
     let median_speed = median_chord_speed(&t, &x, &y);
     let max_speed = checks.positions(&x, &y, &position_resolution, median_speed)?;
     let ship_scale = at_ship_scale(median_speed, limits);
@@ -991,8 +992,8 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     let half_width = id.lpp_m.and_then(|l| median_speed.filter(|&u| u > 0.0).map(|u| 0.1 * l / u));
     let d = Differentiation { t: &t, half_width };
     let (r, p) = rates(&checks, &d, header.line(), &psi, &phi, have(Channel::Roll), &mut notes)?;
-    let (vx, vy) = midship_velocity(format, &d, &columns, &psi, &r, &mut x, &mut y, &mut notes, &mut repairs);
-    let velocity_from_positions = !has_velocity(&columns);
+    let (vx, vy) = midship_velocity(format, &d, columns, &psi, &r, &mut x, &mut y, &mut notes, &mut repairs);
+    let velocity_from_positions = !has_velocity(columns);
     let (x0, y0) = (x[0], y[0]);
     if x0 != 0.0 || y0 != 0.0 {
         for i in 0..rows {
@@ -1015,7 +1016,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
         _ => None,
     };
 
-    let channels = channel_infos(format, &mapping, &columns, &t);
+    let channels = channel_infos(format, &mapping, columns, &t);
     let mut traces = Traces { t, x, y, psi, phi, delta, n, u, v, r, p, delta_order, wind };
     if format.rebuild_dt_s.is_none() {
         traces = resample_irregular(traces, median_dt, &mut repairs);
@@ -1332,16 +1333,16 @@ fn column_units(
 
 /// The data rows: every mapped cell a finite number, no row wider than the header (or the
 /// first row), no empty row inside a record whose time is rebuilt from the row index, at least
-/// two rows. Returns the columns and each row's file line.
-fn read_rows(
-    file: &str,
+/// two rows.
+fn read_rows<'a>(
+    file: &'a str,
     lines: &[&str],
-    format: &Format,
+    format: &'a Format,
     header: &Header,
     mapping: &BTreeMap<Channel, MappedColumn>,
     units: &BTreeMap<Channel, (&'static str, f64)>,
     repairs: &mut Vec<Repair>,
-) -> Result<(BTreeMap<Channel, Column>, Vec<usize>), DataError> {
+) -> Result<Rows<'a>, DataError> {
     let delimiter = header.delimiter;
     let mut columns: BTreeMap<Channel, Column> = mapping
         .iter()
@@ -1436,7 +1437,16 @@ fn read_rows(
             ),
         ));
     }
-    Ok((columns, row_lines))
+    Ok(Rows { file, format, columns, lines: row_lines })
+}
+
+/// The data rows as read: each mapped channel's column and each row's file line, with the file
+/// and the format they were read with (for the messages of the checks below).
+struct Rows<'a> {
+    file: &'a str,
+    format: &'a Format,
+    columns: BTreeMap<Channel, Column>,
+    lines: Vec<usize>,
 }
 
 /// A channel's column for a message: "`label` (channel)".
@@ -1444,271 +1454,256 @@ fn col_name(columns: &BTreeMap<Channel, Column>, c: Channel) -> Option<String> {
     columns.get(&c).map(|k| format!("`{}` ({})", k.label, c.key()))
 }
 
-/// The time axis [s] from 0, and its median step: rebuilt from the row index (checked against
-/// a recorded, rounded time column), or the recorded time, strictly increasing and without
-/// gaps beyond the format's limit.
-fn time_axis(
-    file: &str,
-    lines: &[&str],
-    format: &Format,
-    columns: &BTreeMap<Channel, Column>,
-    row_lines: &[usize],
-    repairs: &mut Vec<Repair>,
-) -> Result<(Vec<f64>, f64), DataError> {
-    let rows = row_lines.len();
-    let mut t: Vec<f64>;
-    let median_dt;
-    if let Some(dt) = format.rebuild_dt_s {
-        t = (0..rows).map(|i| i as f64 * dt).collect();
-        let mut detail = format!("time rebuilt from the row index with Δt = {dt} s");
-        if let Some(tc) = columns.get(&Channel::Time) {
-            let rec = tc.si();
-            let stalls = rec.windows(2).filter(|w| w[1] <= w[0]).count();
-            let offset = rec[0];
-            for (i, &tr) in rec.iter().enumerate() {
-                let expect = t[i] + offset;
-                // Its rounding, plus half a step: the recorded clock jitters and drifts against
-                // the nominal step (by up to 0.44 Δt over the 15,288 rows of the MARIN turn),
-                // while a missing row shifts it by a whole step.
-                let rounding = format.time_significant_digits.map_or(0.0, |d| half_ulp(expect, d).max(half_ulp(tr, d)));
-                let tol = rounding + 0.5 * dt;
-                if (tr - expect).abs() > tol + 1e-12 {
+impl Rows<'_> {
+    /// The time axis [s] from 0, and its median step: rebuilt from the row index (checked against
+    /// a recorded, rounded time column), or the recorded time, strictly increasing and without
+    /// gaps beyond the format's limit.
+    fn time_axis(&self, lines: &[&str], repairs: &mut Vec<Repair>) -> Result<(Vec<f64>, f64), DataError> {
+        let (file, format, columns, row_lines) = (self.file, self.format, &self.columns, &self.lines);
+        let rows = row_lines.len();
+        let mut t: Vec<f64>;
+        let median_dt;
+        if let Some(dt) = format.rebuild_dt_s {
+            t = (0..rows).map(|i| i as f64 * dt).collect();
+            let mut detail = format!("time rebuilt from the row index with Δt = {dt} s");
+            if let Some(tc) = columns.get(&Channel::Time) {
+                let rec = tc.si();
+                let stalls = rec.windows(2).filter(|w| w[1] <= w[0]).count();
+                let offset = rec[0];
+                for (i, &tr) in rec.iter().enumerate() {
+                    let expect = t[i] + offset;
+                    // Its rounding, plus half a step: the recorded clock jitters and drifts against
+                    // the nominal step (by up to 0.44 Δt over the 15,288 rows of the MARIN turn),
+                    // while a missing row shifts it by a whole step.
+                    let rounding =
+                        format.time_significant_digits.map_or(0.0, |d| half_ulp(expect, d).max(half_ulp(tr, d)));
+                    let tol = rounding + 0.5 * dt;
+                    if (tr - expect).abs() > tol + 1e-12 {
+                        return Err(err(
+                            file,
+                            Some(row_lines[i]),
+                            col_name(columns, Channel::Time),
+                            format!(
+                                "the recorded time {tr} s disagrees with the rebuilt {expect:.4} s (row {} × {dt} s) by more than its rounding and half a step: a row is missing or the step is not {dt} s",
+                                i + 1
+                            ),
+                        ));
+                    }
+                }
+                detail.push_str(&format!(
+                    ": the recorded column is rounded{} ({stalls} of {} steps have Δt ≤ 0), and agrees with the rebuilt time to its rounding",
+                    format.time_significant_digits.map(|d| format!(" to {d} significant digits")).unwrap_or_default(),
+                    rows - 1
+                ));
+                if offset != 0.0 {
+                    for v in t.iter_mut() {
+                        *v += offset;
+                    }
+                }
+            }
+            repairs.push(Repair::new("time_rebuilt", detail));
+            median_dt = dt;
+        } else {
+            let tc = &columns[&Channel::Time];
+            t = tc.si();
+            for i in 1..rows {
+                if !(t[i] > t[i - 1]) {
+                    let (line, before) = (row_lines[i], row_lines[i - 1]);
+                    let message = if lines[line - 1].trim() == lines[before - 1].trim() {
+                        format!("duplicated row (same as line {before}): remove one of them")
+                    } else {
+                        format!(
+                            "time not increasing: {} after {} on line {before} (if the column is rounded, set time.rebuild_dt_s in a format file)",
+                            tc.show(t[i]),
+                            tc.show(t[i - 1]),
+                        )
+                    };
+                    return Err(err(file, Some(line), col_name(columns, Channel::Time), message));
+                }
+            }
+            let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+            steps.sort_by(f64::total_cmp);
+            median_dt = steps[steps.len() / 2];
+            let max_gap = format.max_gap_s.unwrap_or(DEFAULT_GAP_STEPS * median_dt);
+            for i in 1..rows {
+                let step = t[i] - t[i - 1];
+                if step > max_gap {
                     return Err(err(
                         file,
                         Some(row_lines[i]),
                         col_name(columns, Channel::Time),
                         format!(
-                            "the recorded time {tr} s disagrees with the rebuilt {expect:.4} s (row {} × {dt} s) by more than its rounding and half a step: a row is missing or the step is not {dt} s",
-                            i + 1
+                            "a gap of {step:.3} s after t = {:.3} s (line {}): more than the {max_gap:.3} s allowed ({}; validation.max_gap_s in a format file)",
+                            t[i - 1],
+                            row_lines[i - 1],
+                            if format.max_gap_s.is_some() {
+                                "the format's limit".to_string()
+                            } else {
+                                format!("{DEFAULT_GAP_STEPS} median steps")
+                            }
                         ),
                     ));
                 }
             }
-            detail.push_str(&format!(
-                ": the recorded column is rounded{} ({stalls} of {} steps have Δt ≤ 0), and agrees with the rebuilt time to its rounding",
-                format.time_significant_digits.map(|d| format!(" to {d} significant digits")).unwrap_or_default(),
-                rows - 1
+        }
+        if t[0] != 0.0 {
+            let t0 = t[0];
+            for v in t.iter_mut() {
+                *v -= t0;
+            }
+            repairs.push(Repair::new(
+                "time_rebased",
+                format!("time rebased to start at 0 (the first row is at t = {t0} s)"),
             ));
-            if offset != 0.0 {
-                for v in t.iter_mut() {
-                    *v += offset;
-                }
-            }
         }
-        repairs.push(Repair::new("time_rebuilt", detail));
-        median_dt = dt;
-    } else {
-        let tc = &columns[&Channel::Time];
-        t = tc.si();
-        for i in 1..rows {
-            if !(t[i] > t[i - 1]) {
-                let (line, before) = (row_lines[i], row_lines[i - 1]);
-                let message = if lines[line - 1].trim() == lines[before - 1].trim() {
-                    format!("duplicated row (same as line {before}): remove one of them")
-                } else {
-                    format!(
-                        "time not increasing: {} after {} on line {before} (if the column is rounded, set time.rebuild_dt_s in a format file)",
-                        tc.show(t[i]),
-                        tc.show(t[i - 1]),
-                    )
-                };
-                return Err(err(file, Some(line), col_name(columns, Channel::Time), message));
+        Ok((t, median_dt))
+    }
+
+    /// The heading [rad], unwrapped through ±180°/360°, without a jump faster than a ship turns
+    /// (beyond the record's noise).
+    fn unwrapped_heading(&self, t: &[f64], repairs: &mut Vec<Repair>) -> Result<Vec<f64>, DataError> {
+        let (file, format, columns, row_lines) = (self.file, self.format, &self.columns, &self.lines);
+        let hc = &columns[&Channel::Heading];
+        let mut psi = hc.si();
+        let mut wraps = 0usize;
+        let mut shift = 0.0;
+        let raw_psi = psi.clone();
+        for i in 1..psi.len() {
+            let d = raw_psi[i] - raw_psi[i - 1];
+            if d.abs() > PI {
+                let k = (d / TAU).round();
+                shift -= k * TAU;
+                wraps += 1;
             }
+            psi[i] = raw_psi[i] + shift;
         }
-        let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-        steps.sort_by(f64::total_cmp);
-        median_dt = steps[steps.len() / 2];
-        let max_gap = format.max_gap_s.unwrap_or(DEFAULT_GAP_STEPS * median_dt);
-        for i in 1..rows {
-            let step = t[i] - t[i - 1];
-            if step > max_gap {
+        let floor = HEADING_JUMP_FLOOR_DEG.to_radians();
+        if let Some(i) = first_jump(t, &psi, &hc.resolution_si(), format.max_yaw_rate_radps, floor) {
+            let (d, dt) = (psi[i] - psi[i - 1], t[i] - t[i - 1]);
+            return Err(err(
+                file,
+                Some(row_lines[i]),
+                col_name(columns, Channel::Heading),
+                format!(
+                    "implausible value: the heading jumps {:.1}° in {dt:.3} s from line {} ({:.0} °/s; more than the {:.0} °/s a ship turns — validation.max_yaw_rate_degps — and the record's noise)",
+                    d.to_degrees(),
+                    row_lines[i - 1],
+                    (d / dt).to_degrees().abs(),
+                    format.max_yaw_rate_radps.to_degrees()
+                ),
+            ));
+        }
+        if wraps > 0 {
+            repairs.push(Repair::new(
+                "heading_unwrapped",
+                format!("heading unwrapped: {wraps} wrap(s) through ±180°/360° removed"),
+            ));
+        }
+        Ok(psi)
+    }
+
+    /// The rudder angle [rad]: within the limit by the indicator's accuracy and the record's own
+    /// noise, and not faster than any steering gear; a rudder order within the limit too.
+    fn checked_rudder(&self, id: &Identity, t: &[f64], repairs: &mut Vec<Repair>) -> Result<Vec<f64>, DataError> {
+        let (file, format, columns, row_lines) = (self.file, self.format, &self.columns, &self.lines);
+        let (max_rudder, rudder_limit_source) = (id.max_rudder_rad, &id.rudder_limit_source);
+        let rc = &columns[&Channel::Rudder];
+        let delta = rc.si();
+        let tolerance = RUDDER_LIMIT_TOLERANCE_DEG.to_radians() + RANGE_NOISE_SIGMAS * sample_noise(&delta);
+        let limit = max_rudder + tolerance;
+        if let Some(i) = delta.iter().position(|d| d.abs() > limit) {
+            return Err(err(
+                file,
+                Some(row_lines[i]),
+                col_name(columns, Channel::Rudder),
+                format!(
+                    "implausible value: rudder {:.1}° is beyond {rudder_limit_source} of {:.1}° (by more than {:.1}°: the indicator's {RUDDER_LIMIT_TOLERANCE_DEG}° and the record's noise)",
+                    delta[i].to_degrees(),
+                    max_rudder.to_degrees(),
+                    tolerance.to_degrees()
+                ),
+            ));
+        }
+        let rudder_rate = MAX_RUDDER_RATE_DEGPS.to_radians();
+        if let Some(i) = first_jump(t, &delta, &rc.resolution_si(), rudder_rate, RUDDER_JUMP_FLOOR_DEG.to_radians()) {
+            let (d, dt) = (delta[i] - delta[i - 1], t[i] - t[i - 1]);
+            return Err(err(
+                file,
+                Some(row_lines[i]),
+                col_name(columns, Channel::Rudder),
+                format!(
+                    "implausible value: the rudder jumps {:.1}° in {dt:.3} s from line {} ({:.0} °/s; more than the {MAX_RUDDER_RATE_DEGPS} °/s of any steering gear and the record's noise)",
+                    d.to_degrees(),
+                    row_lines[i - 1],
+                    (d / dt).to_degrees().abs()
+                ),
+            ));
+        }
+        if let Some(oc) = columns.get(&Channel::RudderOrder) {
+            let limit = max_rudder + RUDDER_LIMIT_TOLERANCE_DEG.to_radians();
+            if let Some(i) = oc.si().iter().position(|d| d.abs() > limit) {
                 return Err(err(
                     file,
                     Some(row_lines[i]),
-                    col_name(columns, Channel::Time),
+                    col_name(columns, Channel::RudderOrder),
                     format!(
-                        "a gap of {step:.3} s after t = {:.3} s (line {}): more than the {max_gap:.3} s allowed ({}; validation.max_gap_s in a format file)",
-                        t[i - 1],
-                        row_lines[i - 1],
-                        if format.max_gap_s.is_some() {
-                            "the format's limit".to_string()
-                        } else {
-                            format!("{DEFAULT_GAP_STEPS} median steps")
-                        }
+                        "implausible value: rudder order {} is beyond {rudder_limit_source} of {:.1}°",
+                        oc.show(oc.si()[i]),
+                        max_rudder.to_degrees()
                     ),
                 ));
             }
         }
-    }
-    if t[0] != 0.0 {
-        let t0 = t[0];
-        for v in t.iter_mut() {
-            *v -= t0;
-        }
-        repairs
-            .push(Repair::new("time_rebased", format!("time rebased to start at 0 (the first row is at t = {t0} s)")));
-    }
-    Ok((t, median_dt))
-}
-
-/// The heading [rad], unwrapped through ±180°/360°, without a jump faster than a ship turns
-/// (beyond the record's noise).
-fn unwrapped_heading(
-    file: &str,
-    format: &Format,
-    t: &[f64],
-    columns: &BTreeMap<Channel, Column>,
-    row_lines: &[usize],
-    repairs: &mut Vec<Repair>,
-) -> Result<Vec<f64>, DataError> {
-    let hc = &columns[&Channel::Heading];
-    let mut psi = hc.si();
-    let mut wraps = 0usize;
-    let mut shift = 0.0;
-    let raw_psi = psi.clone();
-    for i in 1..psi.len() {
-        let d = raw_psi[i] - raw_psi[i - 1];
-        if d.abs() > PI {
-            let k = (d / TAU).round();
-            shift -= k * TAU;
-            wraps += 1;
-        }
-        psi[i] = raw_psi[i] + shift;
-    }
-    let floor = HEADING_JUMP_FLOOR_DEG.to_radians();
-    if let Some(i) = first_jump(t, &psi, &hc.resolution_si(), format.max_yaw_rate_radps, floor) {
-        let (d, dt) = (psi[i] - psi[i - 1], t[i] - t[i - 1]);
-        return Err(err(
-            file,
-            Some(row_lines[i]),
-            col_name(columns, Channel::Heading),
-            format!(
-                "implausible value: the heading jumps {:.1}° in {dt:.3} s from line {} ({:.0} °/s; more than the {:.0} °/s a ship turns — validation.max_yaw_rate_degps — and the record's noise)",
-                d.to_degrees(),
-                row_lines[i - 1],
-                (d / dt).to_degrees().abs(),
-                format.max_yaw_rate_radps.to_degrees()
-            ),
-        ));
-    }
-    if wraps > 0 {
-        repairs.push(Repair::new(
-            "heading_unwrapped",
-            format!("heading unwrapped: {wraps} wrap(s) through ±180°/360° removed"),
-        ));
-    }
-    Ok(psi)
-}
-
-/// The rudder angle [rad]: within the limit by the indicator's accuracy and the record's own
-/// noise, and not faster than any steering gear; a rudder order within the limit too.
-fn checked_rudder(
-    file: &str,
-    format: &Format,
-    id: &Identity,
-    t: &[f64],
-    columns: &BTreeMap<Channel, Column>,
-    row_lines: &[usize],
-    repairs: &mut Vec<Repair>,
-) -> Result<Vec<f64>, DataError> {
-    let (max_rudder, rudder_limit_source) = (id.max_rudder_rad, &id.rudder_limit_source);
-    let rc = &columns[&Channel::Rudder];
-    let delta = rc.si();
-    let tolerance = RUDDER_LIMIT_TOLERANCE_DEG.to_radians() + RANGE_NOISE_SIGMAS * sample_noise(&delta);
-    let limit = max_rudder + tolerance;
-    if let Some(i) = delta.iter().position(|d| d.abs() > limit) {
-        return Err(err(
-            file,
-            Some(row_lines[i]),
-            col_name(columns, Channel::Rudder),
-            format!(
-                "implausible value: rudder {:.1}° is beyond {rudder_limit_source} of {:.1}° (by more than {:.1}°: the indicator's {RUDDER_LIMIT_TOLERANCE_DEG}° and the record's noise)",
-                delta[i].to_degrees(),
-                max_rudder.to_degrees(),
-                tolerance.to_degrees()
-            ),
-        ));
-    }
-    let rudder_rate = MAX_RUDDER_RATE_DEGPS.to_radians();
-    if let Some(i) = first_jump(t, &delta, &rc.resolution_si(), rudder_rate, RUDDER_JUMP_FLOOR_DEG.to_radians()) {
-        let (d, dt) = (delta[i] - delta[i - 1], t[i] - t[i - 1]);
-        return Err(err(
-            file,
-            Some(row_lines[i]),
-            col_name(columns, Channel::Rudder),
-            format!(
-                "implausible value: the rudder jumps {:.1}° in {dt:.3} s from line {} ({:.0} °/s; more than the {MAX_RUDDER_RATE_DEGPS} °/s of any steering gear and the record's noise)",
-                d.to_degrees(),
-                row_lines[i - 1],
-                (d / dt).to_degrees().abs()
-            ),
-        ));
-    }
-    if let Some(oc) = columns.get(&Channel::RudderOrder) {
-        let limit = max_rudder + RUDDER_LIMIT_TOLERANCE_DEG.to_radians();
-        if let Some(i) = oc.si().iter().position(|d| d.abs() > limit) {
-            return Err(err(
-                file,
-                Some(row_lines[i]),
-                col_name(columns, Channel::RudderOrder),
-                format!(
-                    "implausible value: rudder order {} is beyond {rudder_limit_source} of {:.1}°",
-                    oc.show(oc.si()[i]),
-                    max_rudder.to_degrees()
-                ),
+        if let Some(note) = &format.rudder_flip_note {
+            repairs.push(Repair::new("rudder_sign_flipped", note.clone()));
+        } else if format.channels.get(&Channel::Rudder).is_some_and(|s| s.sign < 0.0) {
+            repairs.push(Repair::new(
+                "rudder_sign_flipped",
+                "rudder sign flipped as the format says (δ > 0 is starboard rudder in helmsman)",
             ));
         }
+        Ok(delta)
     }
-    if let Some(note) = &format.rudder_flip_note {
-        repairs.push(Repair::new("rudder_sign_flipped", note.clone()));
-    } else if format.channels.get(&Channel::Rudder).is_some_and(|s| s.sign < 0.0) {
-        repairs.push(Repair::new(
-            "rudder_sign_flipped",
-            "rudder sign flipped as the format says (δ > 0 is starboard rudder in helmsman)",
-        ));
-    }
-    Ok(delta)
-}
 
-/// The position sensor's track north and east [m] (latitude and longitude converted to a local
-/// tangent plane at the first fix), and each sample's printed resolution [m].
-fn sensor_positions(
-    file: &str,
-    positions_xy: bool,
-    columns: &BTreeMap<Channel, Column>,
-    row_lines: &[usize],
-    repairs: &mut Vec<Repair>,
-) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), DataError> {
-    if positions_xy {
-        let (a, b) = (columns[&Channel::X].resolution_si(), columns[&Channel::Y].resolution_si());
-        let resolution = a.iter().zip(&b).map(|(a, b)| a.max(*b)).collect();
-        return Ok((columns[&Channel::X].si(), columns[&Channel::Y].si(), resolution));
-    }
-    let (lat, lon) = (columns[&Channel::Lat].si(), columns[&Channel::Lon].si());
-    for (c, v, lim) in [(Channel::Lat, &lat, PI / 2.0), (Channel::Lon, &lon, 2.0 * PI)] {
-        if let Some(i) = v.iter().position(|a| a.abs() > lim) {
-            return Err(err(
-                file,
-                Some(row_lines[i]),
-                col_name(columns, c),
-                format!("implausible value: {:.6}° is not a {}", v[i].to_degrees(), c.key()),
-            ));
+    /// The position sensor's track north and east [m] (latitude and longitude converted to a local
+    /// tangent plane at the first fix), and each sample's printed resolution [m].
+    fn sensor_positions(
+        &self,
+        positions_xy: bool,
+        repairs: &mut Vec<Repair>,
+    ) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), DataError> {
+        let (file, columns, row_lines) = (self.file, &self.columns, &self.lines);
+        if positions_xy {
+            let (a, b) = (columns[&Channel::X].resolution_si(), columns[&Channel::Y].resolution_si());
+            let resolution = a.iter().zip(&b).map(|(a, b)| a.max(*b)).collect();
+            return Ok((columns[&Channel::X].si(), columns[&Channel::Y].si(), resolution));
         }
+        let (lat, lon) = (columns[&Channel::Lat].si(), columns[&Channel::Lon].si());
+        for (c, v, lim) in [(Channel::Lat, &lat, PI / 2.0), (Channel::Lon, &lon, 2.0 * PI)] {
+            if let Some(i) = v.iter().position(|a| a.abs() > lim) {
+                return Err(err(
+                    file,
+                    Some(row_lines[i]),
+                    col_name(columns, c),
+                    format!("implausible value: {:.6}° is not a {}", v[i].to_degrees(), c.key()),
+                ));
+            }
+        }
+        let (lat0, lon0) = (lat[0], lon[0]);
+        let (xs, ys): (Vec<f64>, Vec<f64>) =
+            lat.iter().zip(&lon).map(|(&a, &b)| local_tangent_plane(lat0, lon0, a, b)).unzip();
+        repairs.push(Repair::new(
+            "lat_lon_to_local",
+            format!(
+                "latitude/longitude converted to a local tangent plane (WGS 84, north/east) at the first fix {:.6}°, {:.6}°",
+                lat0.to_degrees(),
+                lon0.to_degrees()
+            ),
+        ));
+        let (a, b) = (columns[&Channel::Lat].resolution_si(), columns[&Channel::Lon].resolution_si());
+        let resolution = a.iter().zip(&b).map(|(a, b)| a.max(*b) * EARTH_RADIUS_M).collect();
+        Ok((xs, ys, resolution))
     }
-    let (lat0, lon0) = (lat[0], lon[0]);
-    let (xs, ys): (Vec<f64>, Vec<f64>) =
-        lat.iter().zip(&lon).map(|(&a, &b)| local_tangent_plane(lat0, lon0, a, b)).unzip();
-    repairs.push(Repair::new(
-        "lat_lon_to_local",
-        format!(
-            "latitude/longitude converted to a local tangent plane (WGS 84, north/east) at the first fix {:.6}°, {:.6}°",
-            lat0.to_degrees(),
-            lon0.to_degrees()
-        ),
-    ));
-    let (a, b) = (columns[&Channel::Lat].resolution_si(), columns[&Channel::Lon].resolution_si());
-    let resolution = a.iter().zip(&b).map(|(a, b)| a.max(*b) * EARTH_RADIUS_M).collect();
-    Ok((xs, ys, resolution))
 }
 
 /// How a channel the file lacks is differentiated: by a local quadratic fit over ± `half_width`
