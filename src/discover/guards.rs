@@ -163,9 +163,9 @@ pub(super) fn replay_guard(ctx: &Context, cur: &mut Current) -> ReplayGuard {
             // nothing: every effect must stay clear of its baseline value in some parameter
             // by the interval the report will give it (the interval rule, for the values the
             // rescue gives): the block bootstrap's about the refitted values widened by the
-            // output-error one, as below. On a noise-free Otello zig-zag a 0.65 s steering
-            // delay came back as 0.003 s, 95 % −0.27 … 0.18 s, and was named; on the
-            // noise-free zig-zags to both sides the output-error interval alone (the replays
+            // output-error one, as `name_effects` widens it. On a noise-free Otello zig-zag a
+            // 0.65 s steering delay came back as 0.003 s, 95 % −0.27 … 0.18 s, and was named; on
+            // the noise-free zig-zags to both sides the output-error interval alone (the replays
             // match almost exactly) cleared 0.0034 s, which the report gave as −0.09 … 0.10 s.
             let z_refitted = pb.whitened(&refitted);
             let boot = analysis::interval_offsets(

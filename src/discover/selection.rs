@@ -203,7 +203,7 @@ pub(super) fn forward(ctx: &Context, g0: &[Vec<Vec<f64>>], offset: &[f64]) -> Se
     let mut inertia_rival: Option<Value> = None;
     for round in 0..opt.max_effects {
         let z_sel = less(&fit.z, offset);
-        // Linearised at the current fit: the residual z_cur plus what the selected effects now
+        // Linearised at the current fit: the residual `fit.z` plus what the selected effects now
         // explain is what the baseline leaves; test adding each remaining effect.
         let allowed: Vec<bool> = (0..cands.len()).map(|i| !sel.contains(&i)).collect();
         let mut best: Option<(usize, f64, [f64; 4])> = None;
