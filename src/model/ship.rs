@@ -325,6 +325,24 @@ struct Locator<'a> {
 }
 
 impl Locator<'_> {
+    /// `v` if it is a positive finite number, else an error at `field`.
+    fn positive(&self, field: &str, v: f64) -> Result<f64, ShipError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.at(field, format!("must be a positive number, got {v}")))
+        }
+    }
+
+    /// `v` if it lies in [lo, hi], else an error at `field`.
+    fn in_range(&self, field: &str, v: f64, lo: f64, hi: f64) -> Result<f64, ShipError> {
+        if v.is_finite() && v >= lo && v <= hi {
+            Ok(v)
+        } else {
+            Err(self.at(field, format!("must lie in [{lo}, {hi}], got {v}")))
+        }
+    }
+
     fn toml_error(&self, e: &toml::de::Error) -> ShipError {
         let (line, column) = match e.span() {
             Some(span) => {
@@ -448,29 +466,18 @@ fn defined_keys(text: &str) -> Vec<DefinedKey> {
 }
 
 fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
-    let positive = |field: &str, v: f64| -> Result<f64, ShipError> {
-        if v.is_finite() && v > 0.0 { Ok(v) } else { Err(at.at(field, format!("must be a positive number, got {v}"))) }
-    };
-    let in_range = |field: &str, v: f64, lo: f64, hi: f64| -> Result<f64, ShipError> {
-        if v.is_finite() && v >= lo && v <= hi {
-            Ok(v)
-        } else {
-            Err(at.at(field, format!("must lie in [{lo}, {hi}], got {v}")))
-        }
-    };
-
     let s = &f.ship;
-    let scale = positive("ship.scale", s.scale)?;
+    let scale = at.positive("ship.scale", s.scale)?;
     // Fresh water to the densest sea water, with room (a choice: 1.0 was read as a C_B of 547).
-    let rho = in_range("ship.rho_kgpm3", s.rho_kgpm3, 950.0, 1100.0)?;
+    let rho = at.in_range("ship.rho_kgpm3", s.rho_kgpm3, 950.0, 1100.0)?;
     let h = &f.hull;
-    let l = positive("hull.lpp_m", h.lpp_m)?;
-    let b = positive("hull.beam_m", h.beam_m)?;
-    let d_fore = positive("hull.draft_fore_m", h.draft_fore_m)?;
-    let d_aft = positive("hull.draft_aft_m", h.draft_aft_m)?;
+    let l = at.positive("hull.lpp_m", h.lpp_m)?;
+    let b = at.positive("hull.beam_m", h.beam_m)?;
+    let d_fore = at.positive("hull.draft_fore_m", h.draft_fore_m)?;
+    let d_aft = at.positive("hull.draft_aft_m", h.draft_aft_m)?;
     let d = 0.5 * (d_fore + d_aft);
     if let Some(depth) = h.depth_m {
-        positive("hull.depth_m", depth)?;
+        at.positive("hull.depth_m", depth)?;
         if d_fore.max(d_aft) >= depth {
             return Err(at.at(
                 "hull.depth_m",
@@ -479,7 +486,7 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
         }
     }
     if let Some(loa) = h.loa_m
-        && positive("hull.loa_m", loa)? < l
+        && at.positive("hull.loa_m", loa)? < l
     {
         return Err(at.at("hull.loa_m", format!("length over all {loa} m is shorter than L = {l} m")));
     }
@@ -487,8 +494,8 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
         return Err(at.at("hull.beam_m", format!("beam {b} m is not less than the length {l} m")));
     }
     let volume = match (h.displacement_t, h.volume_m3) {
-        (Some(t), None) => positive("hull.displacement_t", t)? * 1000.0 / rho,
-        (None, Some(v)) => positive("hull.volume_m3", v)?,
+        (Some(t), None) => at.positive("hull.displacement_t", t)? * 1000.0 / rho,
+        (None, Some(v)) => at.positive("hull.volume_m3", v)?,
         (Some(_), Some(_)) => return Err(at.at("hull.volume_m3", "give either displacement_t or volume_m3, not both")),
         (None, None) => return Err(at.at("hull", "missing the displacement: give displacement_t or volume_m3")),
     };
@@ -503,20 +510,20 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
     if !x_g.is_finite() || x_g.abs() > 0.2 * l {
         return Err(at.at("hull.lcg_m", format!("x_G = {x_g} m lies more than 0.2 L from midship")));
     }
-    let k_zz = in_range("hull.k_zz", h.k_zz, 0.1, 0.5)?;
+    let k_zz = at.in_range("hull.k_zz", h.k_zz, 0.1, 0.5)?;
     let mass_kg = rho * volume;
     let half_rho_l_d = 0.5 * rho * l * d;
     let am = h.added_mass.clone().unwrap_or_default();
     let m_x = match am.m_x_prime {
-        Some(v) => in_range("hull.added_mass.m_x_prime", v, 0.0, 1.0)? * half_rho_l_d * l,
+        Some(v) => at.in_range("hull.added_mass.m_x_prime", v, 0.0, 1.0)? * half_rho_l_d * l,
         None => mass::surge_added_mass_soding(rho, volume, l),
     };
     let m_y = match am.m_y_prime {
-        Some(v) => in_range("hull.added_mass.m_y_prime", v, 0.0, 2.0)? * half_rho_l_d * l,
+        Some(v) => at.in_range("hull.added_mass.m_y_prime", v, 0.0, 2.0)? * half_rho_l_d * l,
         None => mass::sway_added_mass_clarke(rho, l, b, d, c_b),
     };
     let j_z = match am.j_z_prime {
-        Some(v) => in_range("hull.added_mass.j_z_prime", v, 0.0, 1.0)? * half_rho_l_d * l.powi(3),
+        Some(v) => at.in_range("hull.added_mass.j_z_prime", v, 0.0, 1.0)? * half_rho_l_d * l.powi(3),
         None => mass::yaw_added_inertia_clarke(rho, l, b, d, c_b),
     };
     let i_zz = mass_kg * (k_zz * l).powi(2);
@@ -532,145 +539,25 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
     };
     let (derivatives, derivative_info) = derivatives(&f, &form, at)?;
 
-    // Resistance.
-    let r = &f.resistance;
-    let wetted = r.wetted_surface_m2.map(|sv| positive("resistance.wetted_surface_m2", sv)).transpose()?;
-    let s_area = wetted.unwrap_or(1.7 * l * d + volume / d);
-    let resistance = match (r.c_t, &r.c_t_table, r.r0_prime) {
-        (Some(ct), None, None) => Resistance::Constant(positive("resistance.c_t", ct)? * s_area / (l * d)),
-        (None, Some(t), None) => {
-            if t.speed_kn.is_empty() || t.speed_kn.len() != t.c_t.len() {
-                return Err(at.at("resistance.c_t_table", "speed_kn and c_t must be non-empty and of equal length"));
-            }
-            if t.speed_kn.windows(2).any(|w| w[1] <= w[0]) {
-                return Err(at.at("resistance.c_t_table", "speed_kn must increase"));
-            }
-            for &c in &t.c_t {
-                positive("resistance.c_t_table", c)?;
-            }
-            Resistance::Table {
-                speed_mps: t.speed_kn.iter().map(|&k| kn_to_mps(k)).collect(),
-                c_t: t.c_t.clone(),
-                s_over_ld: s_area / (l * d),
-            }
-        }
-        (None, None, Some(r0)) => Resistance::Constant(positive("resistance.r0_prime", r0)?),
-        _ => return Err(at.at("resistance", "give exactly one of c_t, c_t_table and r0_prime")),
-    };
+    let (resistance, s_area) = resistance(&f, l, d, volume, at)?;
 
     let propeller = propeller(&f, c_b, at)?;
-    let torque_factor = f.propeller.torque_factor.map(|v| positive("propeller.torque_factor", v)).transpose()?;
-    let engine = match &f.engine {
-        None => None,
-        Some(e) => {
-            if let Some(points) = &e.load_limit
-                && (points.len() < 2
-                    || points.windows(2).any(|w| w[1][0] <= w[0][0])
-                    || points.iter().any(|p| !(p[1] > 0.0 && p[0] > 0.0)))
-            {
-                return Err(
-                    at.at("engine.load_limit", "needs at least two [ν, P/P_MCR] points with ν increasing and P > 0")
-                );
-            }
-            Some(Engine {
-                mcr_w: positive("engine.mcr_kw", e.mcr_kw)? * 1000.0,
-                mcr_rps: rpm_to_rps(positive("engine.mcr_rpm", e.mcr_rpm)?),
-                load_limit: e.load_limit.clone(),
-                governor_time_s: positive("engine.governor_time_s", e.governor_time_s)?,
-                max_rate_rps2: rpm_to_rps(positive("engine.max_rate_rpmps", e.max_rate_rpmps)?),
-            })
-        }
-    };
+    let torque_factor = f.propeller.torque_factor.map(|v| at.positive("propeller.torque_factor", v)).transpose()?;
+    let engine = engine(&f, at)?;
     if engine.is_some() && !propeller.open_water.has_torque() {
         return Err(at.at("propeller.open_water", "an engine load limit needs K_Q: give kq_coeffs or table.kq"));
     }
     let rudder = rudder(&f, c_b, b / l, &propeller, at)?;
-    let fin = match &f.fin {
-        None => None,
-        Some(fin) => {
-            let area = positive("fin.area_m2", fin.area_m2)?;
-            let span = positive("fin.span_m", fin.span_m)?;
-            Some(Fin {
-                area_m2: area,
-                x_prime: in_range("fin.x_prime", fin.x_prime, -0.6, 0.6)?,
-                aspect_ratio: 2.0 * span * span / area,
-                efficiency: in_range("fin.efficiency", fin.efficiency, 0.1, 1.0)?,
-                friction_sides: in_range("fin.friction_sides", fin.friction_sides, 1.0, 2.0)?,
-            })
-        }
-    };
+    let fin = fin(&f, at)?;
 
-    let (roll, kg_m, gm_m) = match &f.roll {
-        None => (None, None, None),
-        Some(rs) => {
-            let kg = positive("roll.kg_m", rs.kg_m)?;
-            // An error, not a warning: G of a ship lies inside its hull, below the weather deck
-            // (the Aida class: KG 14.2–14.8 m on a 34.5 m depth, DATA.md §1). KG 140 m on that
-            // depth was accepted and heeled the Otello 31° in a turn (z_H = KG − d/2, MODEL.md §3).
-            if let Some(depth) = h.depth_m
-                && kg >= depth
-            {
-                return Err(at.at(
-                    "roll.kg_m",
-                    format!(
-                        "KG = {kg} m puts G at or above the weather deck (hull.depth_m = {depth} m): a ship's centre of gravity lies inside its hull"
-                    ),
-                ));
-            }
-            if !(rs.gm_m.is_finite() && rs.gm_m > 0.0) {
-                return Err(at.at(
-                    "roll.gm_m",
-                    format!("GM must be positive (an unstable ship cannot be simulated upright), got {}", rs.gm_m),
-                ));
-            }
-            let c44 = mass_kg * G_MPS2 * rs.gm_m;
-            let k_xx = in_range("roll.k_xx", rs.k_xx, 0.2, 0.6)?;
-            let i44 = mass_kg * (k_xx * b).powi(2);
-            let inertia = match rs.period_s {
-                Some(t) => c44 * (positive("roll.period_s", t)? / (2.0 * std::f64::consts::PI)).powi(2),
-                None => i44 * (1.0 + in_range("roll.a44_ratio", rs.a44_ratio, 0.0, 2.0)?),
-            };
-            let zeta = in_range("roll.damping_ratio", rs.damping_ratio, 0.0, 1.0)?;
-            let capsize = in_range("roll.capsize_deg", rs.capsize_deg, 1.0, 90.0)?;
-            let roll = Roll {
-                z_h_m: kg - d / 2.0,
-                c44,
-                b44: 2.0 * zeta * (c44 * inertia).sqrt(),
-                inertia,
-                capsize_rad: rad(capsize),
-            };
-            (Some(roll), Some(kg), Some(rs.gm_m))
-        }
-    };
+    let (roll, kg_m, gm_m) = roll(&f, mass_kg, b, d, at)?;
 
-    let windage = match &f.windage {
-        None => None,
-        Some(w) => Some(Windage {
-            lateral_area_m2: positive("windage.lateral_area_m2", w.lateral_area_m2)?,
-            frontal_area_m2: positive("windage.frontal_area_m2", w.frontal_area_m2)?,
-            centroid_x_m: w.centroid_x_m,
-            centroid_height_m: {
-                if !(w.centroid_height_m >= 0.0) {
-                    return Err(at.at(
-                        "windage.centroid_height_m",
-                        "the centroid of the lateral area lies above the waterline: must not be negative",
-                    ));
-                }
-                w.centroid_height_m
-            },
-            loa_m: h.loa_m.ok_or_else(|| at.at("hull.loa_m", "the wind model needs the length over all"))?,
-            c_dt: positive("windage.c_dt", w.c_dt)?,
-            c_dl_af_bow: positive("windage.c_dl_af_bow", w.c_dl_af_bow)?,
-            c_dl_af_stern: positive("windage.c_dl_af_stern", w.c_dl_af_stern)?,
-            delta_b: in_range("windage.delta_b", w.delta_b, 0.0, 1.0)?,
-            kappa: positive("windage.kappa", w.kappa)?,
-        }),
-    };
+    let windage = windage(&f, at)?;
     let effects = effects(&f, windage.is_some(), roll.is_some(), engine.is_some(), at)?;
 
     let a = &f.approach;
-    let speed_mps = kn_to_mps(positive("approach.speed_kn", a.speed_kn)?);
-    let rps = a.rpm.map(|v| positive("approach.rpm", v).map(rpm_to_rps)).transpose()?;
+    let speed_mps = kn_to_mps(at.positive("approach.speed_kn", a.speed_kn)?);
+    let rps = a.rpm.map(|v| at.positive("approach.rpm", v).map(rpm_to_rps)).transpose()?;
     let solve = match (a.solve, rps) {
         (Some(ApproachSolve::ThrustFactor | ApproachSolve::None), None) => {
             return Err(at.at("approach.solve", "needs approach.rpm, the propeller speed at the approach speed"));
@@ -679,10 +566,10 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
         (None, Some(_)) => ApproachSolve::ThrustFactor,
         (None, None) => ApproachSolve::Rpm,
     };
-    let thrust_factor = a.thrust_factor.map(|v| positive("approach.thrust_factor", v)).transpose()?;
+    let thrust_factor = a.thrust_factor.map(|v| at.positive("approach.thrust_factor", v)).transpose()?;
     let n = &f.numerics;
-    let dt_s = n.dt_s.map(|v| positive("numerics.dt_s", v)).transpose()?;
-    let control_dt_s = n.control_dt_s.map(|v| positive("numerics.control_dt_s", v)).transpose()?;
+    let dt_s = n.dt_s.map(|v| at.positive("numerics.dt_s", v)).transpose()?;
+    let control_dt_s = n.control_dt_s.map(|v| at.positive("numerics.control_dt_s", v)).transpose()?;
     if let (Some(dt), Some(cdt)) = (dt_s, control_dt_s)
         && cdt < dt * (1.0 - 1e-9)
     {
@@ -731,6 +618,161 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
         dt_s,
         control_dt_s,
         file: f,
+    })
+}
+
+/// The straight-ahead resistance (X'_0 of MODEL.md §7, R'_0 of §9): a constant C_T on the
+/// wetted surface (given, or estimated as 1.7 L d + ∇/d), a table of C_T over speed, or R'_0.
+/// Also returns the wetted surface [m²].
+fn resistance(f: &ShipFile, l: f64, d: f64, volume: f64, at: &Locator) -> Result<(Resistance, f64), ShipError> {
+    let r = &f.resistance;
+    let wetted = r.wetted_surface_m2.map(|sv| at.positive("resistance.wetted_surface_m2", sv)).transpose()?;
+    let s_area = wetted.unwrap_or(1.7 * l * d + volume / d);
+    let resistance = match (r.c_t, &r.c_t_table, r.r0_prime) {
+        (Some(ct), None, None) => Resistance::Constant(at.positive("resistance.c_t", ct)? * s_area / (l * d)),
+        (None, Some(t), None) => {
+            if t.speed_kn.is_empty() || t.speed_kn.len() != t.c_t.len() {
+                return Err(at.at("resistance.c_t_table", "speed_kn and c_t must be non-empty and of equal length"));
+            }
+            if t.speed_kn.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(at.at("resistance.c_t_table", "speed_kn must increase"));
+            }
+            for &c in &t.c_t {
+                at.positive("resistance.c_t_table", c)?;
+            }
+            Resistance::Table {
+                speed_mps: t.speed_kn.iter().map(|&k| kn_to_mps(k)).collect(),
+                c_t: t.c_t.clone(),
+                s_over_ld: s_area / (l * d),
+            }
+        }
+        (None, None, Some(r0)) => Resistance::Constant(at.positive("resistance.r0_prime", r0)?),
+        _ => return Err(at.at("resistance", "give exactly one of c_t, c_t_table and r0_prime")),
+    };
+    Ok((resistance, s_area))
+}
+
+/// The engine and its load limit (MODEL.md §5.3), if the ship file gives one.
+fn engine(f: &ShipFile, at: &Locator) -> Result<Option<Engine>, ShipError> {
+    Ok(match &f.engine {
+        None => None,
+        Some(e) => {
+            if let Some(points) = &e.load_limit
+                && (points.len() < 2
+                    || points.windows(2).any(|w| w[1][0] <= w[0][0])
+                    || points.iter().any(|p| !(p[1] > 0.0 && p[0] > 0.0)))
+            {
+                return Err(
+                    at.at("engine.load_limit", "needs at least two [ν, P/P_MCR] points with ν increasing and P > 0")
+                );
+            }
+            Some(Engine {
+                mcr_w: at.positive("engine.mcr_kw", e.mcr_kw)? * 1000.0,
+                mcr_rps: rpm_to_rps(at.positive("engine.mcr_rpm", e.mcr_rpm)?),
+                load_limit: e.load_limit.clone(),
+                governor_time_s: at.positive("engine.governor_time_s", e.governor_time_s)?,
+                max_rate_rps2: rpm_to_rps(at.positive("engine.max_rate_rpmps", e.max_rate_rpmps)?),
+            })
+        }
+    })
+}
+
+/// The optional fixed fin (MODEL.md §6a).
+fn fin(f: &ShipFile, at: &Locator) -> Result<Option<Fin>, ShipError> {
+    Ok(match &f.fin {
+        None => None,
+        Some(fin) => {
+            let area = at.positive("fin.area_m2", fin.area_m2)?;
+            let span = at.positive("fin.span_m", fin.span_m)?;
+            Some(Fin {
+                area_m2: area,
+                x_prime: at.in_range("fin.x_prime", fin.x_prime, -0.6, 0.6)?,
+                aspect_ratio: 2.0 * span * span / area,
+                efficiency: at.in_range("fin.efficiency", fin.efficiency, 0.1, 1.0)?,
+                friction_sides: at.in_range("fin.friction_sides", fin.friction_sides, 1.0, 2.0)?,
+            })
+        }
+    })
+}
+
+/// The roll model (MODEL.md §3–4: z_H, c_44, b_44 and the roll inertia), if the ship file gives
+/// one, with KG and GM [m].
+#[allow(clippy::type_complexity)]
+fn roll(
+    f: &ShipFile,
+    mass_kg: f64,
+    b: f64,
+    d: f64,
+    at: &Locator,
+) -> Result<(Option<Roll>, Option<f64>, Option<f64>), ShipError> {
+    Ok(match &f.roll {
+        None => (None, None, None),
+        Some(rs) => {
+            let kg = at.positive("roll.kg_m", rs.kg_m)?;
+            // An error, not a warning: G of a ship lies inside its hull, below the weather deck
+            // (the Aida class: KG 14.2–14.8 m on a 34.5 m depth, DATA.md §1). KG 140 m on that
+            // depth was accepted and heeled the Otello 31° in a turn (z_H = KG − d/2, MODEL.md §3).
+            if let Some(depth) = f.hull.depth_m
+                && kg >= depth
+            {
+                return Err(at.at(
+                    "roll.kg_m",
+                    format!(
+                        "KG = {kg} m puts G at or above the weather deck (hull.depth_m = {depth} m): a ship's centre of gravity lies inside its hull"
+                    ),
+                ));
+            }
+            if !(rs.gm_m.is_finite() && rs.gm_m > 0.0) {
+                return Err(at.at(
+                    "roll.gm_m",
+                    format!("GM must be positive (an unstable ship cannot be simulated upright), got {}", rs.gm_m),
+                ));
+            }
+            let c44 = mass_kg * G_MPS2 * rs.gm_m;
+            let k_xx = at.in_range("roll.k_xx", rs.k_xx, 0.2, 0.6)?;
+            let i44 = mass_kg * (k_xx * b).powi(2);
+            let inertia = match rs.period_s {
+                Some(t) => c44 * (at.positive("roll.period_s", t)? / (2.0 * std::f64::consts::PI)).powi(2),
+                None => i44 * (1.0 + at.in_range("roll.a44_ratio", rs.a44_ratio, 0.0, 2.0)?),
+            };
+            let zeta = at.in_range("roll.damping_ratio", rs.damping_ratio, 0.0, 1.0)?;
+            let capsize = at.in_range("roll.capsize_deg", rs.capsize_deg, 1.0, 90.0)?;
+            let roll = Roll {
+                z_h_m: kg - d / 2.0,
+                c44,
+                b44: 2.0 * zeta * (c44 * inertia).sqrt(),
+                inertia,
+                capsize_rad: rad(capsize),
+            };
+            (Some(roll), Some(kg), Some(rs.gm_m))
+        }
+    })
+}
+
+/// The windage the wind effect acts on (MODEL.md §10), if the ship file gives it.
+fn windage(f: &ShipFile, at: &Locator) -> Result<Option<Windage>, ShipError> {
+    Ok(match &f.windage {
+        None => None,
+        Some(w) => Some(Windage {
+            lateral_area_m2: at.positive("windage.lateral_area_m2", w.lateral_area_m2)?,
+            frontal_area_m2: at.positive("windage.frontal_area_m2", w.frontal_area_m2)?,
+            centroid_x_m: w.centroid_x_m,
+            centroid_height_m: {
+                if !(w.centroid_height_m >= 0.0) {
+                    return Err(at.at(
+                        "windage.centroid_height_m",
+                        "the centroid of the lateral area lies above the waterline: must not be negative",
+                    ));
+                }
+                w.centroid_height_m
+            },
+            loa_m: f.hull.loa_m.ok_or_else(|| at.at("hull.loa_m", "the wind model needs the length over all"))?,
+            c_dt: at.positive("windage.c_dt", w.c_dt)?,
+            c_dl_af_bow: at.positive("windage.c_dl_af_bow", w.c_dl_af_bow)?,
+            c_dl_af_stern: at.positive("windage.c_dl_af_stern", w.c_dl_af_stern)?,
+            delta_b: at.in_range("windage.delta_b", w.delta_b, 0.0, 1.0)?,
+            kappa: at.positive("windage.kappa", w.kappa)?,
+        }),
     })
 }
 
