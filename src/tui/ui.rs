@@ -10,6 +10,8 @@ use super::keys::{BINDINGS, Group, HINT_ORDER, LIST_KEYS};
 use super::theme::{Series, Theme};
 use super::track;
 use crate::units::{deg, mps_to_kn, rps_to_rpm};
+
+use crate::measures::{PulloutMeasures, RapidRudderMeasures, TurningMeasures, ZigzagMeasures};
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::Style;
@@ -586,86 +588,141 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
         (None, None) => (None, ""),
     };
     let mut rows: Vec<(String, String)> = Vec::new();
-    // A value with the pinned run's beside it, when there is one.
-    let with_pin = |v: String, p: Option<String>| match p {
-        Some(p) => format!("{v} ({p})"),
-        None => v,
-    };
-    let degrees = |v: f64| format!("{v:.2}°");
     if let Some(z) = &m.zigzag {
-        let pz = pinned.and_then(|p| p.zigzag.as_ref());
-        for (i, o) in z.overshoots_deg.iter().enumerate() {
-            let p = pz.and_then(|p| p.overshoots_deg.get(i)).map(|v| format!("{v:.2}°"));
-            rows.push((format!("overshoot {}", i + 1), with_pin(format!("{o:.2}°"), p)));
-        }
-        if let Some(u) = z.unfinished_overshoot_deg {
-            rows.push((format!("overshoot {}", z.overshoots_deg.len() + 1), format!("≥{u:.2}°")));
-        }
-        if let Some(v) = z.initial_turning_L {
-            let p = pz.and_then(|p| p.initial_turning_L).map(|v| format!("{v:.2} L"));
-            rows.push(("initial turning".into(), with_pin(format!("{v:.2} L"), p)));
-        }
-        if large {
-            if let Some(v) = z.time_to_10deg_s {
-                rows.push(("time to 10°".into(), format!("{v:.1} s")));
-            }
-            if let Some(v) = z.period_s {
-                rows.push(("period".into(), format!("{v:.1} s")));
-            }
-        }
+        zigzag_rows(z, pinned.and_then(|p| p.zigzag.as_ref()), large, &mut rows);
     }
     if let Some(tm) = &m.turning {
-        let pt = pinned.and_then(|p| p.turning.as_ref());
-        let l =
-            |v: Option<f64>, p: Option<f64>| v.map(|v| with_pin(format!("{v:.2} L"), p.map(|p| format!("{p:.2} L"))));
-        let items = [
-            ("advance", l(tm.advance_L, pt.and_then(|p| p.advance_L))),
-            ("transfer", l(tm.transfer_L, pt.and_then(|p| p.transfer_L))),
-            ("tactical diam.", l(tm.tactical_diameter_L, pt.and_then(|p| p.tactical_diameter_L))),
-            ("steady diameter", l(tm.steady_diameter_L, pt.and_then(|p| p.steady_diameter_L))),
-            ("time to 90°", tm.time_90_s.map(|v| format!("{v:.1} s"))),
-            ("time to 180°", tm.time_180_s.map(|v| format!("{v:.1} s"))),
-            ("speed loss", tm.steady_speed_ratio.map(|v| format!("{:.0} %", 100.0 * (1.0 - v)))),
-            ("steady drift", tm.steady_drift_deg.map(|v| format!("{v:.1}°"))),
-            ("steady rate", tm.steady_rate_degps.map(|v| format!("{v:.2}°/s"))),
-        ];
-        let keep = if large { items.len() } else { 4 };
-        rows.extend(items.into_iter().take(keep).filter_map(|(k, v)| v.map(|v| (k.to_string(), v))));
+        turning_rows(tm, pinned.and_then(|p| p.turning.as_ref()), large, &mut rows);
     }
-    // A turn's pull-outs (numbered when there is one to each side).
-    let many = m.pullouts.len() > 1;
-    for (i, p) in m.pullouts.iter().enumerate() {
+    pullout_rows(&m.pullouts, pinned.map(|p| p.pullouts.as_slice()), &mut rows);
+    if let Some(ra) = &m.rapid {
+        rapid_rows(ra, pinned.and_then(|p| p.rapid.as_ref()), large, w, &mut rows);
+    }
+    spiral_summary_rows(m, pinned, &mut rows);
+    if (large || (m.zigzag.is_none() && m.turning.is_none())) && m.max_heel_deg.is_finite() {
+        rows.push(("max heel".into(), format!("{:.1}°", m.max_heel_deg)));
+    }
+    let tail = verdict_and_end_lines(&t, m, r, w);
+
+    // A spiral's points in the rows the rest leaves.
+    let points = if m.spiral.is_empty() {
+        Vec::new()
+    } else {
+        let left = room.saturating_sub(1 + rows.len() + tail.len());
+        spiral_rows(&t, m, pinned.filter(|p| !p.spiral.is_empty()), w, left)
+    };
+    if !rows.is_empty() || !points.is_empty() {
+        lines.push(Line::from(vec![Span::styled("Measures", t.heading()), Span::styled(beside, t.dim())]));
+        lines.extend(points);
+        for (k, v) in rows {
+            lines.push(kv(&t, &k, v, w));
+        }
+    }
+    lines.extend(tail);
+}
+
+/// A value with the pinned run's beside it, when there is one.
+fn with_pin(v: String, p: Option<String>) -> String {
+    match p {
+        Some(p) => format!("{v} ({p})"),
+        None => v,
+    }
+}
+
+fn degrees(v: f64) -> String {
+    format!("{v:.2}°")
+}
+
+/// A zig-zag's overshoots and initial turning (with the pinned run's `pz`), and in the large
+/// layout its time to 10° and period.
+fn zigzag_rows(z: &ZigzagMeasures, pz: Option<&ZigzagMeasures>, large: bool, rows: &mut Vec<(String, String)>) {
+    for (i, o) in z.overshoots_deg.iter().enumerate() {
+        let p = pz.and_then(|p| p.overshoots_deg.get(i)).map(|v| format!("{v:.2}°"));
+        rows.push((format!("overshoot {}", i + 1), with_pin(format!("{o:.2}°"), p)));
+    }
+    if let Some(u) = z.unfinished_overshoot_deg {
+        rows.push((format!("overshoot {}", z.overshoots_deg.len() + 1), format!("≥{u:.2}°")));
+    }
+    if let Some(v) = z.initial_turning_L {
+        let p = pz.and_then(|p| p.initial_turning_L).map(|v| format!("{v:.2} L"));
+        rows.push(("initial turning".into(), with_pin(format!("{v:.2} L"), p)));
+    }
+    if large {
+        if let Some(v) = z.time_to_10deg_s {
+            rows.push(("time to 10°".into(), format!("{v:.1} s")));
+        }
+        if let Some(v) = z.period_s {
+            rows.push(("period".into(), format!("{v:.1} s")));
+        }
+    }
+}
+
+/// A turning circle's advance, transfer and diameters in L (with the pinned run's `pt`), and in
+/// the large layout its times, speed loss and steady values.
+fn turning_rows(tm: &TurningMeasures, pt: Option<&TurningMeasures>, large: bool, rows: &mut Vec<(String, String)>) {
+    let l = |v: Option<f64>, p: Option<f64>| v.map(|v| with_pin(format!("{v:.2} L"), p.map(|p| format!("{p:.2} L"))));
+    let items = [
+        ("advance", l(tm.advance_L, pt.and_then(|p| p.advance_L))),
+        ("transfer", l(tm.transfer_L, pt.and_then(|p| p.transfer_L))),
+        ("tactical diam.", l(tm.tactical_diameter_L, pt.and_then(|p| p.tactical_diameter_L))),
+        ("steady diameter", l(tm.steady_diameter_L, pt.and_then(|p| p.steady_diameter_L))),
+        ("time to 90°", tm.time_90_s.map(|v| format!("{v:.1} s"))),
+        ("time to 180°", tm.time_180_s.map(|v| format!("{v:.1} s"))),
+        ("speed loss", tm.steady_speed_ratio.map(|v| format!("{:.0} %", 100.0 * (1.0 - v)))),
+        ("steady drift", tm.steady_drift_deg.map(|v| format!("{v:.1}°"))),
+        ("steady rate", tm.steady_rate_degps.map(|v| format!("{v:.2}°/s"))),
+    ];
+    let keep = if large { items.len() } else { 4 };
+    rows.extend(items.into_iter().take(keep).filter_map(|(k, v)| v.map(|v| (k.to_string(), v))));
+}
+
+/// A turn's pull-outs (numbered when there is one to each side), with the pinned run's.
+fn pullout_rows(pullouts: &[PulloutMeasures], pinned: Option<&[PulloutMeasures]>, rows: &mut Vec<(String, String)>) {
+    let many = pullouts.len() > 1;
+    for (i, p) in pullouts.iter().enumerate() {
         // A rate still decaying is no residual: the label says so ("(still decaying)" after the
         // value was cut off by the panel at both 80×24 and 160×48).
         let name = if p.settled { "residual rate" } else { "still decaying" };
-        let pp = pinned.and_then(|q| q.pullouts.get(i)).map(|q| format!("{:.2}°/s", q.residual_rate_degps));
+        let pp = pinned.and_then(|q| q.get(i)).map(|q| format!("{:.2}°/s", q.residual_rate_degps));
         let label = if many { format!("{name} {}", i + 1) } else { name.into() };
         rows.push((label, with_pin(format!("{:.2}°/s", p.residual_rate_degps), pp)));
     }
-    if let Some(ra) = &m.rapid {
-        let pr = pinned.and_then(|p| p.rapid.as_ref());
-        if let Some(v) = ra.first_inward_heel_deg {
-            rows.push((
-                "first inward heel".into(),
-                with_pin(degrees(v), pr.and_then(|p| p.first_inward_heel_deg).map(degrees)),
-            ));
-        }
-        if let Some(v) = ra.max_outward_heel_deg {
-            rows.push((
-                "max outward heel".into(),
-                with_pin(degrees(v), pr.and_then(|p| p.max_outward_heel_deg).map(degrees)),
-            ));
-        }
+}
+
+/// A rapid-rudder run's heel peaks and heading change (with the pinned run's `pr`), and in the
+/// large layout its order times, cut to the panel's width `w`.
+fn rapid_rows(
+    ra: &RapidRudderMeasures,
+    pr: Option<&RapidRudderMeasures>,
+    large: bool,
+    w: usize,
+    rows: &mut Vec<(String, String)>,
+) {
+    if let Some(v) = ra.first_inward_heel_deg {
         rows.push((
-            "max heading change".into(),
-            with_pin(degrees(ra.max_heading_change_deg), pr.map(|p| degrees(p.max_heading_change_deg))),
+            "first inward heel".into(),
+            with_pin(degrees(v), pr.and_then(|p| p.first_inward_heel_deg).map(degrees)),
         ));
-        if large && !ra.order_times_s.is_empty() {
-            let times = ra.order_times_s.iter().map(|v| format!("{v:.1}")).collect::<Vec<_>>().join(", ");
-            let label = "orders at";
-            rows.push((label.into(), truncate(&format!("{times} s"), w.saturating_sub(label.len() + 3))));
-        }
     }
+    if let Some(v) = ra.max_outward_heel_deg {
+        rows.push((
+            "max outward heel".into(),
+            with_pin(degrees(v), pr.and_then(|p| p.max_outward_heel_deg).map(degrees)),
+        ));
+    }
+    rows.push((
+        "max heading change".into(),
+        with_pin(degrees(ra.max_heading_change_deg), pr.map(|p| degrees(p.max_heading_change_deg))),
+    ));
+    if large && !ra.order_times_s.is_empty() {
+        let times = ra.order_times_s.iter().map(|v| format!("{v:.1}")).collect::<Vec<_>>().join(", ");
+        let label = "orders at";
+        rows.push((label.into(), truncate(&format!("{times} s"), w.saturating_sub(label.len() + 3))));
+    }
+}
+
+/// A spiral's loop (or the gap where a loop would be) and the points left out of it.
+fn spiral_summary_rows(m: &Measures, pinned: Option<&Measures>, rows: &mut Vec<(String, String)>) {
     if let Some(lp) = &m.spiral_loop {
         let pl = pinned.and_then(|p| p.spiral_loop.as_ref());
         rows.push(("loop width".into(), with_pin(degrees(lp.width_deg), pl.map(|p| degrees(p.width_deg)))));
@@ -682,11 +739,10 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
     if m.spiral_points_unsteady > 0 {
         rows.push(("not steady".into(), format!("{} left out", m.spiral_points_unsteady)));
     }
-    if (large || (m.zigzag.is_none() && m.turning.is_none())) && m.max_heel_deg.is_finite() {
-        rows.push(("max heel".into(), format!("{:.1}°", m.max_heel_deg)));
-    }
+}
 
-    // The verdict and the end, after the measures.
+/// The IMO verdict and the run's end, shown after the measures.
+fn verdict_and_end_lines(t: &Theme, m: &Measures, r: &RunView, w: usize) -> Vec<Line<'static>> {
     let mut tail: Vec<Line<'static>> = Vec::new();
     if let Some(v) = &m.verdict {
         let word = if !r.ended {
@@ -729,22 +785,7 @@ fn measures_lines(app: &App, r: &RunView, lines: &mut Vec<Line<'static>>, w: usi
             tail.push(Line::styled(format!(" {}", truncate(&e.message, w.saturating_sub(1))), t.dim()));
         }
     }
-
-    // A spiral's points in the rows the rest leaves.
-    let points = if m.spiral.is_empty() {
-        Vec::new()
-    } else {
-        let left = room.saturating_sub(1 + rows.len() + tail.len());
-        spiral_rows(&t, m, pinned.filter(|p| !p.spiral.is_empty()), w, left)
-    };
-    if !rows.is_empty() || !points.is_empty() {
-        lines.push(Line::from(vec![Span::styled("Measures", t.heading()), Span::styled(beside, t.dim())]));
-        lines.extend(points);
-        for (k, v) in rows {
-            lines.push(kv(&t, &k, v, w));
-        }
-    }
-    lines.extend(tail);
+    tail
 }
 
 /// A spiral's points, rudder → steady rate, in at most `room` rows: a heading, then the points,
