@@ -395,28 +395,8 @@ impl Measured {
     /// otherwise rebuilt from the measured rudder.
     pub fn orders(&self) -> RudderOrders {
         let tr = &self.traces;
-        let n = tr.len();
         if let Some(rec) = &tr.delta_order {
-            let mut orders = Vec::new();
-            for i in 0..n {
-                let changed = if i == 0 { rec[0] != 0.0 } else { rec[i] != rec[i - 1] };
-                if changed {
-                    orders.push(RudderOrder {
-                        t_s: tr.t[i],
-                        index: i,
-                        rudder_deg: rec[i].to_degrees(),
-                        source: "recorded".into(),
-                        rudder_lag_s: None,
-                    });
-                }
-            }
-            return RudderOrders {
-                initial_deg: 0.0,
-                orders,
-                manoeuvre: self.manoeuvre.clone(),
-                notes: vec!["rudder orders as recorded".into()],
-                delta_c: rec.clone(),
-            };
+            return self.recorded_orders(rec);
         }
         let (initial, tol, moves) = self.rudder_moves();
         let mut notes = Vec::new();
@@ -466,70 +446,17 @@ impl Measured {
                 .map(|m| Manoeuvre::Turning { rudder_deg: value(m.target).abs().to_degrees() }),
         };
         let mut orders: Vec<RudderOrder> = Vec::new();
-        let push = |orders: &mut Vec<RudderOrder>, i: usize, v: f64, source: &str, lag: Option<f64>| {
-            orders.push(RudderOrder {
-                t_s: tr.t[i],
-                index: i,
-                rudder_deg: v.to_degrees(),
-                source: source.to_string(),
-                rudder_lag_s: lag,
-            });
-        };
         let mut rest = 0;
         match &manoeuvre {
             Some(Manoeuvre::Zigzag { heading_deg, .. }) if zz >= 2 => {
-                let first = moves[0];
-                let i1 = first.start;
-                push(&mut orders, i1, value(first.target), "rudder movement", None);
-                if self.starts_at_order {
-                    notes.push(format!(
-                        "zig-zag: the first order is put where the rudder starts to move (t = {:.2} s), not at the file start: the heading there is the reference of the overshoots (DATA.md §3's overshoots are reproduced so; from the file start they differ by up to 0.15°)",
-                        tr.t[i1]
-                    ));
-                }
-                let check = heading_deg.to_radians();
-                let psi_ref = tr.psi[i1];
-                let mut side = value(first.target).signum();
-                let mut from = i1;
-                for mv in &moves[1..zz] {
-                    // The first sample at or beyond the check angle, and the interpolated instant.
-                    let dev = |i: usize| side * (tr.psi[i] - psi_ref);
-                    let rule = (from + 1..n).find(|&i| dev(i) >= check).map(|i| {
-                        let (a, b) = (dev(i - 1), dev(i));
-                        let f = if b > a && a < check { (check - a) / (b - a) } else { 1.0 };
-                        (i, tr.t[i - 1] + f * (tr.t[i] - tr.t[i - 1]))
-                    });
-                    let t_move = tr.t[mv.start];
-                    match rule {
-                        Some((i, t_cross))
-                            if t_cross >= t_move - MAX_ORDER_LAG_S && t_cross <= t_move + MAX_ORDER_LEAD_S =>
-                        {
-                            orders.push(RudderOrder {
-                                t_s: t_cross,
-                                index: i,
-                                rudder_deg: value(mv.target).to_degrees(),
-                                source: "zig-zag rule".into(),
-                                rudder_lag_s: Some(t_move - t_cross),
-                            });
-                            from = i;
-                        }
-                        _ => {
-                            notes.push(format!(
-                                "zig-zag: at t = {t_move:.2} s the rudder reversed without the heading passing {heading_deg}° from the first order's heading within {MAX_ORDER_LAG_S} s before or {MAX_ORDER_LEAD_S} s after: the order is put at the rudder's movement"
-                            ));
-                            push(&mut orders, mv.start, value(mv.target), "rudder movement", None);
-                            from = mv.start;
-                        }
-                    }
-                    side = -side;
-                }
+                orders = self.zigzag_rule_orders(&moves[..zz], *heading_deg, &value, &mut notes);
                 rest = zz;
             }
             _ => {
                 if let Some(first) = moves.first() {
                     let delay = tr.t[first.start];
                     if self.starts_at_order && value(first.target) != 0.0 && delay <= FIRST_ORDER_MAX_DELAY_S {
-                        push(&mut orders, 0, value(first.target), "file start", None);
+                        orders.push(order_at(&tr.t, 0, value(first.target), "file start"));
                         notes.push(format!("the file starts at the first order (the execute); the rudder starts to move {delay:.2} s later"));
                         rest = 1;
                     } else if self.starts_at_order {
@@ -543,7 +470,7 @@ impl Measured {
         for mv in &moves[rest..] {
             let v = value(mv.target);
             if orders.last().map_or(initial_deg.to_radians(), |o| o.rudder_deg.to_radians()) != v {
-                push(&mut orders, mv.start, v, "rudder movement", None);
+                orders.push(order_at(&tr.t, mv.start, v, "rudder movement"));
             }
         }
         if nominal.is_some() {
@@ -555,6 +482,92 @@ impl Measured {
         let mut out = RudderOrders { initial_deg, orders, manoeuvre, notes, delta_c: Vec::new() };
         out.delta_c = tr.t.iter().map(|&t| out.at(t)).collect();
         out
+    }
+
+    /// The orders of a zig-zag's alternating rudder `moves`: the first where the rudder starts
+    /// to move, each later one where the heading passes `heading_deg` from the first order's
+    /// heading (the zig-zag rule, interpolated), or at the rudder's movement when the heading
+    /// does not pass it within [`MAX_ORDER_LAG_S`] before or [`MAX_ORDER_LEAD_S`] after it.
+    /// `value` is a move's order [rad].
+    fn zigzag_rule_orders(
+        &self,
+        moves: &[Move],
+        heading_deg: f64,
+        value: &dyn Fn(f64) -> f64,
+        notes: &mut Vec<String>,
+    ) -> Vec<RudderOrder> {
+        let tr = &self.traces;
+        let n = tr.len();
+        let mut orders: Vec<RudderOrder> = Vec::new();
+        let first = moves[0];
+        let i1 = first.start;
+        orders.push(order_at(&tr.t, i1, value(first.target), "rudder movement"));
+        if self.starts_at_order {
+            notes.push(format!(
+                    "zig-zag: the first order is put where the rudder starts to move (t = {:.2} s), not at the file start: the heading there is the reference of the overshoots (DATA.md §3's overshoots are reproduced so; from the file start they differ by up to 0.15°)",
+                    tr.t[i1]
+                ));
+        }
+        let check = heading_deg.to_radians();
+        let psi_ref = tr.psi[i1];
+        let mut side = value(first.target).signum();
+        let mut from = i1;
+        for mv in &moves[1..] {
+            // The first sample at or beyond the check angle, and the interpolated instant.
+            let dev = |i: usize| side * (tr.psi[i] - psi_ref);
+            let rule = (from + 1..n).find(|&i| dev(i) >= check).map(|i| {
+                let (a, b) = (dev(i - 1), dev(i));
+                let f = if b > a && a < check { (check - a) / (b - a) } else { 1.0 };
+                (i, tr.t[i - 1] + f * (tr.t[i] - tr.t[i - 1]))
+            });
+            let t_move = tr.t[mv.start];
+            match rule {
+                Some((i, t_cross)) if t_cross >= t_move - MAX_ORDER_LAG_S && t_cross <= t_move + MAX_ORDER_LEAD_S => {
+                    orders.push(RudderOrder {
+                        t_s: t_cross,
+                        index: i,
+                        rudder_deg: value(mv.target).to_degrees(),
+                        source: "zig-zag rule".into(),
+                        rudder_lag_s: Some(t_move - t_cross),
+                    });
+                    from = i;
+                }
+                _ => {
+                    notes.push(format!(
+                            "zig-zag: at t = {t_move:.2} s the rudder reversed without the heading passing {heading_deg}° from the first order's heading within {MAX_ORDER_LAG_S} s before or {MAX_ORDER_LEAD_S} s after: the order is put at the rudder's movement"
+                        ));
+                    orders.push(order_at(&tr.t, mv.start, value(mv.target), "rudder movement"));
+                    from = mv.start;
+                }
+            }
+            side = -side;
+        }
+        orders
+    }
+
+    /// The orders of a record that has them: each change of the recorded order.
+    fn recorded_orders(&self, rec: &[f64]) -> RudderOrders {
+        let tr = &self.traces;
+        let mut orders = Vec::new();
+        for i in 0..tr.len() {
+            let changed = if i == 0 { rec[0] != 0.0 } else { rec[i] != rec[i - 1] };
+            if changed {
+                orders.push(RudderOrder {
+                    t_s: tr.t[i],
+                    index: i,
+                    rudder_deg: rec[i].to_degrees(),
+                    source: "recorded".into(),
+                    rudder_lag_s: None,
+                });
+            }
+        }
+        RudderOrders {
+            initial_deg: 0.0,
+            orders,
+            manoeuvre: self.manoeuvre.clone(),
+            notes: vec!["rudder orders as recorded".into()],
+            delta_c: rec.to_vec(),
+        }
     }
 
     /// The record the data show, with the rudder orders `orders` as δ_c, for the measures.
@@ -655,4 +668,9 @@ impl RecordMeasures {
             if matches!(k, Kind::Turning | Kind::Other) { crate::measures::pullouts(rec) } else { Vec::new() };
         RecordMeasures { turning, zigzag, pullouts }
     }
+}
+
+/// An order of `v` [rad] at sample `i` of times `t`, found by `source`.
+fn order_at(t: &[f64], i: usize, v: f64, source: &str) -> RudderOrder {
+    RudderOrder { t_s: t[i], index: i, rudder_deg: v.to_degrees(), source: source.to_string(), rudder_lag_s: None }
 }
