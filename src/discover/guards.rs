@@ -14,9 +14,9 @@ use serde_json::{Map, Value, json};
 
 /// The interval rule (not in DISCOVERY.md): an effect in `kept` whose 95 % interval holds its
 /// baseline value in every parameter is dropped and the rest refitted (`fitted`, as
-/// [`Context::refit`] returns it). The selection saw it, but the data do not tell its size from no change (on
-/// the KVLCC2 model's N'_v × 1.3, an N'_rrr × 0.81 with the interval 0.45 … 1.31 next to a split
-/// N'_v + N'_r). One at a time, the least clear first, because a confusable partner left in the
+/// [`Context::refit`] returns it). The selection saw it, but the data do not tell its size from
+/// no change (on the KVLCC2 model's N'_v × 1.3, an N'_rrr × 0.81 with the interval 0.45 … 1.31
+/// next to a split N'_v + N'_r). One at a time, the least clear first, because a confusable partner left in the
 /// fit widens the other's interval. The intervals are those the report gives
 /// ([`analysis::interval_offsets`], each offset × `interval_scale`); `exempt` effects are not
 /// judged; at most `max_drops` are dropped. Returns what was dropped, for the report.
@@ -84,17 +84,18 @@ pub(super) fn baseline_clearance(value: f64, baseline: f64, to_lo: f64, to_hi: f
 }
 
 /// The largest [`replay_steering_cost`] a named set may have: twice the baseline's mean square
-/// (about 40 % more RMS) — a choice, not from DISCOVERY.md. Not less: an open-loop replay of a noisy run wanders with the rudder
-/// noise, so even the right effect at the right size moves the cost by ±50 % when the effect is
-/// small (the protocol's 5 m/s wind on the Otello: 1.2 to 1.5) — the guard can only catch a set
-/// that clearly steers worse (on the MARIN runs, Y'_r × 0.36 from the inverse dynamics: 5.1).
+/// (about 40 % more RMS) — a choice, not from DISCOVERY.md. Not less: an open-loop replay of a
+/// noisy run wanders with the rudder noise, so even the right effect at the right size moves
+/// the cost by ±50 % when the effect is small (the protocol's 5 m/s wind on the Otello: 1.2 to
+/// 1.5) — the guard can only catch a set that clearly steers worse (on the MARIN runs, Y'_r ×
+/// 0.36 from the inverse dynamics: 5.1).
 pub const REPLAY_STEERING_COST_MAX: f64 = 2.0;
 
 /// Levenberg–Marquardt iterations of the output-error refit the replay guard tries before it
 /// drops an effect.
 pub const REPLAY_RESCUE_ITERATIONS: usize = 6;
 
-/// Heading and yaw-rate RMS of `ship`'s replays of `runs` (trimmed as in [`resimulate`]), per
+/// Heading and yaw-rate RMS of `ship`'s replays of `runs` (trimmed as in [`super::resimulate`]), per
 /// run; `None` if a replay cannot be set up. A replay that ends early (a ship that runs away,
 /// as the measured one may have done) counts over the part it ran.
 pub(super) fn steering_rms(ship: &Ship, runs: &[(Measured, [f64; 7])]) -> Option<Vec<[f64; 2]>> {

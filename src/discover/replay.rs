@@ -44,10 +44,11 @@ pub(super) fn floors_of(ship: &Ship, runs: &[Measured], h: f64) -> Vec<(Measured
         .collect()
 }
 
-/// The RMS per run and channel of the replays of `runs` by `ship`, set up as [`discover`] sets
-/// up its own (the same smoothing, start and channels as `rms_after`). The test protocol
-/// replays with the truth: the floor an open-loop replay of these noisy runs can reach, which
-/// holds the input noise (rudder, rpm) and the initial-state error besides the output noise.
+/// The RMS per run and channel of the replays of `runs` by `ship`, set up as
+/// [`super::discover`] sets up its own (the same smoothing, start and channels as `rms_after`).
+/// The test protocol replays with the truth: the floor an open-loop replay of these noisy runs
+/// can reach, which holds the input noise (rudder, rpm) and the initial-state error besides the
+/// output noise.
 pub fn replay_rms(base: &Ship, ship: &Ship, runs: &[Measured], opt: &Options) -> Result<Value, String> {
     let first = runs.first().ok_or("no runs")?;
     let u0 = estimate::typical_speed(first).max(0.05);
