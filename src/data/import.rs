@@ -992,8 +992,8 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     let half_width = id.lpp_m.and_then(|l| median_speed.filter(|&u| u > 0.0).map(|u| 0.1 * l / u));
     let d = Differentiation { t: &t, half_width };
     let (r, p) = rates(&checks, &d, header.line(), &psi, &phi, have(Channel::Roll), &mut notes)?;
-    let (vx, vy) = midship_velocity(format, &d, columns, &psi, &r, &mut x, &mut y, &mut notes, &mut repairs);
-    let velocity_from_positions = !has_velocity(columns);
+    let (vx, vy, velocity_from_positions) =
+        midship_velocity(format, &d, columns, &psi, &r, &mut x, &mut y, &mut notes, &mut repairs);
     let (x0, y0) = (x[0], y[0]);
     if x0 != 0.0 || y0 != 0.0 {
         for i in 0..rows {
@@ -1763,18 +1763,10 @@ fn rates(
     Ok((r, p))
 }
 
-/// Whether the file gives the velocity (north/east, speed and course, or surge and sway).
-fn has_velocity(columns: &BTreeMap<Channel, Column>) -> bool {
-    let have = |c: Channel| columns.contains_key(&c);
-    have(Channel::Vx) && have(Channel::Vy)
-        || have(Channel::Sog) && have(Channel::Cog)
-        || have(Channel::U) && have(Channel::V)
-}
-
 /// The positions `x`, `y` moved from the antenna to midship, and midship's velocity over ground
 /// north and east [m/s]: the file's (north/east, speed and course, or body-axis surge and sway
 /// rotated with the heading), moved from the antenna with the yaw rate `r`, else differentiated
-/// from the positions.
+/// from the positions (the third value says which).
 #[allow(clippy::too_many_arguments)]
 fn midship_velocity(
     format: &Format,
@@ -1786,7 +1778,7 @@ fn midship_velocity(
     y: &mut [f64],
     notes: &mut Vec<String>,
     repairs: &mut Vec<Repair>,
-) -> (Vec<f64>, Vec<f64>) {
+) -> (Vec<f64>, Vec<f64>, bool) {
     let rows = psi.len();
     let have = |c: Channel| columns.contains_key(&c);
     let ground: Option<(Vec<f64>, Vec<f64>, &str)> = if have(Channel::Vx) && have(Channel::Vy) {
@@ -1826,11 +1818,11 @@ fn midship_velocity(
                     vy[i] -= r[i] * ox;
                 }
             }
-            (vx, vy)
+            (vx, vy, false)
         }
         None => {
             notes.push(format!("velocity over ground: differentiated from the positions {} (no velocity, speed-and-course or surge-and-sway columns)", d.how()));
-            (d.of(x), d.of(y))
+            (d.of(x), d.of(y), true)
         }
     }
 }

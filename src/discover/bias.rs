@@ -22,7 +22,7 @@
 //! own simulated bias.) Without replicates the replays are refitted noise-free, which measures
 //! the smoother's part alone (moving the KVLCC2 pair by 0.007).
 
-use super::analysis::{Problem, lm_fit};
+use super::analysis::lm_fit;
 use super::guards::drop_unclear;
 use super::noise::NoiseModel;
 use super::rng::Rng;
@@ -151,7 +151,7 @@ pub(super) fn correct(ctx: &Context, cur: &mut Current, exempt: &[usize]) -> Cor
         let (set, x0) = ctx.kept_set(cur);
         let Some(x_sim) = refit_mean(&sim_runs, &ctx.noise_models, opt.bias_replicates, opt.seed, |runs| {
             let ests = ctx.estimates_of(runs)?;
-            let pb = Problem { ests: &ests, prop: ctx.pb.prop, sigma: ctx.pb.sigma };
+            let pb = ctx.problem_on(&ests);
             Some(lm_fit(&pb, base, &set, &x0, BIAS_LM_ITERATIONS).0)
         }) else {
             break;

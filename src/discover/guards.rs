@@ -180,7 +180,7 @@ pub(super) fn replay_guard(ctx: &Context, cur: &mut Current) -> ReplayGuard {
             let clear_of_baseline = |k: usize, i: usize| {
                 let first: usize = set[..k].iter().map(|c| c.params.len()).sum();
                 (0..ctx.cands[i].params.len()).any(|j| {
-                    let w = r.covariance.as_ref().map_or(0.0, |c| 1.96 * c[(first + j, first + j)].max(0.0).sqrt());
+                    let w = output_error::half_width_95(r.covariance.as_ref(), first + j).unwrap_or(0.0);
                     let (to_lo, to_hi) = boot.get(first + j).copied().unwrap_or((0.0, 0.0));
                     baseline_clearance(r.values[k][j], ctx.base_vals[i][j], to_lo.min(-w), to_hi.max(w)) > 1.0
                 })
@@ -193,7 +193,7 @@ pub(super) fn replay_guard(ctx: &Context, cur: &mut Current) -> ReplayGuard {
                 cur.fit.ship = refitted;
                 cur.fit.z = pb.whitened(&cur.fit.ship);
                 cur.oe_half_widths = (0..set.iter().map(|c| c.params.len()).sum())
-                    .map(|j| r.covariance.as_ref().map(|c| 1.96 * c[(j, j)].max(0.0).sqrt()))
+                    .map(|j| output_error::half_width_95(r.covariance.as_ref(), j))
                     .collect();
                 guard.rescued = Some((cost, cost_refitted));
                 guard.kept_cost = Some(cost_refitted);
@@ -223,7 +223,7 @@ pub(super) fn cross_equation_consistency(
     if !cur.kept.is_empty() {
         let replay_ests = bias::simulated_runs(&cur.fit.ship, base, ctx.fit).and_then(|runs| ctx.estimates_of(&runs));
         if let Some(ests_sim) = &replay_ests {
-            let pb_sim = Problem { ests: ests_sim, prop: ctx.pb.prop, sigma: ctx.pb.sigma };
+            let pb_sim = ctx.problem_on(ests_sim);
             let z_sim = pb_sim.whitened(&cur.fit.ship);
             // The confidence intervals' block resamples (the same streams, 5000 + b), one set for
             // every effect checked.

@@ -871,6 +871,12 @@ impl<'a> Context<'a> {
         )
     }
 
+    /// The inverse-dynamics problem of other estimates (replays of the fit runs) with the fit
+    /// runs' thrust factors and noise levels.
+    fn problem_on<'b>(&self, ests: &'b [Estimate]) -> Problem<'b> {
+        Problem { ests, prop: self.pb.prop, sigma: self.pb.sigma }
+    }
+
     /// The state estimates of simulated runs (replays), if every run is long enough to give some.
     fn estimates_of(&self, runs: &[Measured]) -> Option<Vec<Estimate>> {
         let ests: Vec<Estimate> = runs.iter().map(|m| estimate(self.base, m, self.h)).collect();

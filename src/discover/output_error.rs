@@ -428,6 +428,11 @@ fn covariance(z: &[f64], parts: &[Vec<f64>], jac: &[Vec<f64>]) -> Option<DMatrix
     jtj.try_inverse().map(|inv| inv * s2)
 }
 
+/// The 95 % half-width 1.96 σ of parameter `j` from a covariance matrix (none without one).
+pub(super) fn half_width_95(covariance: Option<&DMatrix<f64>>, j: usize) -> Option<f64> {
+    covariance.map(|c| 1.96 * c[(j, j)].max(0.0).sqrt())
+}
+
 /// The output-error refinement of what the inverse dynamics named, as a stage of
 /// [`super::discover`]: at most `output_error_iterations` iterations on the fit runs' replays,
 /// kept only if the replays match significantly better. Returns its report (null when it did
@@ -448,9 +453,8 @@ pub(super) fn refine_named(ctx: &Context, cur: &mut Current) -> Value {
             ctx.cands[i].apply_in_place(&mut cur.fit.ship, ctx.base, &cur.fit.vals[i]);
         }
         cur.fit.z = ctx.pb.whitened(&cur.fit.ship);
-        cur.oe_half_widths = (0..set.iter().map(|c| c.params.len()).sum())
-            .map(|j| r.covariance.as_ref().map(|c| 1.96 * c[(j, j)].max(0.0).sqrt()))
-            .collect();
+        cur.oe_half_widths =
+            (0..set.iter().map(|c| c.params.len()).sum()).map(|j| half_width_95(r.covariance.as_ref(), j)).collect();
     }
     json!({
         "channels": CHANNELS.iter().map(|q| q.key()).collect::<Vec<_>>(),

@@ -2,7 +2,7 @@
 //! whitened residual is not noise (channel, time windows, regime), and, after the fit, which
 //! equation still is, with the simple signal its residual follows.
 
-use super::analysis::{self, Problem};
+use super::analysis;
 use super::bias;
 use super::estimate::Estimate;
 use super::library::CHANNELS;
@@ -345,7 +345,7 @@ pub(super) fn what_is_left(ctx: &Context, cur: &Current) -> Left {
     let null_terms = bias::simulated_runs(ship, base, ctx.fit).and_then(|runs| {
         bias::refit_mean(&runs, &ctx.noise_models, opt.bias_replicates, opt.seed, |runs| {
             let e = ctx.estimates_of(runs)?;
-            let p = Problem { ests: &e, prop: ctx.pb.prop, sigma: ctx.pb.sigma };
+            let p = ctx.problem_on(&e);
             let z = p.whitened(ship);
             let mut t = signature_terms(&signature_series(&e, base.l), &z, &p.run_starts());
             for (c, terms) in t.iter_mut().enumerate() {

@@ -85,7 +85,7 @@ pub(super) fn heel_screen(ctx: &Context, cur: &mut Current) -> HeelScreen {
     let np = cands[i].params.len();
     let mut values = sc.refinement.values[0].clone();
     let cov = sc.refinement.covariance_on_n_eff();
-    let mut half: Vec<Option<f64>> = (0..np).map(|j| cov.as_ref().map(|c| 1.96 * c[(j, j)].max(0.0).sqrt())).collect();
+    let mut half: Vec<Option<f64>> = (0..np).map(|j| output_error::half_width_95(cov.as_ref(), j)).collect();
     // The screen's estimator is biased on noisy runs, as the inverse dynamics' is: on the
     // fitted ship's own replays with fresh noise, screened from the same ship, the
     // Aida's roll damping comes out 0.07 above the value it was replayed with (12 m/s
