@@ -391,8 +391,9 @@ fn an_inertia_error_is_not_taken_by_a_library_effect() {
 /// the rescue is judged by the interval the report gives.
 #[test]
 fn noise_free_data_of_the_unchanged_ship_name_nothing() {
+    let scratch = scratch();
     let synth = |ship: &str, name: &str, first: &str| {
-        let f = tmp(name);
+        let f = scratch.path().join(name);
         let f = f.to_str().unwrap().to_string();
         let (ok, err) = helmsman(&[
             "synth",
@@ -894,15 +895,15 @@ fn helmsman(args: &[&str]) -> (bool, String) {
     (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned())
 }
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("helmsman-discover-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+/// A directory of the test's own, removed when the test ends, however it ends.
+fn scratch() -> tempfile::TempDir {
+    tempfile::Builder::new().prefix("helmsman-discover-").tempdir().expect("temp dir")
 }
 
 #[test]
 fn synth_writes_what_import_reads_and_refuses_to_overwrite() {
-    let out = tmp("zz.csv");
+    let scratch = scratch();
+    let out = scratch.path().join("zz.csv");
     let o = out.to_str().unwrap();
     let (ok, err) =
         helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--seed", "3", "--out", o, "--force"]);
@@ -914,7 +915,7 @@ fn synth_writes_what_import_reads_and_refuses_to_overwrite() {
     let (ok, err) = helmsman(&["import", "--format", "csv", o]);
     assert!(ok, "{err}");
     // Deterministic: the same seed gives the same file.
-    let again = tmp("zz2.csv");
+    let again = scratch.path().join("zz2.csv");
     helmsman(&[
         "synth",
         "--ship",
@@ -946,8 +947,9 @@ fn bad_input_no_manoeuvre() {
 
 #[test]
 fn bad_input_different_ships_mixed() {
-    let a = tmp("otello.csv");
-    let b = tmp("kvlcc2.csv");
+    let scratch = scratch();
+    let a = scratch.path().join("otello.csv");
+    let b = scratch.path().join("kvlcc2.csv");
     helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--out", a.to_str().unwrap(), "--force"]);
     helmsman(&["synth", "--ship", KVLCC2, "--script", "zigzag.rhai", "--out", b.to_str().unwrap(), "--force"]);
     let (ok, err) =
@@ -959,10 +961,11 @@ fn bad_input_different_ships_mixed() {
 /// too), is refused: it used to count as independent evidence, and to "validate" on fit data.
 #[test]
 fn bad_input_the_same_record_twice() {
-    let a = tmp("twice.csv");
+    let scratch = scratch();
+    let a = scratch.path().join("twice.csv");
     let a = a.to_str().unwrap();
     helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--out", a, "--force"]);
-    let copy = tmp("twice_copy.csv");
+    let copy = scratch.path().join("twice_copy.csv");
     std::fs::copy(a, &copy).unwrap();
     let copy = copy.to_str().unwrap();
     for args in [
@@ -979,7 +982,8 @@ fn bad_input_the_same_record_twice() {
 /// that is the ratio of two noise figures (−3.5 on noise-free data).
 #[test]
 fn the_text_report_shows_the_measures_and_no_gap_within_the_noise() {
-    let f = tmp("text_report.csv");
+    let scratch = scratch();
+    let f = scratch.path().join("text_report.csv");
     let f = f.to_str().unwrap();
     let (ok, err) =
         helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--noise", "none", "--out", f, "--force"]);
@@ -1011,7 +1015,8 @@ fn bad_input_record_at_another_scale() {
 
 #[test]
 fn discover_never_overwrites_the_input_ship() {
-    let a = tmp("zz_out.csv");
+    let scratch = scratch();
+    let a = scratch.path().join("zz_out.csv");
     helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--out", a.to_str().unwrap(), "--force"]);
     let (ok, err) =
         helmsman(&["discover", "--ship", OTELLO, "--measured", a.to_str().unwrap(), "--out", OTELLO, "--force"]);
@@ -1020,14 +1025,15 @@ fn discover_never_overwrites_the_input_ship() {
 
 #[test]
 fn discover_refuses_existing_outputs_before_writing_anything() {
+    let scratch = scratch();
     // --out new, --report a directory that already holds a file: nothing may be written (the
     // ship file used to be written before the report failed).
-    let a = tmp("zz_partial.csv");
+    let a = scratch.path().join("zz_partial.csv");
     helmsman(&["synth", "--ship", OTELLO, "--script", "zigzag.rhai", "--out", a.to_str().unwrap(), "--force"]);
-    let dir = tmp("partial_report");
+    let dir = scratch.path().join("partial_report");
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("discovery.json"), "{}").unwrap();
-    let new_ship = tmp("partial_new.toml");
+    let new_ship = scratch.path().join("partial_new.toml");
     let _ = std::fs::remove_file(&new_ship);
     let args = ["discover", "--ship", OTELLO, "--measured", a.to_str().unwrap(), "--out", new_ship.to_str().unwrap()];
     let (ok, err) = helmsman(&[&args[..], &["--report", dir.to_str().unwrap()]].concat());
@@ -1043,13 +1049,14 @@ fn discover_refuses_existing_outputs_before_writing_anything() {
 
 #[test]
 fn written_ship_files_keep_the_sources_and_assumption_comments() {
+    let scratch = scratch();
     // The ship files discover and calibrate write are the input's text with the changes set in
     // place: every `# assumption` line of the Otello file survives, and the new file loads with
     // the change.
     let original = std::fs::read_to_string(OTELLO).unwrap();
     let comments: Vec<&str> = original.lines().filter(|l| l.contains("assumption")).collect();
     assert!(comments.len() >= 3, "the Otello file marks its assumptions");
-    let data = tmp("offset_for_out.csv");
+    let data = scratch.path().join("offset_for_out.csv");
     let (ok, err) = helmsman(&[
         "synth",
         "--ship",
@@ -1065,8 +1072,8 @@ fn written_ship_files_keep_the_sources_and_assumption_comments() {
         "--force",
     ]);
     assert!(ok, "{err}");
-    let discovered = tmp("discovered.toml");
-    let calibrated = tmp("calibrated.toml");
+    let discovered = scratch.path().join("discovered.toml");
+    let calibrated = scratch.path().join("calibrated.toml");
     let targets = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/trials/otello.toml");
     for (args, out) in [
         (vec!["discover", "--ship", OTELLO, "--measured", data.to_str().unwrap()], &discovered),

@@ -136,10 +136,9 @@ impl Helmsman for Zigzag {
 }
 
 /// A fresh directory for one test (tests run in parallel); the test removes it.
-fn temp_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("helmsman-measured-{}-{test}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
+/// A directory of the test's own, removed when the test ends, however it ends.
+fn temp_dir(test: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("helmsman-measured-{test}-")).tempdir().expect("temp dir")
 }
 
 /// A 400 s 20°/20° zig-zag of `ship_file`, written as a record CSV into `dir` and imported.
@@ -165,8 +164,9 @@ fn a_simulated_run_written_as_csv_replays_to_itself() {
 }
 
 fn round_trip(ship_file: &str) {
-    let dir = temp_dir(&format!("round-trip-{}", ship_file.replace(['/', '.'], "-")));
-    let (s, rec, m) = zigzag_written_and_read(ship_file, &dir);
+    let scratch = temp_dir(&format!("round-trip-{}", ship_file.replace(['/', '.'], "-")));
+    let dir = scratch.path();
+    let (s, rec, m) = zigzag_written_and_read(ship_file, dir);
     assert_eq!(m.rows, rec.samples.len());
     let c = compare(&s, &m).expect("replay");
     assert_eq!(c.replay.end_reason, "duration");
@@ -195,7 +195,6 @@ fn round_trip(ship_file: &str) {
             assert!(d.abs() < 1e-3, "{}: {:?} vs {:?}", p.measure, p.measured, p.simulated);
         }
     }
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -204,8 +203,9 @@ fn a_position_reference_off_midship_shows_as_the_drift_slope_against_r_over_u() 
     // midship, read as midship's: the measured drift is then β − x r/U with x = −25 m, and the
     // drift check must give that slope back, with a constant near zero.
     let x_ref = -25.0;
-    let dir = temp_dir("reference-point");
-    let (s, _, _) = zigzag_written_and_read("ships/otello_ballast.toml", &dir);
+    let scratch = temp_dir("reference-point");
+    let dir = scratch.path();
+    let (s, _, _) = zigzag_written_and_read("ships/otello_ballast.toml", dir);
     let text = std::fs::read_to_string(dir.join("zigzag.csv")).expect("read");
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().expect("header").split(',').collect();
@@ -229,7 +229,6 @@ fn a_position_reference_off_midship_shows_as_the_drift_slope_against_r_over_u() 
     assert!((d.reference_x_m - x_ref).abs() < 0.5, "{d:?}");
     assert!(d.constant_deg.abs() < 0.01 && d.rms_after_deg < 0.05 * d.rms_deg, "{d:?}");
     assert!(d.explains_much());
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -387,7 +386,8 @@ fn gps_trial_example_format_moves_the_antenna_to_midship() {
             u / 0.514_444
         ));
     }
-    let dir = temp_dir("gps-trial");
+    let scratch = temp_dir("gps-trial");
+    let dir = scratch.path();
     let path = dir.join("trial.csv");
     std::fs::write(&path, text).expect("write");
     let m = import(&path, &f, &ShipLimits::default()).unwrap_or_else(|e| panic!("{e}"));
@@ -406,7 +406,6 @@ fn gps_trial_example_format_moves_the_antenna_to_midship() {
     assert!((tr.u[0] - u).abs() < 1e-3 && tr.v[0].abs() < 1e-3);
     assert!((tr.phi[0].to_degrees() - 1.5).abs() < 1e-12, "the heel's sign is flipped by the format");
     assert_eq!(m.lpp_m, Some(190.5));
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 fn helmsman(args: &[&str]) -> std::process::Output {
@@ -417,7 +416,8 @@ fn helmsman(args: &[&str]) -> std::process::Output {
 fn compare_writes_plots_atomically_and_keeps_existing_files() {
     let zz = marin("zz_20");
     let zz = zz.to_str().expect("utf-8 path");
-    let dir = temp_dir("compare-out");
+    let scratch = temp_dir("compare-out");
+    let dir = scratch.path();
     let out = dir.join("out");
     let out_s = out.to_str().expect("utf-8 path");
     let args = ["compare", "--ship", "ships/kvlcc2_marin.toml", "--measured", zz, "--out", out_s];
@@ -473,7 +473,6 @@ fn compare_writes_plots_atomically_and_keeps_existing_files() {
             .contains(".tmp-")),
         "a temporary file was left"
     );
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -528,7 +527,8 @@ fn a_record_that_starts_with_the_rudder_moving_has_no_held_rudder_before_the_ord
     // A noise-free synthetic zig-zag starts at the execute: the rudder ramps from 0° at t = 0.
     // The median of that ramp's first stretch read as "the rudder holds +1.05° before the first
     // order"; the rudder before the order is the first sample's, 0°.
-    let dir = temp_dir("ramp-start");
+    let scratch = temp_dir("ramp-start");
+    let dir = scratch.path();
     let path = dir.join("zz.csv");
     let out = Command::new(env!("CARGO_BIN_EXE_helmsman"))
         .args(["synth", "--ship", "ships/otello_ballast.toml", "--script", "zigzag.rhai", "--noise", "none"])
@@ -543,7 +543,6 @@ fn a_record_that_starts_with_the_rudder_moving_has_no_held_rudder_before_the_ord
     assert_eq!(orders.initial_deg, 0.0);
     assert!(!orders.notes.iter().any(|n| n.contains("holds")), "{:?}", orders.notes);
     assert!(orders.orders.first().is_some_and(|o| o.t_s <= 0.1 + 1e-9 && o.rudder_deg == 10.0), "{:?}", orders.orders);
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// A record at another scale than the ship file is refused with the scale named: the MARIN
@@ -560,12 +559,12 @@ fn a_record_at_another_scale_is_refused_with_the_scale_named() {
     let full = ship("ships/kvlcc2_marin.toml");
     assert!(helmsman::data::compare::check_run_speed(&full, &zz).is_ok());
 
-    let dir = temp_dir("scale");
-    let (_, _, model_run) = zigzag_written_and_read("ships/kvlcc2_model.toml", &dir);
+    let scratch = temp_dir("scale");
+    let dir = scratch.path();
+    let (_, _, model_run) = zigzag_written_and_read("ships/kvlcc2_model.toml", dir);
     let Err(e) = compare(&full, &model_run) else { panic!("a model-scale record replayed with the full-scale ship") };
     // U 1.179 against 7.974 m/s: λ ≈ (7.974/1.179)² = 45.7.
     assert!(e.contains("0.15 × the approach speed") && e.contains("λ = 45."), "{e}");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// A record whose format gives its length is of a ship of that length: the MARIN KVLCC2's
@@ -588,7 +587,8 @@ fn a_record_of_another_ship_is_refused_by_its_length() {
 /// velocities (MARIN) has none.
 #[test]
 fn compare_reports_the_floor_the_start_state_leaves() {
-    let dir = temp_dir("start-floor");
+    let scratch = temp_dir("start-floor");
+    let dir = scratch.path();
     let floor_of = |noise: &str| {
         let f = dir.join(format!("zz_{noise}.csv"));
         let f = f.to_str().expect("utf-8 path");
