@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// `helmsman import --format F FILE [--json]`
+#[allow(rustdoc::broken_intra_doc_links)] // clap help text: "[:UNIT]" is syntax, not a link
 #[derive(clap::Args, Debug)]
 pub struct ImportArgs {
     /// Data format: `marin` (SIMMAN free-running), `csv` (header names with units, e.g. t_s,
@@ -35,6 +36,7 @@ pub struct ImportArgs {
 }
 
 /// `helmsman compare --ship FILE --measured FILE [--format F] [--json] [--out DIR]`
+#[allow(rustdoc::broken_intra_doc_links)] // clap help text: "[:UNIT]" is syntax, not a link
 #[derive(clap::Args, Debug)]
 pub struct CompareArgs {
     /// Ship file (TOML)

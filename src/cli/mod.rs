@@ -45,6 +45,7 @@ pub struct ShipArgs {
     pub set: Vec<String>,
 }
 
+#[allow(rustdoc::broken_intra_doc_links)] // clap help text: "[kn]" is a unit, not a link
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Print the validated ship with every derived quantity and the plausibility warnings.

@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Settings of one simulated run shared by `run`, `sweep` and the workbench.
+#[allow(rustdoc::broken_intra_doc_links)] // clap help text: "[kn]" is a unit, not a link
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct RunSettings {
     /// Script parameter override (repeatable)
@@ -71,7 +72,7 @@ impl RunSettings {
         self.speed.map_or(ship.approach.speed_mps, kn_to_mps)
     }
 
-    /// The integration step asked for [s] and where it comes from: `--dt`, the ship file's, or
+    /// The integration step asked for \[s\] and where it comes from: `--dt`, the ship file's, or
     /// the default (as [`RunConfig`] chooses it).
     fn integration_step(&self, ship: &Ship) -> (f64, &'static str) {
         match (self.dt, ship.dt_s) {
@@ -81,7 +82,7 @@ impl RunSettings {
         }
     }
 
-    /// The default duration [s] and whether it is shorter than [`BACKSTOP_L_PER_U`] L/U0: the
+    /// The default duration \[s\] and whether it is shorter than [`BACKSTOP_L_PER_U`] L/U0: the
     /// backstop records at most [`MAX_SAMPLES`] control steps, down to [`MIN_BACKSTOP_L_PER_U`].
     /// A fine step is a routine check of convergence (`--dt 0.01` on the Otello asked for
     /// 3.4·10⁶ samples over the 1600 L/U0 and was refused), and a script normally stops long
@@ -316,6 +317,7 @@ pub fn run_main(a: RunArgs) -> Result<ExitCode> {
     })
 }
 
+#[allow(rustdoc::broken_intra_doc_links)] // clap help text: "[kn]" is a unit, not a link
 #[derive(clap::Args, Debug)]
 pub struct ImoArgs {
     /// Ship file (TOML)

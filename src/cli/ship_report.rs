@@ -49,7 +49,7 @@ pub struct ShipReport {
 pub struct RollReport {
     pub kg_m: Option<f64>,
     pub gm_m: Option<f64>,
-    /// I_44 + a_44 [kg m²], c_44 [N m/rad], b_44 [N m s/rad], z_H [m].
+    /// I_44 + a_44 \[kg m²\], c_44 \[N m/rad\], b_44 \[N m s/rad\], z_H \[m\].
     pub inertia_kgm2: f64,
     pub c44_nmprad: f64,
     pub b44_nmsprad: f64,

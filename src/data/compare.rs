@@ -78,12 +78,12 @@ pub struct Aligned {
     /// Per quantity (in [`Quantity::ALL`] order, the track as the north position): measured, simulated.
     pub measured: Vec<Vec<f64>>,
     pub simulated: Vec<Vec<f64>>,
-    /// Positions north/east [m].
+    /// Positions north/east \[m\].
     pub track_measured: Vec<(f64, f64)>,
     pub track_simulated: Vec<(f64, f64)>,
     /// Simulation minus measurement per quantity (the track: the distance).
     pub error: Vec<Vec<f64>>,
-    /// Position error vectors (north, east) [m].
+    /// Position error vectors (north, east) \[m\].
     pub track_error: Vec<(f64, f64)>,
 }
 
@@ -185,7 +185,7 @@ pub struct Comparison {
     pub measured: Measured,
     pub orders: RudderOrders,
     pub replay: ReplayInfo,
-    /// Width of the disagreement windows [s]: L/U0.
+    /// Width of the disagreement windows \[s\]: L/U0.
     pub window_s: f64,
     pub channels: Vec<ChannelStats>,
     pub windows: Vec<Window>,
@@ -225,7 +225,7 @@ pub fn initial_velocity(ship: &Ship, m: &Measured) -> (f64, f64) {
 }
 
 /// The time the record takes to run [`INITIAL_FIT_L`] ship lengths from its first position
-/// (its whole span if it runs less) [s]: the window of the initial velocity fit.
+/// (its whole span if it runs less) \[s\]: the window of the initial velocity fit.
 fn initial_fit_window_s(ship: &Ship, m: &Measured) -> f64 {
     let tr = &m.traces;
     let start = |(x, y): (&f64, &f64)| (x - tr.x[0]).hypot(y - tr.y[0]) >= INITIAL_FIT_L * ship.l;
@@ -467,11 +467,11 @@ pub fn compare_replayed(ship: &Ship, m: &Measured, mut sim: Record) -> Compariso
 /// try (a format file's `[antenna]`), not a cause.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct DriftAgainstRate {
-    /// The slope x [m]: the position reference, forward of midship, that would leave it.
+    /// The slope x \[m\]: the position reference, forward of midship, that would leave it.
     pub reference_x_m: f64,
-    /// The constant c [deg].
+    /// The constant c \[deg\].
     pub constant_deg: f64,
-    /// RMS of the drift error, and of what the fit leaves [deg].
+    /// RMS of the drift error, and of what the fit leaves \[deg\].
     pub rms_deg: f64,
     pub rms_after_deg: f64,
 }
@@ -613,9 +613,9 @@ fn statistics(a: &Aligned) -> Vec<ChannelStats> {
 
 /// A rudder moving faster than this fraction of the steering gear's rate is "moving".
 const RUDDER_MOVING_FRACTION: f64 = 0.25;
-/// Drift beyond which the hull's cross-flow terms dominate (the MMG cubic terms; a choice) [deg].
+/// Drift beyond which the hull's cross-flow terms dominate (the MMG cubic terms; a choice) \[deg\].
 const HIGH_DRIFT_DEG: f64 = 10.0;
-/// Heel beyond which heel-dependent forces matter (a choice) [deg].
+/// Heel beyond which heel-dependent forces matter (a choice) \[deg\].
 const HIGH_HEEL_DEG: f64 = 5.0;
 /// Below this non-dimensional rate of turn r' = rL/U the ship goes straight (turning diameter
 /// above 40 L).
@@ -651,7 +651,7 @@ fn regimes(ship: &Ship, m: &Measured, k: usize) -> Vec<Regime> {
         .collect()
 }
 
-/// The windows of width `w` [s] (stepped by w/4) where the channels disagree most, relative to
+/// The windows of width `w` \[s\] (stepped by w/4) where the channels disagree most, relative to
 /// their typical disagreement; the best [`WINDOWS`] that do not overlap.
 fn disagreement_windows(a: &Aligned, regimes: &[Regime], w: f64) -> Vec<Window> {
     let n = a.t.len();

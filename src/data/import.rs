@@ -416,7 +416,7 @@ pub struct Format {
     pub manoeuvre: Option<Manoeuvre>,
     pub rebuild_dt_s: Option<f64>,
     pub time_significant_digits: Option<u32>,
-    /// Position sensor from midship: forward, to starboard [m].
+    /// Position sensor from midship: forward, to starboard \[m\].
     pub antenna_m: Option<(f64, f64)>,
     pub max_gap_s: Option<f64>,
     pub max_yaw_rate_radps: f64,
@@ -454,7 +454,7 @@ const IRREGULAR_STEP_FRACTION: f64 = 0.05;
 /// MARIN SIMMAN 2008 sample interval (DATA.md §3).
 pub const MARIN_DT_S: f64 = 0.13526;
 
-/// The SIMMAN ships named in MARIN title lines: name, L_pp [m], δ_max [deg] (DATA.md §3).
+/// The SIMMAN ships named in MARIN title lines: name, L_pp \[m\], δ_max \[deg\] (DATA.md §3).
 const MARIN_SHIPS: [(&str, f64, f64); 1] = [("KVLCC2", 320.0, 35.0)];
 
 impl Format {
@@ -860,7 +860,7 @@ impl Column {
         self.values.iter().map(|v| v * self.factor).collect()
     }
 
-    /// The printed resolution of each value [SI], credited up to the column's typical one or 1 %
+    /// The printed resolution of each value \[SI\], credited up to the column's typical one or 1 %
     /// of the value (three significant digits), whichever is more: a spike printed as `1e9` is
     /// not "within its resolution" of its neighbours.
     fn resolution_si(&self) -> Vec<f64> {
@@ -909,10 +909,10 @@ pub fn import(path: &Path, format: &Format, limits: &ShipLimits) -> Result<Measu
 /// The stages in order, each a function below: what the file and its format say about the ship
 /// and manoeuvre ([`identify`]), the header ([`read_header`]), which column holds each channel
 /// ([`map_columns`], [`check_required_channels`]) in which unit ([`column_units`]), the rows
-/// ([`read_rows`]), then each channel checked and converted: time ([`time_axis`]), heading
-/// ([`unwrapped_heading`]), rudder ([`checked_rudder`]), heel and propeller, positions
-/// ([`sensor_positions`]), the rates and velocities the file lacks ([`rates`],
-/// [`midship_velocity`]), and an irregular record resampled ([`resample_irregular`]).
+/// ([`read_rows`]), then each channel checked and converted: time ([`Rows::time_axis`]),
+/// heading ([`Rows::unwrapped_heading`]), rudder ([`Rows::checked_rudder`]), heel and
+/// propeller, positions ([`Rows::sensor_positions`]), the rates and velocities the file lacks
+/// ([`rates`], [`midship_velocity`]), and an irregular record resampled ([`resample_irregular`]).
 pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits) -> Result<Measured, DataError> {
     // A UTF-8 byte-order mark (spreadsheet exports write one) is not part of the first name.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
@@ -1455,7 +1455,7 @@ fn col_name(columns: &BTreeMap<Channel, Column>, c: Channel) -> Option<String> {
 }
 
 impl Rows<'_> {
-    /// The time axis [s] from 0, and its median step: rebuilt from the row index (checked against
+    /// The time axis \[s\] from 0, and its median step: rebuilt from the row index (checked against
     /// a recorded, rounded time column), or the recorded time, strictly increasing and without
     /// gaps beyond the format's limit.
     fn time_axis(&self, lines: &[&str], repairs: &mut Vec<Repair>) -> Result<(Vec<f64>, f64), DataError> {
@@ -1559,7 +1559,7 @@ impl Rows<'_> {
         Ok((t, median_dt))
     }
 
-    /// The heading [rad], unwrapped through ±180°/360°, without a jump faster than a ship turns
+    /// The heading \[rad\], unwrapped through ±180°/360°, without a jump faster than a ship turns
     /// (beyond the record's noise).
     fn unwrapped_heading(&self, t: &[f64], repairs: &mut Vec<Repair>) -> Result<Vec<f64>, DataError> {
         let (file, format, columns, row_lines) = (self.file, self.format, &self.columns, &self.lines);
@@ -1602,7 +1602,7 @@ impl Rows<'_> {
         Ok(psi)
     }
 
-    /// The rudder angle [rad]: within the limit by the indicator's accuracy and the record's own
+    /// The rudder angle \[rad\]: within the limit by the indicator's accuracy and the record's own
     /// noise, and not faster than any steering gear; a rudder order within the limit too.
     fn checked_rudder(&self, id: &Identity, t: &[f64], repairs: &mut Vec<Repair>) -> Result<Vec<f64>, DataError> {
         let (file, format, columns, row_lines) = (self.file, self.format, &self.columns, &self.lines);
@@ -1665,8 +1665,8 @@ impl Rows<'_> {
         Ok(delta)
     }
 
-    /// The position sensor's track north and east [m] (latitude and longitude converted to a local
-    /// tangent plane at the first fix), and each sample's printed resolution [m].
+    /// The position sensor's track north and east \[m\] (latitude and longitude converted to a local
+    /// tangent plane at the first fix), and each sample's printed resolution \[m\].
     fn sensor_positions(
         &self,
         positions_xy: bool,
@@ -1707,7 +1707,7 @@ impl Rows<'_> {
 }
 
 /// How a channel the file lacks is differentiated: by a local quadratic fit over ± `half_width`
-/// [s] where the ship's length sets one, else by central differences.
+/// \[s\] where the ship's length sets one, else by central differences.
 struct Differentiation<'a> {
     t: &'a [f64],
     half_width: Option<f64>,
@@ -1909,19 +1909,19 @@ const MAX_SPEED_MPS: f64 = 30.0;
 const SPEED_MEDIAN_FACTOR: f64 = 8.0;
 /// …or this [m/s], whichever is more (a stopping trial continued at rest has a median near 0).
 const SPEED_RELATIVE_FLOOR_MPS: f64 = 10.0;
-/// WGS 84 equatorial radius [m]: a printed latitude or longitude step as a distance.
+/// WGS 84 equatorial radius \[m\]: a printed latitude or longitude step as a distance.
 const EARTH_RADIUS_M: f64 = 6_378_137.0;
-/// Beyond this heel [deg] the ship has capsized: not a trial record.
+/// Beyond this heel \[deg\] the ship has capsized: not a trial record.
 const MAX_HEEL_DEG: f64 = 90.0;
 /// No ship rolls faster than this [deg/s]: 15° of amplitude at a 3 s period, the short roll
 /// period of a Froude-scaled model (full-scale ships roll below 5 °/s in manoeuvres).
 const MAX_ROLL_RATE_DEGPS: f64 = 30.0;
-/// Roll steps up to this size are never jumps [deg].
+/// Roll steps up to this size are never jumps \[deg\].
 const ROLL_JUMP_FLOOR_DEG: f64 = 1.0;
 /// No steering gear moves the rudder faster than this [deg/s]: twice the 15.8 °/s of the
 /// Froude-scaled 7 m KVLCC2 model; full-scale gears move 2.3–7 °/s.
 const MAX_RUDDER_RATE_DEGPS: f64 = 30.0;
-/// Rudder steps up to this size are never jumps [deg].
+/// Rudder steps up to this size are never jumps \[deg\].
 const RUDDER_JUMP_FLOOR_DEG: f64 = 2.0;
 /// The propeller speed stays below this multiple of its reference (the ship's approach rpm, or
 /// the record's median): an engine's maximum is 1.05 × its MCR speed, about 1.75 × an approach
@@ -2083,7 +2083,7 @@ fn windowed_slope(t: &[f64], v: &[f64], h: f64) -> Vec<f64> {
         .collect()
 }
 
-/// Half-width [s] of the smoothing for the rate-against-angle checks: twice the
+/// Half-width \[s\] of the smoothing for the rate-against-angle checks: twice the
 /// differentiation's (0.1 L/U) when known, at least 2 s and 10 steps (so that a trial's heading
 /// noise at 10 Hz, differentiated, stays well below a manoeuvre's rates).
 fn consistency_half_width(t: &[f64], differentiation: Option<f64>) -> f64 {
@@ -2396,7 +2396,7 @@ fn marin_manoeuvre(title: &str) -> Option<Manoeuvre> {
 }
 
 /// North and east of (`lat`, `lon`) from (`lat0`, `lon0`) in the local tangent plane there (WGS 84,
-/// through earth-centred coordinates; the height is taken as zero) [m].
+/// through earth-centred coordinates; the height is taken as zero) \[m\].
 pub fn local_tangent_plane(lat0: f64, lon0: f64, lat: f64, lon: f64) -> (f64, f64) {
     const A: f64 = 6_378_137.0;
     const F: f64 = 1.0 / 298.257_223_563;

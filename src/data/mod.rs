@@ -1,4 +1,4 @@
-//! Measured manoeuvres: import of trials and free-running model tests ([`import`]), the record the
+//! Measured manoeuvres: import of trials and free-running model tests ([`mod@import`]), the record the
 //! data themselves show (measured by the same functions as a simulation, [`crate::measures`]),
 //! replay against a ship and comparison ([`compare`]), and SVG plots ([`plot`]).
 //!
@@ -62,16 +62,16 @@ pub struct ChannelInfo {
 /// The measured channels, SI, one value per sample.
 #[derive(Debug, Clone, Default)]
 pub struct Traces {
-    /// Time from the first sample [s].
+    /// Time from the first sample \[s\].
     pub t: Vec<f64>,
-    /// Midship point north and east of its first position [m].
+    /// Midship point north and east of its first position \[m\].
     pub x: Vec<f64>,
     pub y: Vec<f64>,
-    /// Heading [rad], unwrapped.
+    /// Heading \[rad\], unwrapped.
     pub psi: Vec<f64>,
-    /// Heel [rad].
+    /// Heel \[rad\].
     pub phi: Vec<f64>,
-    /// Rudder angle [rad], + starboard.
+    /// Rudder angle \[rad\], + starboard.
     pub delta: Vec<f64>,
     /// Propeller speed [rev/s].
     pub n: Vec<f64>,
@@ -81,9 +81,9 @@ pub struct Traces {
     /// Yaw and roll rates [rad/s].
     pub r: Vec<f64>,
     pub p: Vec<f64>,
-    /// Recorded rudder order [rad], when the file has one.
+    /// Recorded rudder order \[rad\], when the file has one.
     pub delta_order: Option<Vec<f64>>,
-    /// Wind speed [m/s] and direction [rad], when recorded (not replayed).
+    /// Wind speed [m/s] and direction \[rad\], when recorded (not replayed).
     pub wind: Option<(Vec<f64>, Vec<f64>)>,
 }
 
@@ -101,7 +101,7 @@ impl Traces {
         self.u[i].hypot(self.v[i])
     }
 
-    /// Drift angle β = −asin(v/U) [rad] (MODEL.md §1).
+    /// Drift angle β = −asin(v/U) \[rad\] (MODEL.md §1).
     pub fn drift(&self, i: usize) -> f64 {
         let s = self.speed(i);
         if s > 0.0 { -(self.v[i] / s).clamp(-1.0, 1.0).asin() } else { 0.0 }
@@ -236,7 +236,7 @@ pub struct Measured {
     pub lpp_m: Option<f64>,
     /// Data rows read.
     pub rows: usize,
-    /// Sample interval [s] (the median step before any resampling).
+    /// Sample interval \[s\] (the median step before any resampling).
     pub dt_s: f64,
     pub channels: Vec<ChannelInfo>,
     pub repairs: Vec<Repair>,
@@ -258,16 +258,16 @@ pub struct Measured {
 /// One rudder order of a measured run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RudderOrder {
-    /// Time of the order [s]: a sample time, or for a zig-zag counter order the interpolated
+    /// Time of the order \[s\]: a sample time, or for a zig-zag counter order the interpolated
     /// instant the heading passed the check angle.
     pub t_s: f64,
     /// First sample at or after the order (where δ_c shows it).
     pub index: usize,
-    /// Ordered rudder [deg], + starboard.
+    /// Ordered rudder \[deg\], + starboard.
     pub rudder_deg: f64,
     /// Where it came from: "recorded", "file start", "rudder movement", "zig-zag rule".
     pub source: String,
-    /// For a zig-zag counter order: time from the order to the rudder's movement [s].
+    /// For a zig-zag counter order: time from the order to the rudder's movement \[s\].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rudder_lag_s: Option<f64>,
 }
@@ -275,13 +275,13 @@ pub struct RudderOrder {
 /// The rudder orders of a measured run and the δ_c they give each sample.
 #[derive(Debug, Clone, Serialize)]
 pub struct RudderOrders {
-    /// Order before the first [deg].
+    /// Order before the first \[deg\].
     pub initial_deg: f64,
     pub orders: Vec<RudderOrder>,
     /// The manoeuvre they were rebuilt as.
     pub manoeuvre: Option<Manoeuvre>,
     pub notes: Vec<String>,
-    /// δ_c per sample [rad].
+    /// δ_c per sample \[rad\].
     #[serde(skip)]
     pub delta_c: Vec<f64>,
 }
@@ -302,7 +302,7 @@ impl RudderOrders {
         out
     }
 
-    /// The order in force at time `t` [rad].
+    /// The order in force at time `t` \[rad\].
     pub fn at(&self, t: f64) -> f64 {
         self.orders
             .iter()
@@ -318,33 +318,33 @@ impl RudderOrders {
 struct Move {
     /// Last sample still at the previous hold.
     start: usize,
-    /// The value held after the move [rad].
+    /// The value held after the move \[rad\].
     target: f64,
 }
 
 /// A rudder move is a departure from the held value by more than this fraction of the rudder's
 /// range (the measures' order dead band is also 5 %, [`crate::measures`])…
 const MOVE_FRACTION: f64 = 0.05;
-/// …and by at least this much [deg] (noise of a rudder-angle transmitter, assumption).
+/// …and by at least this much \[deg\] (noise of a rudder-angle transmitter, assumption).
 const MIN_MOVE_DEG: f64 = 0.5;
 /// The rudder holds when it stays within a quarter of the move threshold…
 const SETTLE_FRACTION: f64 = 0.25;
-/// …for this long [s] (a steering gear at 2.3 °/s moves 2.3° in it).
+/// …for this long \[s\] (a steering gear at 2.3 °/s moves 2.3° in it).
 const HOLD_S: f64 = 1.0;
-/// In a file that starts at the first order, the rudder must begin to move within this time [s]
+/// In a file that starts at the first order, the rudder must begin to move within this time \[s\]
 /// (DATA.md §3: 4–6 s in the MARIN files; observed 3.8–7.2 s).
 const FIRST_ORDER_MAX_DELAY_S: f64 = 10.0;
 /// A zig-zag counter order rebuilt from the heading may precede the rudder's movement by at most
-/// this much [s] (steering-gear reaction; observed 0.3–1.6 s in the MARIN zig-zags)…
+/// this much \[s\] (steering-gear reaction; observed 0.3–1.6 s in the MARIN zig-zags)…
 const MAX_ORDER_LAG_S: f64 = 10.0;
-/// …and follow it by at most this much [s] (the quantised heading passes the check angle late:
+/// …and follow it by at most this much \[s\] (the quantised heading passes the check angle late:
 /// 0.1° of resolution at 0.5 °/s).
 const MAX_ORDER_LEAD_S: f64 = 2.0;
 /// Zig-zag moves have magnitudes within this fraction of the first.
 const ZIGZAG_MAGNITUDE_SPREAD: f64 = 0.25;
 
 impl Measured {
-    /// Duration of the record [s].
+    /// Duration of the record \[s\].
     pub fn span_s(&self) -> f64 {
         self.traces.t.last().copied().unwrap_or(0.0)
     }
@@ -488,7 +488,7 @@ impl Measured {
     /// to move, each later one where the heading passes `heading_deg` from the first order's
     /// heading (the zig-zag rule, interpolated), or at the rudder's movement when the heading
     /// does not pass it within [`MAX_ORDER_LAG_S`] before or [`MAX_ORDER_LEAD_S`] after it.
-    /// `value` is a move's order [rad].
+    /// `value` is a move's order \[rad\].
     fn zigzag_rule_orders(
         &self,
         moves: &[Move],
@@ -670,7 +670,7 @@ impl RecordMeasures {
     }
 }
 
-/// An order of `v` [rad] at sample `i` of times `t`, found by `source`.
+/// An order of `v` \[rad\] at sample `i` of times `t`, found by `source`.
 fn order_at(t: &[f64], i: usize, v: f64, source: &str) -> RudderOrder {
     RudderOrder { t_s: t[i], index: i, rudder_deg: v.to_degrees(), source: source.to_string(), rudder_lag_s: None }
 }

@@ -5,9 +5,9 @@
 use super::compare::{Comparison, Quantity};
 use plotters::prelude::*;
 
-/// Width and height of a time-series plot [px].
+/// Width and height of a time-series plot \[px\].
 const SIZE: (u32, u32) = (960, 420);
-/// Side of the track plot [px].
+/// Side of the track plot \[px\].
 const TRACK_SIDE: u32 = 820;
 /// At most this many points per line (longer series are strided).
 const MAX_POINTS: usize = 4000;

@@ -394,7 +394,7 @@ pub fn greedy(
     (sel, steps, first_bic)
 }
 
-/// The analysis grid's step [s] of the estimates (1 s if no run has two samples).
+/// The analysis grid's step \[s\] of the estimates (1 s if no run has two samples).
 pub fn grid_step(ests: &[Estimate]) -> f64 {
     ests.iter().find(|e| e.len() > 1).map_or(1.0, |e| e.t[1] - e.t[0])
 }

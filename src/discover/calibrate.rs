@@ -36,7 +36,7 @@ pub struct TrialManoeuvre {
     pub script: String,
     #[serde(default)]
     pub params: std::collections::BTreeMap<String, toml::Value>,
-    /// Approach speed [kn].
+    /// Approach speed \[kn\].
     pub speed_kn: f64,
     /// "fit" or "validate".
     #[serde(rename = "use")]

@@ -103,7 +103,7 @@ pub struct Estimate {
     pub dv: Vec<f64>,
     pub dr: Vec<f64>,
     pub dp: Vec<f64>,
-    /// Smoothed rudder [rad] and propeller speed [rev/s] on the grid.
+    /// Smoothed rudder \[rad\] and propeller speed [rev/s] on the grid.
     pub delta: Vec<f64>,
     pub n: Vec<f64>,
     /// The rudder smoothed like the heel (half-width [`roll_half_width`]) on the grid: the heel
@@ -116,7 +116,7 @@ pub struct Estimate {
     /// The smoothed rudder's rate at every sample [rad/s] (where it is held, its noise floor).
     pub delta_rate_full: Vec<f64>,
     pub delta_roll_full: Vec<f64>,
-    /// Half-width of the smoother [s].
+    /// Half-width of the smoother \[s\].
     pub half_width_s: f64,
     /// Smoothed midship track, heading, heel, speed and drift at every sample (noise floors).
     pub smooth_full: SmoothFull,

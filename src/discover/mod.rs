@@ -3,9 +3,9 @@
 //! after out.
 //!
 //! [`discover`] runs the stages in order; each lives in its own module:
-//! - [`estimate`]: states and derivatives from the measured motion (a smoother of known bandwidth);
+//! - [`mod@estimate`]: states and derivatives from the measured motion (a smoother of known bandwidth);
 //!   [`sensors`] and [`noise`]: the measured channels' noise and the residual's whitening.
-//! - [`library`]: the candidate effects and the inverse-dynamics residual; [`analysis`]: the
+//! - [`mod@library`]: the candidate effects and the inverse-dynamics residual; [`analysis`]: the
 //!   fingerprints, the audit, least squares, ΔBIC, the fits and the bootstraps.
 //! - [`residual`]: the gaps of the baseline and, at the end, what is left unexplained.
 //! - [`selection`]: forward selection and stability selection; [`steady`]: a second look for a
@@ -95,7 +95,7 @@ pub struct Options {
     pub inertia_rival: bool,
     /// Monte-Carlo replicates of the noise propagation (the whitening).
     pub noise_replicates: usize,
-    /// Smoother half-width [s]; default 0.5 L/U0 ([`estimate::default_half_width`]).
+    /// Smoother half-width \[s\]; default 0.5 L/U0 ([`estimate::default_half_width`]).
     pub half_width_s: Option<f64>,
     /// Compute the re-simulations and measures, and the steering screen, which only reports
     /// (off in the protocol's inner loops and in the tests that judge only what is named).
@@ -189,7 +189,7 @@ pub struct Discovery {
 
 /// Shortest run accepted, in L/U0 beyond the smoother's two half-widths.
 pub const MIN_RUN_L_OVER_U: f64 = 3.0;
-/// The rudder must move by at least this much [deg] for a run to show a manoeuvre.
+/// The rudder must move by at least this much \[deg\] for a run to show a manoeuvre.
 pub const MIN_RUDDER_RANGE_DEG: f64 = 2.0;
 
 /// The separating manoeuvre of a confusion set (DISCOVERY.md step 5).
@@ -275,7 +275,7 @@ pub fn check_run(ship: &Ship, m: &Measured, half_width_s: f64) -> Result<(), Str
 /// Runs discovery on `fit` runs (validated on `holdout`) starting from `base`.
 ///
 /// The stages of DISCOVERY.md in order, each in the module named beside it: estimate the states
-/// and the noise ([`estimate`], [`sensors`]), find the baseline's gaps ([`residual`]), audit the
+/// and the noise ([`mod@estimate`], [`sensors`]), find the baseline's gaps ([`residual`]), audit the
 /// library's fingerprints ([`analysis`]), select forward and confirm by resampling
 /// ([`selection`]), look again for a steady bias ([`steady`]), judge the named set by the
 /// interval rule, its replays and the equations' consistency ([`guards`]), take the estimator's
@@ -770,7 +770,7 @@ pub(crate) struct Context<'a> {
     /// The fit runs.
     pub fit: &'a [Measured],
     pub opt: &'a Options,
-    /// The smoother's half-width [s].
+    /// The smoother's half-width \[s\].
     pub h: f64,
     pub pb: Problem<'a>,
     /// Each fit run's noise models of the measured channels, which the replicates draw from.
@@ -788,7 +788,7 @@ pub(crate) struct Context<'a> {
     /// The identifiability audit at the baseline, and each candidate's confusion set as indices.
     pub audit: analysis::Audit,
     pub set_members: Vec<Vec<usize>>,
-    /// The estimation grid's step [s] and the bootstraps' block length [samples].
+    /// The estimation grid's step \[s\] and the bootstraps' block length \[samples\].
     pub dt_grid: f64,
     pub block: usize,
     /// The fit runs as the replays see them, with their noise floors ([`floors_of`]).

@@ -142,7 +142,7 @@ const HELD_RUDDER_RATE_FRACTION: f64 = 0.05;
 /// autocovariance is taken up to one half-width of lag).
 const MIN_STRETCH_HALF_WIDTHS: usize = 4;
 
-/// Mean sample interval of a record [s].
+/// Mean sample interval of a record \[s\].
 fn sample_interval(t: &[f64]) -> f64 {
     if t.len() > 1 { (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64 } else { 1.0 }
 }

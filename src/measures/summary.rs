@@ -234,7 +234,7 @@ pub fn summary(rec: &Record) -> Map<String, Value> {
     finish(rec, k, out)
 }
 
-/// A turning measure's key (as [`turning`] gives it for the first turn) and the key of the list
+/// A turning measure's key (as [`fn@turning`] gives it for the first turn) and the key of the list
 /// of it for every turn.
 const PER_TURN_KEYS: [(&str, &str); 19] = [
     ("side", "sides"),

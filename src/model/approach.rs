@@ -19,9 +19,9 @@ pub struct Approach {
     /// Thrust factor C_tP and torque factor C_Q.
     pub c_tp: f64,
     pub c_q: f64,
-    /// Surge force left at the approach state [N] (0 to rounding unless the rpm is taken as given).
+    /// Surge force left at the approach state \[N\] (0 to rounding unless the rpm is taken as given).
     pub residual_x_n: f64,
-    /// Delivered power at the approach [W] (NaN without K_Q).
+    /// Delivered power at the approach \[W\] (NaN without K_Q).
     pub power_w: f64,
 }
 

@@ -25,11 +25,11 @@ pub struct State {
     pub r: f64,
     /// Roll rate p [rad/s].
     pub p: f64,
-    /// Heel φ [rad], + starboard down.
+    /// Heel φ \[rad\], + starboard down.
     pub phi: f64,
-    /// Heading ψ [rad] from north, clockwise, unwrapped.
+    /// Heading ψ \[rad\] from north, clockwise, unwrapped.
     pub psi: f64,
-    /// North x0 [m] and east y0 [m] of the body origin.
+    /// North x0 \[m\] and east y0 \[m\] of the body origin.
     pub x0: f64,
     pub y0: f64,
 }
@@ -56,7 +56,7 @@ impl State {
         (self.u * self.u + self.v * self.v).sqrt()
     }
 
-    /// Drift angle β = atan2(−v, u) [rad] (= −asin(v/U) for u > 0).
+    /// Drift angle β = atan2(−v, u) \[rad\] (= −asin(v/U) for u > 0).
     pub fn drift(&self) -> f64 {
         angle_of(-self.v, self.u)
     }
@@ -72,12 +72,12 @@ pub struct ForceBreakdown {
     /// Hydrostatic restoring and damping in roll.
     pub roll: Forces,
     pub effects: EffectForces,
-    /// Propeller thrust T [N], delivered power P_D [W] (NaN without K_Q).
+    /// Propeller thrust T \[N\], delivered power P_D \[W\] (NaN without K_Q).
     pub thrust_n: f64,
     pub power_w: f64,
-    /// Effective rudder inflow angle α_R [rad].
+    /// Effective rudder inflow angle α_R \[rad\].
     pub alpha_r: f64,
-    /// Speed U [m/s] and drift angle β [rad] of the state, which the components were given
+    /// Speed U [m/s] and drift angle β \[rad\] of the state, which the components were given
     /// (kept so that a record sample need not compute them again).
     pub speed_mps: f64,
     pub drift_rad: f64,
@@ -130,7 +130,7 @@ impl MassMatrix {
 /// The hydrodynamic inputs of one evaluation besides the state.
 #[derive(Debug, Clone, Copy)]
 pub struct Controls {
-    /// Rudder angle the hydrodynamics see [rad] (actual, with offset and delay applied).
+    /// Rudder angle the hydrodynamics see \[rad\] (actual, with offset and delay applied).
     pub delta_rad: f64,
     /// Propeller speed n [rev/s].
     pub n_rps: f64,

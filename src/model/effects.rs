@@ -113,7 +113,7 @@ impl Effects {
     }
 }
 
-/// The rudder angle the hydrodynamics see at time `t` [rad]: the actual rudder δ(t − s) of the
+/// The rudder angle the hydrodynamics see at time `t` \[rad\]: the actual rudder δ(t − s) of the
 /// `steering_delay` effect plus the `rudder_offset` (MODEL.md §10). The one place both effects
 /// act, for the simulation and for the discovery residuals alike.
 #[inline]
@@ -142,15 +142,15 @@ impl EffectForces {
 /// Windage of the ship above the waterline (DATA.md §1) and Blendermann's coefficients.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Windage {
-    /// Lateral projected area A_L [m²].
+    /// Lateral projected area A_L \[m²\].
     pub lateral_area_m2: f64,
-    /// Frontal projected area A_F [m²].
+    /// Frontal projected area A_F \[m²\].
     pub frontal_area_m2: f64,
-    /// Centroid of A_L ahead of midship s_L [m].
+    /// Centroid of A_L ahead of midship s_L \[m\].
     pub centroid_x_m: f64,
-    /// Height of that centroid above the waterline s_H [m].
+    /// Height of that centroid above the waterline s_H \[m\].
     pub centroid_height_m: f64,
-    /// Length over all L_oa [m].
+    /// Length over all L_oa \[m\].
     pub loa_m: f64,
     pub c_dt: f64,
     pub c_dl_af_bow: f64,

@@ -3,13 +3,13 @@
 /// Engine data and governor settings, SI.
 #[derive(Debug, Clone)]
 pub struct Engine {
-    /// Maximum continuous rating P_MCR [W].
+    /// Maximum continuous rating P_MCR \[W\].
     pub mcr_w: f64,
     /// Propeller speed at MCR [rev/s].
     pub mcr_rps: f64,
     /// P_lim/P_MCR against ν = n/n_MCR; `None` = the default curve of §5.3.
     pub load_limit: Option<Vec<[f64; 2]>>,
-    /// Governor time constant T_gov [s].
+    /// Governor time constant T_gov \[s\].
     pub governor_time_s: f64,
     /// Governor rate limit ṅ_max [rev/s²].
     pub max_rate_rps2: f64,
@@ -35,7 +35,7 @@ pub fn default_load_limit_ratio(nu: f64) -> f64 {
 }
 
 impl Engine {
-    /// Power limit P_lim(n) [W] at propeller speed `n_rps`, times the `power_limit` effect's scale.
+    /// Power limit P_lim(n) \[W\] at propeller speed `n_rps`, times the `power_limit` effect's scale.
     pub fn load_limit_w(&self, n_rps: f64, scale: f64) -> f64 {
         let nu = n_rps / self.mcr_rps;
         let ratio = match &self.load_limit {

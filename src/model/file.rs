@@ -3,7 +3,7 @@
 //! Every table rejects unknown fields, so a misspelt key is an error rather than a silently
 //! ignored default. Units are in the field names (`_m`, `_kn`, `_deg`, `_degps`, `_kw`, `_rpm`,
 //! `_t`, `_m2`); a `_prime` suffix marks a non-dimensional quantity as defined in MODEL.md §1.
-//! [`super::ship::Ship::from_file`] turns this into the validated model.
+//! [`Ship::load`](super::ship::Ship::load) turns this into the validated model.
 
 use serde::{Deserialize, Serialize};
 
@@ -81,24 +81,24 @@ pub struct ShipSection {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct HullSection {
-    /// Length between perpendiculars L [m].
+    /// Length between perpendiculars L \[m\].
     pub lpp_m: f64,
-    /// Length over all [m]; used by the wind model.
+    /// Length over all \[m\]; used by the wind model.
     #[serde(default)]
     pub loa_m: Option<f64>,
     pub beam_m: f64,
     pub draft_fore_m: f64,
     pub draft_aft_m: f64,
-    /// Depth to the weather deck [m]; only checked against the draft and KG.
+    /// Depth to the weather deck \[m\]; only checked against the draft and KG.
     #[serde(default)]
     pub depth_m: Option<f64>,
-    /// Displacement mass [t]. Exactly one of `displacement_t` and `volume_m3`.
+    /// Displacement mass \[t\]. Exactly one of `displacement_t` and `volume_m3`.
     #[serde(default)]
     pub displacement_t: Option<f64>,
-    /// Displaced volume ∇ [m³].
+    /// Displaced volume ∇ \[m³\].
     #[serde(default)]
     pub volume_m3: Option<f64>,
-    /// Longitudinal centre of gravity x_G [m], positive forward of midship.
+    /// Longitudinal centre of gravity x_G \[m\], positive forward of midship.
     pub lcg_m: f64,
     /// Yaw radius of gyration as a fraction of L (MODEL.md §4, default 0.25).
     #[serde(default = "k_zz_default")]
@@ -204,7 +204,7 @@ pub struct ResistanceSection {
     pub c_t: Option<f64>,
     /// C_T against speed, interpolated linearly, held constant outside.
     pub c_t_table: Option<CtTable>,
-    /// Wetted surface S [m²]; default Denny–Mumford S = 1.7 L d + ∇/d (DATA.md §1).
+    /// Wetted surface S \[m²\]; default Denny–Mumford S = 1.7 L d + ∇/d (DATA.md §1).
     pub wetted_surface_m2: Option<f64>,
     /// Non-dimensional resistance R'_0 = X_0/(½ρLdU²) (MMG form, or directly X'_0).
     pub r0_prime: Option<f64>,
@@ -393,7 +393,7 @@ pub struct FinSection {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RollSection {
-    /// Height of G above the keel [m].
+    /// Height of G above the keel \[m\].
     pub kg_m: f64,
     pub gm_m: f64,
     /// Roll radius of gyration as a fraction of B (default 0.45).
@@ -402,7 +402,7 @@ pub struct RollSection {
     /// a_44 / I_44 (default 0.2, *assumption*).
     #[serde(default = "a44_default")]
     pub a44_ratio: f64,
-    /// Natural roll period T_φ [s]; when given, I_44 + a_44 = c_44 (T_φ/2π)².
+    /// Natural roll period T_φ \[s\]; when given, I_44 + a_44 = c_44 (T_φ/2π)².
     #[serde(default)]
     pub period_s: Option<f64>,
     /// Roll damping ratio ζ (default 0.045).
@@ -417,10 +417,10 @@ pub struct RollSection {
 pub struct WindageSection {
     pub lateral_area_m2: f64,
     pub frontal_area_m2: f64,
-    /// Centroid of A_L ahead of midship s_L [m].
+    /// Centroid of A_L ahead of midship s_L \[m\].
     #[serde(default)]
     pub centroid_x_m: f64,
-    /// Height of the centroid of A_L above the waterline s_H [m].
+    /// Height of the centroid of A_L above the waterline s_H \[m\].
     pub centroid_height_m: f64,
     #[serde(default = "cdt_default")]
     pub c_dt: f64,
@@ -462,9 +462,9 @@ pub struct ApproachSection {
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct NumericsSection {
-    /// Integration step [s]; default ≈ 0.005 L/U0 to one significant digit (MODEL.md §12).
+    /// Integration step \[s\]; default ≈ 0.005 L/U0 to one significant digit (MODEL.md §12).
     pub dt_s: Option<f64>,
-    /// Control step [s]; default = integration step.
+    /// Control step \[s\]; default = integration step.
     pub control_dt_s: Option<f64>,
 }
 
@@ -492,7 +492,7 @@ pub struct EffectsSection {
 pub struct WindEffect {
     #[serde(default)]
     pub speed_mps: f64,
-    /// True wind direction it comes from, earth-fixed [deg].
+    /// True wind direction it comes from, earth-fixed \[deg\].
     #[serde(default)]
     pub from_deg: f64,
 }
@@ -502,7 +502,7 @@ pub struct WindEffect {
 pub struct CurrentEffect {
     #[serde(default)]
     pub speed_mps: f64,
-    /// Direction the current sets towards, earth-fixed [deg].
+    /// Direction the current sets towards, earth-fixed \[deg\].
     #[serde(default)]
     pub towards_deg: f64,
 }

@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 
 #[derive(Debug, Clone, Copy)]
 pub struct Fin {
-    /// Area A_F [m²].
+    /// Area A_F \[m²\].
     pub area_m2: f64,
     /// Longitudinal position x'_F (fraction of L, + forward).
     pub x_prime: f64,
@@ -18,7 +18,7 @@ pub struct Fin {
     pub friction_sides: f64,
 }
 
-/// Fin force at drift β [rad], r', speed U [m/s] and rudder inflow factor (U_R/U)².
+/// Fin force at drift β \[rad\], r', speed U [m/s] and rudder inflow factor (U_R/U)².
 /// Lift across the flow with the sign of α_F = γ β_F, drag along it (MODEL.md §6a).
 #[inline]
 pub fn fin_force(

@@ -1,4 +1,4 @@
-//! Generalised force of one component in body axes: X surge [N], Y sway [N], N yaw [N·m] about
+//! Generalised force of one component in body axes: X surge \[N\], Y sway \[N\], N yaw [N·m] about
 //! the body origin (midship for N as in MODEL.md §3), K roll [N·m].
 
 use super::math;
@@ -24,7 +24,7 @@ impl Forces {
     }
 }
 
-/// atan2(y, x) [rad]. In the right half-plane as atan(y/x), which is the same angle at half the
+/// atan2(y, x) \[rad\]. In the right half-plane as atan(y/x), which is the same angle at half the
 /// cost of libm's atan2; the drift and wind angles of a ship under way are nearly always there.
 #[inline]
 pub fn angle_of(y: f64, x: f64) -> f64 {

@@ -2,12 +2,12 @@
 
 use std::f64::consts::PI;
 
-/// Surge added mass m_x = 2.7 ρ ∇^(5/3) / L² [kg] (Söding 1982).
+/// Surge added mass m_x = 2.7 ρ ∇^(5/3) / L² \[kg\] (Söding 1982).
 pub fn surge_added_mass_soding(rho: f64, volume_m3: f64, l: f64) -> f64 {
     2.7 * rho * volume_m3.powf(5.0 / 3.0) / (l * l)
 }
 
-/// Sway added mass m_y = (π/2) ρ L d² [1 + 0.16 C_B B/d − 5.1 (B/L)²] [kg] (Clarke 1983).
+/// Sway added mass m_y = (π/2) ρ L d² [1 + 0.16 C_B B/d − 5.1 (B/L)²] \[kg\] (Clarke 1983).
 pub fn sway_added_mass_clarke(rho: f64, l: f64, b: f64, d: f64, c_b: f64) -> f64 {
     PI / 2.0 * rho * l * d * d * (1.0 + 0.16 * c_b * b / d - 5.1 * (b / l).powi(2))
 }

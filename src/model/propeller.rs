@@ -15,9 +15,9 @@ pub enum WakeModel {
 
 #[derive(Debug, Clone)]
 pub struct Propeller {
-    /// Diameter D [m].
+    /// Diameter D \[m\].
     pub diameter_m: f64,
-    /// Pitch P = (P/D) D [m].
+    /// Pitch P = (P/D) D \[m\].
     pub pitch_m: f64,
     pub open_water: OpenWater,
     /// Wake fraction in straight motion w_P0.
@@ -38,15 +38,15 @@ pub struct PropellerOutput {
     pub j_p: f64,
     /// Open-water thrust coefficient K_T(J_P).
     pub k_t: f64,
-    /// Propeller thrust T = C_tP ρ n² D⁴ K_T [N] (before thrust deduction).
+    /// Propeller thrust T = C_tP ρ n² D⁴ K_T \[N\] (before thrust deduction).
     pub thrust_n: f64,
-    /// Surge force on the ship X_P = (1 − t_P0) T [N].
+    /// Surge force on the ship X_P = (1 − t_P0) T \[N\].
     pub x_p_n: f64,
-    /// Delivered power P_D = 2π n Q [W]; NaN when the curve has no K_Q.
+    /// Delivered power P_D = 2π n Q \[W\]; NaN when the curve has no K_Q.
     pub power_w: f64,
 }
 
-/// Effective wake fraction w_P at inflow angle β_P = β − x'_P r' [rad].
+/// Effective wake fraction w_P at inflow angle β_P = β − x'_P r' \[rad\].
 #[inline]
 pub fn wake_fraction(p: &Propeller, beta_p: f64) -> f64 {
     match p.wake {

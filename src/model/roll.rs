@@ -5,7 +5,7 @@ use super::forces::Forces;
 
 #[derive(Debug, Clone, Copy)]
 pub struct Roll {
-    /// Height of G above the point where lateral forces act, z_H = KG − d/2 [m].
+    /// Height of G above the point where lateral forces act, z_H = KG − d/2 \[m\].
     pub z_h_m: f64,
     /// Restoring c_44 = m g GM [N·m/rad].
     pub c44: f64,
@@ -13,12 +13,12 @@ pub struct Roll {
     pub b44: f64,
     /// Roll inertia with added inertia I_44 + a_44 [kg·m²].
     pub inertia: f64,
-    /// Capsize angle that ends a run [rad].
+    /// Capsize angle that ends a run \[rad\].
     pub capsize_rad: f64,
 }
 
 impl Roll {
-    /// Undamped natural roll period T_φ = 2π √((I_44 + a_44)/c_44) [s] (MODEL.md §6b): the
+    /// Undamped natural roll period T_φ = 2π √((I_44 + a_44)/c_44) \[s\] (MODEL.md §6b): the
     /// time scale the integration step must resolve besides L/U0.
     pub fn natural_period_s(&self) -> f64 {
         std::f64::consts::TAU * (self.inertia / self.c44).sqrt()

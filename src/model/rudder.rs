@@ -57,7 +57,7 @@ impl FlapTable {
         FlapTable { nodes, inv_step: uniform.then(|| 1.0 / step) }
     }
 
-    /// (C_L, C_D) at |α| = `a` ≥ 0 [rad], interpolated linearly, held beyond the last node.
+    /// (C_L, C_D) at |α| = `a` ≥ 0 \[rad\], interpolated linearly, held beyond the last node.
     #[inline]
     pub fn coefficients(&self, a: f64) -> (f64, f64) {
         let node = &self.nodes[self.node_below(a)];
@@ -100,17 +100,17 @@ pub struct MmgRudder {
 #[derive(Debug, Clone)]
 pub struct Rudder {
     pub model: RudderModel,
-    /// Area A_R [m²].
+    /// Area A_R \[m²\].
     pub area_m2: f64,
-    /// Height (span) h_R [m].
+    /// Height (span) h_R \[m\].
     pub height_m: f64,
     /// η = D/h_R, the share of the rudder height in the propeller slipstream.
     pub eta: f64,
-    /// |δ| ≤ δ_max [rad].
+    /// |δ| ≤ δ_max \[rad\].
     pub max_rad: f64,
     /// Steering gear rate δ̇_max [rad/s].
     pub rate_radps: f64,
-    /// Steering gear time constant T_δ [s] (0 = rate-limited ramp).
+    /// Steering gear time constant T_δ \[s\] (0 = rate-limited ramp).
     pub time_constant_s: f64,
     pub a_h: f64,
     pub x_h_prime: f64,
@@ -134,11 +134,11 @@ pub struct RudderInflow {
     pub u_total: f64,
     /// Surge speed u [m/s].
     pub u: f64,
-    /// Drift angle β [rad].
+    /// Drift angle β \[rad\].
     pub beta: f64,
     /// r' = rL/U.
     pub r_prime: f64,
-    /// Propeller speed [rev/s] and pitch [m].
+    /// Propeller speed [rev/s] and pitch \[m\].
     pub n_rps: f64,
     pub pitch_m: f64,
     /// Propeller's effective wake w_P and straight-ahead w_P0.
@@ -151,9 +151,9 @@ pub struct RudderInflow {
 
 #[derive(Debug, Clone, Copy, Default)]
 pub struct RudderOutput {
-    /// Effective inflow angle α_R [rad].
+    /// Effective inflow angle α_R \[rad\].
     pub alpha_r: f64,
-    /// Normal force F_N [N].
+    /// Normal force F_N \[N\].
     pub f_n: f64,
     /// (U_R/U)², the inflow-speed factor the fin shares.
     pub u_r2_ratio: f64,
@@ -165,7 +165,7 @@ pub struct RudderOutput {
 /// shared by the evaluations at that instant.
 #[derive(Debug, Clone, Copy)]
 pub struct RudderAngle {
-    /// Hydrodynamic rudder angle δ [rad].
+    /// Hydrodynamic rudder angle δ \[rad\].
     pub rad: f64,
     /// sin δ and cos δ.
     pub sin: f64,

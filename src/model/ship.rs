@@ -115,23 +115,23 @@ pub struct Ship {
     pub scale: f64,
     /// Water density ρ [kg/m³].
     pub rho: f64,
-    /// Length between perpendiculars L [m].
+    /// Length between perpendiculars L \[m\].
     pub l: f64,
     pub b: f64,
-    /// Mean draft d [m].
+    /// Mean draft d \[m\].
     pub d: f64,
     pub d_fore: f64,
     pub d_aft: f64,
     pub loa: Option<f64>,
     pub depth: Option<f64>,
-    /// Displaced volume ∇ [m³] and mass m = ρ∇ [kg].
+    /// Displaced volume ∇ \[m³\] and mass m = ρ∇ \[kg\].
     pub volume_m3: f64,
     pub mass_kg: f64,
     /// Block coefficient from the displacement at the mean draft.
     pub c_b: f64,
-    /// x_G [m], + forward of midship.
+    /// x_G \[m\], + forward of midship.
     pub x_g: f64,
-    /// Surge and sway added masses m_x, m_y [kg].
+    /// Surge and sway added masses m_x, m_y \[kg\].
     pub m_x: f64,
     pub m_y: f64,
     /// Yaw moment of inertia about G, I_zz = m (k_zz L)² [kg m²], and the added i_zz (J_z).
@@ -141,7 +141,7 @@ pub struct Ship {
     pub derivatives: HullDerivatives,
     pub derivative_info: Vec<DerivativeInfo>,
     pub resistance: Resistance,
-    /// Wetted surface S [m²] when C_T is used.
+    /// Wetted surface S \[m²\] when C_T is used.
     pub wetted_surface_m2: Option<f64>,
     pub propeller: Propeller,
     /// Torque factor C_Q if set explicitly (default: C_tP).
@@ -158,7 +158,7 @@ pub struct Ship {
     pub approach: ApproachSpec,
     /// Explicit C_tP for `solve = "rpm"`.
     pub thrust_factor: Option<f64>,
-    /// Step overrides [s].
+    /// Step overrides \[s\].
     pub dt_s: Option<f64>,
     pub control_dt_s: Option<f64>,
     /// The (possibly overridden) file, kept so a modified ship can be written back.
@@ -623,7 +623,7 @@ fn build(f: ShipFile, at: &Locator) -> Result<Ship, ShipError> {
 
 /// The straight-ahead resistance (X'_0 of MODEL.md §7, R'_0 of §9): a constant C_T on the
 /// wetted surface (given, or estimated as 1.7 L d + ∇/d), a table of C_T over speed, or R'_0.
-/// Also returns the wetted surface [m²].
+/// Also returns the wetted surface \[m²\].
 fn resistance(f: &ShipFile, l: f64, d: f64, volume: f64, at: &Locator) -> Result<(Resistance, f64), ShipError> {
     let r = &f.resistance;
     let wetted = r.wetted_surface_m2.map(|sv| at.positive("resistance.wetted_surface_m2", sv)).transpose()?;
@@ -696,7 +696,7 @@ fn fin(f: &ShipFile, at: &Locator) -> Result<Option<Fin>, ShipError> {
 }
 
 /// The roll model (MODEL.md §3–4: z_H, c_44, b_44 and the roll inertia), if the ship file gives
-/// one, with KG and GM [m].
+/// one, with KG and GM \[m\].
 #[allow(clippy::type_complexity)]
 fn roll(
     f: &ShipFile,

@@ -262,7 +262,7 @@ impl ScriptHelmsman {
         HelmError(ScriptError::at_line_col(&self.name, &self.source, self.step_place, message).to_string())
     }
 
-    /// The orders from what `step` returned; `at_window` is the span of times [s] an `at` may
+    /// The orders from what `step` returned; `at_window` is the span of times \[s\] an `at` may
     /// name.
     fn orders(
         &self,

@@ -22,7 +22,7 @@ pub struct Snapshot {
     pub t: f64,
     pub x: f64,
     pub y: f64,
-    /// Heading [rad], unwrapped; and its change since the start.
+    /// Heading \[rad\], unwrapped; and its change since the start.
     pub psi: f64,
     pub heading_change: f64,
     pub u: f64,
@@ -58,11 +58,11 @@ pub struct Context<'a> {
 /// Orders for the coming control step.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Orders {
-    /// Ordered rudder angle δ_c [rad] (+ starboard); clamped to ±δ_max by the steering gear.
+    /// Ordered rudder angle δ_c \[rad\] (+ starboard); clamped to ±δ_max by the steering gear.
     pub rudder_rad: f64,
     /// Ordered propeller speed n_c [rev/s]; `None` keeps the current order.
     pub n_rps: Option<f64>,
-    /// Apply from this instant [s] instead of now. An instant inside the last control step
+    /// Apply from this instant \[s\] instead of now. An instant inside the last control step
     /// re-integrates that step, so executes do not depend on the control step.
     pub at_s: Option<f64>,
     /// End the run (`script_stop`) with this reason.
@@ -104,7 +104,7 @@ impl Helmsman for FixedRudder {
 #[derive(Debug, Clone, Copy)]
 struct Instant {
     t: f64,
-    /// Actual rudder angle [rad] (the steering gear's or the prescribed one).
+    /// Actual rudder angle \[rad\] (the steering gear's or the prescribed one).
     rudder_rad: f64,
     inputs: Inputs,
 }
@@ -135,7 +135,7 @@ pub struct RunConfig {
     pub sample_every: Option<usize>,
     /// Initial state override (replays start from measured values).
     pub initial: Option<InitialState>,
-    /// Measured rudder [rad] and propeller speed [rev/s] against time: they replace the steering
+    /// Measured rudder \[rad\] and propeller speed [rev/s] against time: they replace the steering
     /// gear and the governor (open-loop replay). The helmsman's orders for them are then ignored.
     pub prescribed_rudder: Option<Series>,
     pub prescribed_rps: Option<Series>,
@@ -226,7 +226,7 @@ pub fn within_order_window(at_s: f64, window: (f64, f64)) -> bool {
 pub const MAX_SAMPLES: f64 = 2.0e6;
 
 impl RunConfig {
-    /// The integration step asked for and the control step [s]: this config's, else the ship
+    /// The integration step asked for and the control step \[s\]: this config's, else the ship
     /// file's, else MODEL.md §12's default at approach speed `u0`; the control step at least the
     /// integration step.
     fn steps(&self, ship: &Ship, u0: f64) -> (f64, f64) {

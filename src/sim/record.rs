@@ -58,7 +58,7 @@ pub struct Event {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct OrderChange {
     pub t_s: f64,
-    /// Ordered rudder δ_c [rad] and propeller speed n_c [rev/s] from `t_s` on.
+    /// Ordered rudder δ_c \[rad\] and propeller speed n_c [rev/s] from `t_s` on.
     pub rudder_rad: f64,
     pub n_rps: f64,
 }
@@ -67,10 +67,10 @@ pub struct OrderChange {
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Sample {
     pub t: f64,
-    /// Midship point, north and east of the start [m].
+    /// Midship point, north and east of the start \[m\].
     pub x: f64,
     pub y: f64,
-    /// Heading ψ [rad], unwrapped.
+    /// Heading ψ \[rad\], unwrapped.
     pub psi: f64,
     /// Velocities through the water at the body origin [m/s], rates [rad/s].
     pub u: f64,
@@ -78,16 +78,16 @@ pub struct Sample {
     pub r: f64,
     pub p: f64,
     pub phi: f64,
-    /// Total speed U [m/s] and drift β [rad].
+    /// Total speed U [m/s] and drift β \[rad\].
     pub speed: f64,
     pub beta: f64,
-    /// Actual and ordered rudder angle [rad].
+    /// Actual and ordered rudder angle \[rad\].
     pub delta: f64,
     pub delta_c: f64,
     /// Actual and ordered propeller speed [rev/s].
     pub n: f64,
     pub n_c: f64,
-    /// Propeller thrust [N] and delivered power [W].
+    /// Propeller thrust \[N\] and delivered power \[W\].
     pub thrust: f64,
     pub power: f64,
     /// Force components at this sample.
@@ -111,7 +111,7 @@ impl Sample {
 #[derive(Debug, Clone, Serialize)]
 pub struct Record {
     pub ship: String,
-    /// L [m], approach speed U0 [m/s] and propeller speed [rev/s], model scale λ.
+    /// L \[m\], approach speed U0 [m/s] and propeller speed [rev/s], model scale λ.
     pub lpp_m: f64,
     pub approach_speed_mps: f64,
     pub approach_rps: f64,
@@ -119,10 +119,10 @@ pub struct Record {
     pub dt_s: f64,
     pub control_dt_s: f64,
     pub samples: Vec<Sample>,
-    /// The body origin the samples' velocities are of, forward of midship [m]: x_G in the
+    /// The body origin the samples' velocities are of, forward of midship \[m\]: x_G in the
     /// thesis form (MODEL.md §3), 0 in the MMG form and for measured records (midship).
     pub origin_x_m: f64,
-    /// The ship's largest rudder angle [rad]; infinite when unknown (a measured record).
+    /// The ship's largest rudder angle \[rad\]; infinite when unknown (a measured record).
     pub max_rudder_rad: f64,
     pub marks: Vec<Event>,
     pub logs: Vec<Event>,

@@ -100,9 +100,9 @@ impl Lower {
 /// The orders of the manual helm in display units.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ManualOrders {
-    /// Rudder order [deg], + starboard.
+    /// Rudder order \[deg\], + starboard.
     pub rudder_deg: f64,
-    /// Propeller order [rpm]; `None`: the approach rpm.
+    /// Propeller order \[rpm\]; `None`: the approach rpm.
     pub rpm: Option<f64>,
 }
 
@@ -146,7 +146,7 @@ pub struct Measures {
     /// Spiral attempts left out because they were still changing (held too short).
     pub spiral_points_unsteady: usize,
     pub verdict: Option<Verdict>,
-    /// Largest heel [deg]; NaN for a run that blew up.
+    /// Largest heel \[deg\]; NaN for a run that blew up.
     pub max_heel_deg: f64,
 }
 
@@ -170,7 +170,7 @@ impl Default for Measures {
 }
 
 /// Tolerance on the rudder angle and the check angle for a zig-zag or a turn to count as the
-/// IMO standard one [deg].
+/// IMO standard one \[deg\].
 const STANDARD_TOLERANCE_DEG: f64 = 0.5;
 
 impl Measures {
@@ -312,7 +312,7 @@ impl ReplayView {
         }
     }
 
-    /// The disagreement windows [s], once known.
+    /// The disagreement windows \[s\], once known.
     pub fn windows(&self) -> Vec<(f64, f64)> {
         self.comparison.as_ref().map_or_else(Vec::new, |c| c.windows.iter().map(|w| (w.t_start_s, w.t_end_s)).collect())
     }
@@ -490,7 +490,7 @@ impl App {
         self.dirty = false;
     }
 
-    /// Simulated time of the run on screen [s].
+    /// Simulated time of the run on screen \[s\].
     pub fn time(&self) -> f64 {
         self.run.as_ref().map_or(0.0, RunView::time)
     }

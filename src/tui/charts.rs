@@ -16,7 +16,7 @@ pub enum ChartKind {
     /// Propeller speed with delivered power and the load limit [% of MCR] (rpm without engine
     /// data).
     Rpm,
-    /// Speed [kn] and drift angle [deg].
+    /// Speed \[kn\] and drift angle [deg].
     Speed,
 }
 
@@ -69,7 +69,7 @@ pub struct ChartData {
     pub x: AxisData,
     pub y: AxisData,
     pub lines: Vec<ChartLine>,
-    /// Time spans to shade [s]: where a replay disagrees most with its measurement.
+    /// Time spans to shade \[s\]: where a replay disagrees most with its measurement.
     pub bands: Vec<(f64, f64)>,
 }
 
@@ -84,7 +84,7 @@ pub struct RunRef<'a> {
 #[derive(Debug, Clone, Copy)]
 pub struct MeasuredRef<'a> {
     pub record: &'a Record,
-    /// The disagreement windows [s] (empty until the replay has ended).
+    /// The disagreement windows \[s\] (empty until the replay has ended).
     pub windows: &'a [(f64, f64)],
 }
 

@@ -22,7 +22,7 @@ pub enum Action {
     Params,
     EditScript,
     Manual,
-    /// Manual helm: rudder order change [deg], + starboard.
+    /// Manual helm: rudder order change \[deg\], + starboard.
     Rudder(i8),
     Midships,
     /// Manual helm: rpm order up (+1) or down (−1) by one step.
@@ -91,7 +91,7 @@ pub struct Binding {
     pub group: Group,
 }
 
-/// Rudder order step of the arrow keys [deg], and of the arrow keys with Shift.
+/// Rudder order step of the arrow keys \[deg\], and of the arrow keys with Shift.
 pub const RUDDER_STEP_DEG: i8 = 5;
 pub const RUDDER_FINE_STEP_DEG: i8 = 1;
 

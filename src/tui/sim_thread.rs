@@ -298,10 +298,10 @@ pub trait Link {
     }
 }
 
-/// When playing at a finite time factor, the worker wakes at most this often [s]: 50 batches a
+/// When playing at a finite time factor, the worker wakes at most this often \[s\]: 50 batches a
 /// second, more than the view's 20 redraws.
 pub const MIN_WAKE_S: f64 = 0.02;
-/// At `max` speed, the compute time between two looks at the commands and two messages [s].
+/// At `max` speed, the compute time between two looks at the commands and two messages \[s\].
 pub const SLICE_S: f64 = 0.02;
 /// Samples sent again in every delta: a re-integrated control step rewrites at most the last
 /// sample before it (see `Simulation::control_step`); two leave a margin.

@@ -9,7 +9,7 @@ use super::theme::Series;
 use super::track;
 use plotters::prelude::*;
 
-/// Size of the whole picture [px].
+/// Size of the whole picture \[px\].
 pub const SIZE: (u32, u32) = (1400, 1000);
 /// Width of a chart in "columns" for the decimation (a point per two pixels is plenty).
 const CHART_COLUMNS: usize = 300;

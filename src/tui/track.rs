@@ -13,7 +13,7 @@ pub const CELL_ASPECT: f64 = 2.0;
 /// Track run between two drawn outlines of the ship, in ship lengths.
 pub const OUTLINE_EVERY_L: f64 = 2.0;
 
-/// A point in plot coordinates: (x0 north [m], −y0 east [m]).
+/// A point in plot coordinates: (x0 north \[m\], −y0 east \[m\]).
 pub type P = (f64, f64);
 
 /// A labelled line of the turning-circle geometry.
