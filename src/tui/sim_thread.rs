@@ -560,31 +560,8 @@ fn run_one<L: Link>(spec: RunSpec, link: &mut L) -> Next {
     let mut sim = Simulation::new(&ship, approach, &cfg);
     let ok = sim.init(&mut helm);
     let rec = sim.record();
-    let info = RunInfo {
-        ship: ship.name.clone(),
-        condition: ship.condition.clone(),
-        ship_source: spec.ship.name(),
-        l_m: ship.l,
-        b_m: ship.b,
-        scale: ship.scale,
-        u0_mps: rec.approach_speed_mps,
-        n0_rps: rec.approach_rps,
-        max_rudder_rad: ship.rudder.max_rad,
-        has_roll: ship.roll.is_some(),
-        dt_s: rec.dt_s,
-        control_dt_s: rec.control_dt_s,
-        duration_s: cfg.duration_s,
-        engine: ship.engine.clone(),
-        power_limit_scale: ship.effects.power_limit_scale,
-        script,
-        params,
-        replay_of: measured.as_ref().map(|m| m.file.clone()),
-    };
-    let replay = measured.as_ref().map(|m| {
-        let mut notes: Vec<String> = m.repairs.iter().map(|r| format!("repaired: {}", r.detail)).collect();
-        notes.extend(m.notes.iter().cloned());
-        Box::new(ReplayData { file: m.file.clone(), measured: m.record(&m.orders()), notes })
-    });
+    let info = RunInfo::of(&spec, &ship, &cfg, rec, script, params, measured.as_ref());
+    let replay = measured.as_ref().map(|m| Box::new(ReplayData::of(m)));
     let measured_orders = measured.as_ref().map(MeasuredOrders::of);
     let mut out = Outbox::new(rec);
     let mut first = Box::new(rec.clone());
@@ -670,25 +647,76 @@ fn run_one<L: Link>(spec: RunSpec, link: &mut L) -> Next {
         if !playing || sim.is_ended() {
             continue;
         }
-        let start = link.now();
-        let target = pace.target(start);
-        let max_steps = link.max_slice_steps();
-        let mut n = 0usize;
-        while n < max_steps && sim.time() + 0.5 * control_dt <= target {
-            if !sim.control_step(&mut helm) {
-                break;
-            }
-            n += 1;
-            if n.is_multiple_of(64) && link.now() - start > SLICE_S {
-                break;
-            }
-        }
+        play_slice(&mut sim, &mut helm, link, &pace, control_dt);
         if sim.is_ended() {
             playing = false;
         }
         if !flush(&sim, link) {
             return Next::Quit;
         }
+    }
+}
+
+/// Steps the simulation on to where the pace says it should be now, in one slice: at most
+/// [`Link::max_slice_steps`] control steps and about [`SLICE_S`] of wall clock, so that the
+/// commands are looked at again soon even at `max`.
+fn play_slice<L: Link>(sim: &mut Simulation, helm: &mut Helm, link: &L, pace: &Pace, control_dt: f64) {
+    let start = link.now();
+    let target = pace.target(start);
+    let max_steps = link.max_slice_steps();
+    let mut n = 0usize;
+    while n < max_steps && sim.time() + 0.5 * control_dt <= target {
+        if !sim.control_step(helm) {
+            break;
+        }
+        n += 1;
+        if n.is_multiple_of(64) && link.now() - start > SLICE_S {
+            break;
+        }
+    }
+}
+
+impl RunInfo {
+    /// The facts of a run about to start: its ship, its settings as settled (`rec` holds the
+    /// approach and the steps), its script with the parameters read, the file it replays.
+    fn of(
+        spec: &RunSpec,
+        ship: &Ship,
+        cfg: &RunConfig,
+        rec: &Record,
+        script: Option<String>,
+        params: Vec<(String, String)>,
+        measured: Option<&Measured>,
+    ) -> RunInfo {
+        RunInfo {
+            ship: ship.name.clone(),
+            condition: ship.condition.clone(),
+            ship_source: spec.ship.name(),
+            l_m: ship.l,
+            b_m: ship.b,
+            scale: ship.scale,
+            u0_mps: rec.approach_speed_mps,
+            n0_rps: rec.approach_rps,
+            max_rudder_rad: ship.rudder.max_rad,
+            has_roll: ship.roll.is_some(),
+            dt_s: rec.dt_s,
+            control_dt_s: rec.control_dt_s,
+            duration_s: cfg.duration_s,
+            engine: ship.engine.clone(),
+            power_limit_scale: ship.effects.power_limit_scale,
+            script,
+            params,
+            replay_of: measured.map(|m| m.file.clone()),
+        }
+    }
+}
+
+impl ReplayData {
+    /// The measurement of a replay as the view draws it, with what its import repaired or noted.
+    fn of(m: &Measured) -> ReplayData {
+        let mut notes: Vec<String> = m.repairs.iter().map(|r| format!("repaired: {}", r.detail)).collect();
+        notes.extend(m.notes.iter().cloned());
+        ReplayData { file: m.file.clone(), measured: m.record(&m.orders()), notes }
     }
 }
 
