@@ -26,10 +26,25 @@ fn sig(v: &Value) -> String {
     }
 }
 
-/// The human-readable summary.
+/// The human-readable summary, in the order a reader asks: where the gaps are, what the audit
+/// says can be told apart, what was set aside and why, what is named, what is left, and the RMS
+/// before and after.
 pub fn to_text(d: &Discovery) -> String {
     let r = &d.report;
     let mut s = String::new();
+    header_and_gaps(&mut s, r);
+    audit_lines(&mut s, r);
+    selection_notes(&mut s, r);
+    named_lines(&mut s, d, r);
+    not_named_lines(&mut s, d);
+    unexplained_lines(&mut s, r);
+    steering_screen_text(&mut s, &r["steering_screen"]);
+    rms_tables(&mut s, r);
+    s
+}
+
+/// The runs, and the gaps of the baseline (whitened residual per run and equation).
+fn header_and_gaps(s: &mut String, r: &Value) {
     let _ = writeln!(
         s,
         "discover: {} — {} run(s), {} held out",
@@ -49,6 +64,10 @@ pub fn to_text(d: &Discovery) -> String {
             g["regime"].as_str().unwrap_or("")
         );
     }
+}
+
+/// The identifiability audit: the condition number and the confusion sets.
+fn audit_lines(s: &mut String, r: &Value) {
     let sets = r["audit"]["confusion_sets"].as_array().cloned().unwrap_or_default();
     let _ = writeln!(
         s,
@@ -63,6 +82,12 @@ pub fn to_text(d: &Discovery) -> String {
             c.as_array().into_iter().flatten().filter_map(|x| x.as_str()).collect::<Vec<_>>().join(", ")
         );
     }
+}
+
+/// What the rules set aside before naming (the replay guard, the interval rule), the parameters
+/// held at the baseline, and why the selection stopped when an inertia error was the better
+/// explanation.
+fn selection_notes(s: &mut String, r: &Value) {
     for x in r["rejected_by_replay"].as_array().into_iter().flatten() {
         let _ = writeln!(
             s,
@@ -111,6 +136,10 @@ pub fn to_text(d: &Discovery) -> String {
             f(&rival["delta_bic"])
         );
     }
+}
+
+/// The named effects with their evidence, or that none is named.
+fn named_lines(s: &mut String, d: &Discovery, r: &Value) {
     if d.named.is_empty() {
         let _ =
             writeln!(s, "named: none (no effect reaches ΔBIC > 10 and 80 % inclusion, and steers no worse in replays)");
@@ -165,6 +194,10 @@ pub fn to_text(d: &Discovery) -> String {
             );
         }
     }
+}
+
+/// The effects selected but not named: unstable under resampling, or fitted to a bound.
+fn not_named_lines(s: &mut String, d: &Discovery) {
     for (k, p) in &d.rejected {
         let _ = writeln!(s, "not named (unstable): {k}, inclusion {p:.2}");
     }
@@ -176,6 +209,10 @@ pub fn to_text(d: &Discovery) -> String {
             b.effect, b.inclusion
         );
     }
+}
+
+/// What is left unexplained, and the heel screen's notes.
+fn unexplained_lines(s: &mut String, r: &Value) {
     for u in r["unexplained"].as_array().into_iter().flatten() {
         let term = &u["term"];
         let term = if term.is_null() {
@@ -218,7 +255,11 @@ pub fn to_text(d: &Discovery) -> String {
             "heel effects not screened on the replays: the {ch} equation is left unexplained, so the replays miss the turn that drives the heel"
         );
     }
-    steering_screen_text(&mut s, &r["steering_screen"]);
+}
+
+/// Per run and channel, the RMS before and after, the noise floor and the gap closed, then the
+/// measures; the fit runs first, then the held-out ones.
+fn rms_tables(s: &mut String, r: &Value) {
     let table = |s: &mut String, part: &Value, label: &str| {
         if let Some(b) = part["rms_before"].as_object() {
             for (run, ch) in b {
@@ -233,9 +274,8 @@ pub fn to_text(d: &Discovery) -> String {
             }
         }
     };
-    table(&mut s, r, "fit");
-    table(&mut s, &r["holdout"], "holdout");
-    s
+    table(s, r, "fit");
+    table(s, &r["holdout"], "holdout");
 }
 
 /// The steering screen's lines: the effect the replays favour, with its evidence and its
