@@ -354,15 +354,22 @@ fn gap_closed_text(before: Option<f64>, noise: Option<f64>, closed: &Value) -> S
 }
 
 /// The run's IMO measures: measured, baseline and improved (DISCOVERY.md, "What the user sees").
+///
+/// The name column is as wide as its longest name, so that a long one ("pull-out residual rate
+/// (port) [deg/s]") does not push its row's numbers out of their columns.
 fn measures_table(s: &mut String, measures: &Value) {
     let Some(rows) = measures.as_array().filter(|r| !r.is_empty()) else { return };
     let cell = |v: &Value| v.as_f64().map_or("—".to_string(), |x| format!("{x:.3}"));
-    let _ = writeln!(s, "  {:<24} {:>10} {:>10} {:>10}", "measure", "measured", "baseline", "improved");
-    for m in rows {
-        let name = format!("{} [{}]", m["measure"].as_str().unwrap_or(""), m["unit"].as_str().unwrap_or(""));
+    let names: Vec<String> = rows
+        .iter()
+        .map(|m| format!("{} [{}]", m["measure"].as_str().unwrap_or(""), m["unit"].as_str().unwrap_or("")))
+        .collect();
+    let w = names.iter().map(|n| n.chars().count()).max().unwrap_or(0).max(24);
+    let _ = writeln!(s, "  {:<w$} {:>10} {:>10} {:>10}", "measure", "measured", "baseline", "improved");
+    for (m, name) in rows.iter().zip(&names) {
         let _ = writeln!(
             s,
-            "  {name:<24} {:>10} {:>10} {:>10}",
+            "  {name:<w$} {:>10} {:>10} {:>10}",
             cell(&m["data"]),
             cell(&m["baseline"]),
             cell(&m["improved"])
@@ -446,4 +453,28 @@ fn selection_change(r: &Value, effect: &Value) -> String {
         .filter_map(|c| change.get(*c).and_then(Value::as_f64).map(|v| format!("{c} {:+.0} %", 100.0 * v)))
         .collect();
     format!("; at its selection step the equations' residual sums of squares changed by {}", parts.join(", "))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every row's numbers stand in the header's columns, the longest name's too.
+    #[test]
+    fn measures_table_columns_hold_a_long_name() {
+        let rows = json!([
+            {"measure": "advance", "unit": "L", "data": 3.122, "baseline": 3.369, "improved": 3.2},
+            {"measure": "pull-out residual rate (port)", "unit": "deg/s", "data": -0.035, "baseline": -0.117, "improved": null},
+        ]);
+        let mut s = String::new();
+        measures_table(&mut s, &rows);
+        let lines: Vec<&str> = s.lines().collect();
+        assert_eq!(lines.len(), 3, "{s}");
+        let end_of = |l: &str, word: &str| l.find(word).map(|i| l[..i + word.len()].chars().count());
+        let improved_end = end_of(lines[0], "improved").expect("header");
+        for l in &lines[1..] {
+            assert_eq!(l.chars().count(), improved_end, "{s}");
+        }
+        assert!(lines[2].ends_with("—") && lines[2].contains("-0.117"), "{s}");
+    }
 }
