@@ -781,6 +781,35 @@ fn run_marin_discovery() -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("one JSON object")
 }
 
+/// The report's data column holds the measures the data show, as `helmsman compare` prints them
+/// (and DATA.md §3 publishes: steady drift 19.6°, V/V0 0.367). MARIN records their velocities and
+/// yaw rate, so these are the measurement, not the smoother's estimate from the positions (which
+/// the file prints to 10 m beyond 1000 m): from those the held-out turn's steady drift read 21.6°.
+#[test]
+fn real_data_measures_are_the_records_own() {
+    let d = marin_discovery();
+    let tc35 = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/kvlcc2-marin/MARIN_FREE_KVLCC2_tc_35_m.dat");
+    let ship = concat!(env!("CARGO_MANIFEST_DIR"), "/ships/kvlcc2_marin.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_helmsman"))
+        .args(["compare", "--ship", ship, "--measured", tc35.to_str().unwrap(), "--json"])
+        .output()
+        .expect("run helmsman");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let compared: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let (_, rows) = d["holdout"]["measures"].as_object().and_then(|m| m.iter().next()).expect("the held-out run");
+    let data_of =
+        |name: &str| rows.as_array().unwrap().iter().find(|r| r["measure"] == name).map(|r| r["data"].clone());
+    let mut checked = 0;
+    for p in compared["measures"].as_array().expect("compare's measures") {
+        let name = p["measure"].as_str().unwrap();
+        assert_eq!(data_of(name), Some(p["measured"].clone()), "{name}");
+        checked += 1;
+    }
+    assert!(checked >= 8, "{checked} measures");
+    let drift = data_of("steady drift").and_then(|v| v.as_f64()).expect("steady drift");
+    assert!((drift - 19.6).abs() < 0.5, "steady drift {drift}° against DATA.md's 19.6°");
+}
+
 /// Whatever is named must not make the ship steer worse: on the held-out turn the heading and
 /// yaw-rate RMS do not grow, and on the fit runs the named set's replays steer no worse than the
 /// replay guard allows. (Before the guard, Y'_r × 0.36 was named from the inverse dynamics and

@@ -381,6 +381,16 @@ pub fn replay_config(ship: &Ship, m: &Measured) -> Result<RunConfig, String> {
     })
 }
 
+/// The measured run as a record with its rudder `orders`, measured by the same functions as a
+/// simulation; a record whose file gives no length takes the ship's.
+pub fn measured_record(ship: &Ship, m: &Measured, orders: &RudderOrders) -> Record {
+    let mut rec = m.record(orders);
+    if rec.lpp_m <= 0.0 {
+        rec.lpp_m = ship.l;
+    }
+    rec
+}
+
 /// Simulates the measured run with the settings of [`replay_config`].
 pub fn replay(ship: &Ship, m: &Measured) -> Result<Record, String> {
     let cfg = replay_config(ship, m)?;
@@ -396,10 +406,7 @@ pub fn compare(ship: &Ship, m: &Measured) -> Result<Comparison, String> {
 /// settings of [`replay_config`]; a replay that ended early is compared over its span).
 pub fn compare_replayed(ship: &Ship, m: &Measured, mut sim: Record) -> Comparison {
     let orders = m.orders();
-    let mut measured_record = m.record(&orders);
-    if measured_record.lpp_m <= 0.0 {
-        measured_record.lpp_m = ship.l;
-    }
+    let measured_record = measured_record(ship, m, &orders);
     apply_orders(&mut sim, &orders);
     // Compared at midship, where the import puts the measured velocities: at G (the thesis
     // form's body origin) a noise-free Otello turn would show a drift "error" of x_G r/U, 0.7°.

@@ -556,11 +556,11 @@ pub fn discover(base: &Ship, fit: &[Measured], holdout: &[Measured], opt: &Optio
         json!({"seed": opt.seed, "max_effects": opt.max_effects, "selection_resamples": opt.selection_resamples, "ci_resamples": opt.ci_resamples, "lm_iterations": opt.lm_iterations, "output_error_iterations": opt.output_error_iterations, "output_error_screen_iterations": opt.output_error_screen_iterations, "steering_screen_iterations": opt.steering_screen_iterations, "noise_replicates": opt.noise_replicates, "block_samples": ctx.block}),
     );
     if opt.resimulate {
-        let fit_part = resimulate(base, &improved, &ctx.replay_runs);
+        let fit_part = resimulate(base, &improved, &ctx.replay_runs, fit);
         for (k, v) in fit_part {
             report.insert(k, v);
         }
-        let hold_part = resimulate(base, &improved, holdout_runs());
+        let hold_part = resimulate(base, &improved, holdout_runs(), holdout);
         report.insert("holdout".into(), Value::Object(hold_part));
     }
     let explained = kept

@@ -3,8 +3,8 @@
 
 use super::estimate::{self, estimate};
 use super::{Options, rms};
-use crate::data::Measured;
-use crate::data::compare::{Comparison, compare};
+use crate::data::compare::{Comparison, compare, measured_record, side_by_side};
+use crate::data::{Measured, RecordMeasures};
 use crate::model::Ship;
 use serde_json::{Map, Value, json};
 
@@ -53,20 +53,33 @@ pub fn replay_rms(base: &Ship, ship: &Ship, runs: &[Measured], opt: &Options) ->
     let first = runs.first().ok_or("no runs")?;
     let u0 = estimate::typical_speed(first).max(0.05);
     let h = opt.half_width_s.unwrap_or_else(|| estimate::default_half_width(base, u0));
-    let mut r = resimulate(base, ship, &floors_of(base, runs, h));
+    let mut r = resimulate(base, ship, &floors_of(base, runs, h), runs);
     Ok(r.remove("rms_after").unwrap_or(Value::Null))
 }
 
 /// Replays every run with the baseline and the improved ship: RMS before/after, the noise
 /// floor, the gap closed, and the measures (data, baseline, improved).
-pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 7])]) -> Map<String, Value> {
+///
+/// `runs` are the runs as the replays see them ([`floors_of`]: velocities and rates smoothed),
+/// `data` the same runs as measured, in the same order. A run that records its own velocities
+/// gives the data's measures as measured, as `import` and `compare` show them: the MARIN turn's
+/// steady drift is 19.9° so (DATA.md: 19.6°), against 21.6° from the smoothed positions, which
+/// that file prints to 10 m beyond 1000 m. A run with positions only gives them from the
+/// smoothed velocities, nearer the truth than the import's local slopes (a synthesized Otello
+/// turn's steady V/V0: 0.638 smoothed, as the truth, against 0.657).
+pub fn resimulate(
+    base: &Ship,
+    improved: &Ship,
+    runs: &[(Measured, [f64; 7])],
+    data: &[Measured],
+) -> Map<String, Value> {
     let mut before = Map::new();
     let mut after = Map::new();
     let mut noise = Map::new();
     let mut closed = Map::new();
     let mut measures = Map::new();
     let mut errors = Vec::new();
-    for (m, fl) in runs {
+    for ((m, fl), measured) in runs.iter().zip(data) {
         let name = m.file.clone();
         // RMS from the replay started one half-width in (an interior state estimate; the one
         // at the first sample is one-sided and an unstable ship amplifies its error); the
@@ -90,10 +103,12 @@ pub fn resimulate(base: &Ship, improved: &Ship, runs: &[(Measured, [f64; 7])]) -
                 after.insert(name.clone(), Value::Object(ra));
                 noise.insert(name.clone(), Value::Object(rn));
                 closed.insert(name.clone(), Value::Object(rg));
-                let (bm, im) = (
-                    wb.as_ref().map(|c| c.measures.clone()).unwrap_or_default(),
-                    wi.as_ref().map(|c| c.measures.clone()).unwrap_or_default(),
-                );
+                let source = if measured.velocity_from_positions { m } else { measured };
+                let data_measures = RecordMeasures::of(&measured_record(base, source, &source.orders()));
+                let side = |c: &Result<Comparison, String>| {
+                    c.as_ref().map(|c| side_by_side(&data_measures, &c.measures_simulated)).unwrap_or_default()
+                };
+                let (bm, im) = (side(&wb), side(&wi));
                 let ms: Vec<Value> = bm
                     .iter()
                     .map(|p| {
