@@ -66,7 +66,8 @@ pub fn replay_rms(base: &Ship, ship: &Ship, runs: &[Measured], opt: &Options) ->
 /// steady drift is 19.9° so (DATA.md: 19.6°), against 21.6° from the smoothed positions, which
 /// that file prints to 10 m beyond 1000 m. A run with positions only gives them from the
 /// smoothed velocities, nearer the truth than the import's local slopes (a synthesized Otello
-/// turn's steady V/V0: 0.638 smoothed, as the truth, against 0.657).
+/// 20° turn with nominal noise: steady V/V0 0.638 from the smoothed velocities and 0.657 from
+/// the import's, against 0.623 noise-free).
 pub fn resimulate(
     base: &Ship,
     improved: &Ship,
