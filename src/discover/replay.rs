@@ -80,6 +80,7 @@ pub fn resimulate(
     let mut closed = Map::new();
     let mut measures = Map::new();
     let mut errors = Vec::new();
+    debug_assert_eq!(runs.len(), data.len(), "every replayed run with its measured record");
     for ((m, fl), measured) in runs.iter().zip(data) {
         let name = m.file.clone();
         // RMS from the replay started one half-width in (an interior state estimate; the one
