@@ -135,8 +135,8 @@ impl Helmsman for Zigzag {
     }
 }
 
-/// A fresh directory for one test (tests run in parallel); the test removes it.
-/// A directory of the test's own, removed when the test ends, however it ends.
+/// A fresh directory for one test (tests run in parallel), removed when the test ends, however
+/// it ends.
 fn temp_dir(test: &str) -> tempfile::TempDir {
     tempfile::Builder::new().prefix(&format!("helmsman-measured-{test}-")).tempdir().expect("temp dir")
 }
