@@ -352,3 +352,17 @@ fn a_record_without_roll_imports_for_a_ship_without_a_roll_model() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Without a ship length the velocities are central differences of the positions, and on noisy
+/// positions the measures made from them are noise (a synthesized 20° Otello turn's V/V0 read
+/// 0.41 against 0.62 noise-free): the notes say so where the measures are read, and what to give.
+/// With the ship the same record is smoothed over ±0.1 L/U, and the warning is not there.
+#[test]
+fn velocities_without_a_ship_length_are_said_to_be_noisy() {
+    let text = zigzag();
+    let warned = |m: &Measured| m.notes.iter().any(|n| n.contains("central differences") && n.contains("give --ship"));
+    assert!(warned(&read("no_ship.csv", text, &csv(), &ShipLimits::default())));
+    let with_ship = read("with_ship.csv", text, &csv(), &ShipLimits::of(&ship("ships/otello_ballast.toml")));
+    assert!(!warned(&with_ship), "{:?}", with_ship.notes);
+    assert!(with_ship.notes.iter().any(|n| n.contains("local quadratic fit")), "{:?}", with_ship.notes);
+}

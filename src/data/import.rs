@@ -1725,7 +1725,11 @@ impl Differentiation<'_> {
     fn how(&self) -> String {
         match self.half_width {
             Some(h) => format!("by a local quadratic fit over ±{h:.2} s (0.1 L/U)"),
-            None => "by central differences (no ship length to set a smoothing width)".to_string(),
+            // Said where it is read: a measure made from noise looks like any other.
+            None => "by central differences (no ship length to set a smoothing width: from noisy positions or angles \
+                     the rates and velocities are noisy, and so are the measures made from them, such as V/V0 and \
+                     the steady drift; give --ship, or lpp_m in a format file)"
+                .to_string(),
         }
     }
 }
