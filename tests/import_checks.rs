@@ -64,6 +64,12 @@ fn zigzag() -> &'static str {
     })
 }
 
+/// `text` with its first comment line (the synth line naming the ship and its length) replaced
+/// by a plain comment: a record that gives no length, with the same line numbers.
+fn without_length(text: &str) -> String {
+    format!("# a record of unknown length\n{}", text.split_once('\n').expect("comment line").1)
+}
+
 /// The file line of 0-based data row `row` of a synth file (2 comment lines and a header).
 fn line_of_row(row: usize) -> usize {
     row + 4
@@ -148,10 +154,17 @@ fn a_spike_on_any_channel_is_refused_with_its_line() {
         ),
         (edit(text, "roll_deg", at, |_| "170".into()), &none, vec!["`roll_deg` (roll)", "heel 170 deg is beyond 90°"]),
         (edit(text, "roll_deg", at, |v| format!("{}", v + 25.0)), &none, vec!["`roll_deg` (roll)", "the heel jumps 2"]),
+        // Without a length the bound is the default 20 °/s; the synth file's own length, like
+        // the ship's, makes it |r| L/U = 3: 3 × 8.4 m/s / 190.5 m = 7.6 °/s.
+        (
+            edit(&without_length(text), "yaw_rate_degps", at, |_| "500".into()),
+            &none,
+            vec!["`yaw_rate_degps` (yaw_rate)", "yaw rate 500 deg/s is beyond 20.00 °/s"],
+        ),
         (
             edit(text, "yaw_rate_degps", at, |_| "500".into()),
             &none,
-            vec!["`yaw_rate_degps` (yaw_rate)", "yaw rate 500 deg/s is beyond 20.00 °/s"],
+            vec!["`yaw_rate_degps` (yaw_rate)", "yaw rate 500 deg/s is beyond 7.61 °/s", "with L = 190.5 m"],
         ),
         // With the ship's length the bound is |r| L/U = 3: 3 × 8.4 m/s / 190.5 m = 7.6 °/s.
         (
@@ -359,10 +372,29 @@ fn a_record_without_roll_imports_for_a_ship_without_a_roll_model() {
 /// With the ship the same record is smoothed over ±0.1 L/U, and the warning is not there.
 #[test]
 fn velocities_without_a_ship_length_are_said_to_be_noisy() {
-    let text = zigzag();
+    let text = &without_length(zigzag());
     let warned = |m: &Measured| m.notes.iter().any(|n| n.contains("central differences") && n.contains("give --ship"));
     assert!(warned(&read("no_ship.csv", text, &csv(), &ShipLimits::default())));
     let with_ship = read("with_ship.csv", text, &csv(), &ShipLimits::of(&ship("ships/otello_ballast.toml")));
     assert!(!warned(&with_ship), "{:?}", with_ship.notes);
     assert!(with_ship.notes.iter().any(|n| n.contains("local quadratic fit")), "{:?}", with_ship.notes);
+}
+
+/// A `synth` file names its ship's length in its first comment line; without --ship the import
+/// takes it, and so smooths and measures as it would with the ship: the same velocities and the
+/// same measures in L.
+#[test]
+fn a_synth_file_gives_its_own_length() {
+    let text = zigzag();
+    let own = read("own_length.csv", text, &csv(), &ShipLimits::default());
+    assert_eq!(own.lpp_m, Some(190.5));
+    assert!(own.notes.iter().any(|n| n.contains("L = 190.5 m from the file's `helmsman synth` comment line")), "{:?}", own.notes);
+    assert!(!own.notes.iter().any(|n| n.contains("central differences")), "{:?}", own.notes);
+    let with_ship = read("with_ship.csv", text, &csv(), &ShipLimits::of(&ship("ships/otello_ballast.toml")));
+    assert_eq!(own.traces.u, with_ship.traces.u);
+    assert_eq!(own.traces.v, with_ship.traces.v);
+    let measures = |m: &Measured| helmsman::measures::zigzag(&m.record(&m.orders()));
+    let (a, b) = (measures(&own).expect("a zig-zag"), measures(&with_ship).expect("a zig-zag"));
+    assert!(a.initial_turning_L.is_some(), "{a:?}");
+    assert_eq!(format!("{a:?}"), format!("{b:?}"));
 }

@@ -143,12 +143,12 @@ pub struct RunShip {
 pub fn ship_of_run(ship: &crate::model::Ship, file: &Path, m: &crate::data::Measured) -> Result<RunShip> {
     let head =
         std::fs::read(file).map(|b| String::from_utf8_lossy(&b[..b.len().min(600)]).into_owned()).unwrap_or_default();
-    let who = synth::ship_named_in(&head).or_else(|| {
+    let who = crate::data::synth_header::ship_named_in(&head).or_else(|| {
         m.title.as_ref().and_then(|t| ["KVLCC2", "KCS", "5415"].iter().find(|n| t.contains(*n)).map(|n| n.to_string()))
     });
     // The format's L (a MARIN record's) is checked by `compare` and `discover` themselves, after
     // the speed check that names a full-scale/model-scale mix-up.
-    let length = synth::lpp_named_in(&head);
+    let length = crate::data::synth_header::lpp_named_in(&head);
     if let Some(l) = length
         && (l - ship.l).abs() > crate::data::compare::RUN_LENGTH_TOLERANCE * ship.l
     {

@@ -15,6 +15,10 @@
 //! |r| L/U = 3. A yaw- or roll-rate column must agree in sign and size with the rate of change of
 //! its angle, when the record turns enough to tell.
 //!
+//! The ship's length L (the smoothing width 0.1 L/U of velocities from positions, the measures
+//! in L) comes from the ship, else the format's `lpp_m`, else the file: a MARIN title line or
+//! the comment line `synth` writes ([`super::synth_header`]).
+//!
 //! Format file (TOML; see `formats/` for examples):
 //!
 //! ```toml
@@ -936,7 +940,7 @@ pub fn import_text(file: &str, text: &str, format: &Format, limits: &ShipLimits)
     // Title (MARIN line 2): the manoeuvre and the ship.
     let title =
         if format.marin_title { lines.get(1).map(|l| l.trim().to_string()).filter(|l| !l.is_empty()) } else { None };
-    let id = identify(format, limits, title.as_deref(), &mut notes);
+    let id = identify(format, limits, title.as_deref(), super::synth_header::lpp_named_in(text), &mut notes);
 
     // Which column holds each channel, in which unit; then the rows.
     let header = read_header(file, &lines, format, &mut notes)?;
@@ -1051,10 +1055,21 @@ struct Identity {
     rudder_limit_source: String,
 }
 
-/// The ship's limits win over the format's, and both over what a MARIN title line names.
-fn identify(format: &Format, limits: &ShipLimits, title: Option<&str>, notes: &mut Vec<String>) -> Identity {
+/// The ship's limits win over the format's, and both over what the file names: a MARIN title
+/// line, or the length in a `synth` file's comment line (`synth_lpp_m`).
+fn identify(
+    format: &Format,
+    limits: &ShipLimits,
+    title: Option<&str>,
+    synth_lpp_m: Option<f64>,
+    notes: &mut Vec<String>,
+) -> Identity {
     let mut manoeuvre = format.manoeuvre.clone();
     let mut lpp_m = limits.lpp_m.or(format.lpp_m);
+    if let (None, Some(l)) = (lpp_m, synth_lpp_m) {
+        lpp_m = Some(l);
+        notes.push(format!("L = {l} m from the file's `helmsman synth` comment line"));
+    }
     let mut max_rudder = limits.max_rudder_rad.or(format.max_rudder_rad);
     let mut rudder_limit_source = if limits.max_rudder_rad.is_some() {
         format!("the ship's maximum ({})", limits.name.as_deref().unwrap_or("ship file"))

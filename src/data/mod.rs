@@ -14,6 +14,7 @@
 pub mod compare;
 pub mod import;
 pub mod plot;
+pub mod synth_header;
 
 pub use import::{Channel, DataError, Format, ShipLimits, import, import_text};
 

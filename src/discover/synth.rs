@@ -9,6 +9,8 @@
 //! the sample interval as 0.9^(Δt/0.1 s). The rates r and p are not in DISCOVERY.md's list; they
 //! get white noise of 0.02 °/s (assumption: a fibre-optic rate gyro's short-term noise).
 
+/// The first comment line of a synthetic file (its format is the data module's, which reads it).
+pub use crate::data::synth_header::ship_comment;
 use super::rng::Rng;
 use crate::sim::Record;
 
@@ -169,30 +171,4 @@ pub fn to_csv(comment: &[String], rows: &[[f64; 9]]) -> String {
         out.push('\n');
     }
     out
-}
-
-/// The first comment line of a synthetic file, naming the ship (`discover` uses it to refuse
-/// runs of different ships mixed).
-pub fn ship_comment(ship_name: &str, lpp_m: f64) -> String {
-    format!("helmsman synth: ship = \"{ship_name}\", lpp_m = {lpp_m}")
-}
-
-/// The ship a file names in its comment lines (synthetic files) or its MARIN title.
-pub fn ship_named_in(text: &str) -> Option<String> {
-    for line in text.lines().take(5) {
-        if let Some(rest) = line.trim_start().strip_prefix("# helmsman synth: ship = \"") {
-            return rest.split('"').next().map(str::to_string);
-        }
-    }
-    None
-}
-
-/// The ship length a synthetic file's comment gives.
-pub fn lpp_named_in(text: &str) -> Option<f64> {
-    for line in text.lines().take(5) {
-        if let Some(i) = line.find("lpp_m = ") {
-            return line[i + 8..].split([',', ' ']).next().and_then(|s| s.parse().ok());
-        }
-    }
-    None
 }
