@@ -151,6 +151,75 @@ impl Helmsman for ZigZag {
     }
 }
 
+/// The rudder held at 0 until `t_exec`, then ordered to `rudder` at that exact instant (an order
+/// with `at_s`, as a script's `#{ rudder: …, at: t }`), however coarse the control step.
+struct ExecuteAt {
+    t_exec: f64,
+    rudder: f64,
+}
+
+impl Helmsman for ExecuteAt {
+    fn step(&mut self, c: &Context, obs: &Observation, _e: &mut Events) -> Result<Orders, HelmError> {
+        let t = obs.now.t;
+        if t >= self.t_exec {
+            return Ok(Orders { rudder_rad: self.rudder, ..Default::default() });
+        }
+        let at_s = (t + c.control_dt_s > self.t_exec).then_some(self.t_exec);
+        Ok(Orders { rudder_rad: if at_s.is_some() { self.rudder } else { 0.0 }, at_s, ..Default::default() })
+    }
+}
+
+/// MODEL.md §11 measures a turn "from the rudder execute": with the order given at 50.05 s, the
+/// advance, transfer and times are the same at a 0.1 s and a 2 s control step (the samples fall
+/// at 50.1 and 52 s). Taken from the first sample after the execute, as they were, the advance
+/// at 2 s came out 2.9 % short and time_90 1.9 % short.
+#[test]
+fn turning_measures_start_at_the_execute_not_at_the_next_sample() {
+    let s = ship("ships/otello_ballast.toml", &[]);
+    let measure = |control_dt: f64| {
+        let cfg = RunConfig { duration_s: 400.0, control_dt_s: Some(control_dt), ..Default::default() };
+        let rec = run(&s, &mut ExecuteAt { t_exec: 50.05, rudder: 35f64.to_radians() }, &cfg).unwrap();
+        turning(&rec).expect("a turn")
+    };
+    let (fine, coarse) = (measure(0.1), measure(2.0));
+    assert_eq!(coarse.execute_time_s, 50.05);
+    for (what, a, b) in [
+        ("advance", fine.advance_m.unwrap(), coarse.advance_m.unwrap()),
+        ("transfer", fine.transfer_m.unwrap(), coarse.transfer_m.unwrap()),
+        ("tactical diameter", fine.tactical_diameter_m.unwrap(), coarse.tactical_diameter_m.unwrap()),
+        ("time to 90°", fine.time_90_s.unwrap(), coarse.time_90_s.unwrap()),
+    ] {
+        assert!(((a - b) / a).abs() < 2e-4, "{what}: {a} at 0.1 s, {b} at 2 s");
+    }
+}
+
+/// The zig-zag's initial heading, initial turning and times start at the first execute itself too.
+#[test]
+fn zigzag_measures_start_at_the_first_execute() {
+    let s = ship("ships/otello_ballast.toml", &[]);
+    struct Late(ExecuteAt, ZigZag);
+    impl Helmsman for Late {
+        fn step(&mut self, c: &Context, o: &Observation, e: &mut Events) -> Result<Orders, HelmError> {
+            if o.now.t < self.0.t_exec { self.0.step(c, o, e) } else { self.1.step(c, o, e) }
+        }
+    }
+    let measure = |control_dt: f64| {
+        let cfg = RunConfig { duration_s: 400.0, control_dt_s: Some(control_dt), ..Default::default() };
+        let rudder = 10f64.to_radians();
+        let mut helm = Late(ExecuteAt { t_exec: 50.05, rudder }, ZigZag { rudder, side: 1.0 });
+        zigzag(&run(&s, &mut helm, &cfg).unwrap()).expect("a zig-zag")
+    };
+    let (fine, coarse) = (measure(0.1), measure(1.0));
+    assert_eq!(coarse.execute_times_s[0], 50.05);
+    let (a, b) = (fine.initial_turning_m.unwrap(), coarse.initial_turning_m.unwrap());
+    assert!(((a - b) / a).abs() < 1e-3, "initial turning {a} m at 0.1 s, {b} m at 1 s");
+    let (a, b) = (fine.time_to_10deg_s.unwrap(), coarse.time_to_10deg_s.unwrap());
+    assert!((a - b).abs() < 0.05, "time to 10°: {a} s at 0.1 s, {b} s at 1 s");
+    // The time to the 2nd execute is that of the executes it reports.
+    let t = &coarse.execute_times_s;
+    assert!((coarse.time_to_second_execute_s.unwrap() - (t[1] - t[0])).abs() < 1e-9);
+}
+
 /// With the propeller ordered to stop, the governor runs n down and the ship slows: the thrust
 /// never exceeds the approach thrust and the speed never grows (the B-series cubic beyond its
 /// zero-thrust advance ratio had pushed the Otello to 97 kn).

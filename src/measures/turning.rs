@@ -13,7 +13,7 @@
 //! at 0.5 m/s fitted 4.31 L against its 3.50 L in still water at the same speed and rate), so the
 //! current's drift is taken out of the track before the fit ([`through_water`]).
 
-use super::{Side, first_crossing, has_roll, mean, order_sign, order_tolerance, per_l, tail};
+use super::{Side, execute_instant, first_crossing, has_roll, mean, order_sign, order_tolerance, per_l, psi_at, tail};
 use crate::sim::record::{Record, Sample};
 use serde::Serialize;
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
@@ -155,7 +155,10 @@ pub fn turns(rec: &Record) -> Vec<TurningMeasures> {
     out
 }
 
-/// The measures of the turn whose execute is sample `exec`.
+/// The measures of the turn whose execute is first seen at sample `exec`. They are taken from
+/// the execute itself, interpolated between the samples around it when the order fell between
+/// them (an order given `at` an instant, or a coarse control step): from the sample after it the
+/// advance of a turn ordered 1.95 s before a 2 s sample came out 2.9 % short.
 fn turn_from(rec: &Record, exec: usize) -> Option<TurningMeasures> {
     let s = rec.samples.as_slice();
     let e = &s[exec];
@@ -164,12 +167,14 @@ fn turn_from(rec: &Record, exec: usize) -> Option<TurningMeasures> {
     let sign = side.sign();
     let end = hold_end(s, exec, side, tol);
     let hold = &s[exec..end];
+    let at = execute_instant(rec, exec);
+    let psi0 = psi_at(s, &at);
 
-    let turned = |p: &Sample| sign * (p.psi - e.psi);
-    let (ch, sh) = (e.psi.cos(), e.psi.sin());
+    let turned = |p: &Sample| sign * (p.psi - psi0);
+    let (ch, sh) = (psi0.cos(), psi0.sin());
     // Along and across (toward the turn) the approach heading, from the execute position.
-    let along = |x: f64, y: f64| (x - e.x) * ch + (y - e.y) * sh;
-    let across = |x: f64, y: f64| sign * (-(x - e.x) * sh + (y - e.y) * ch);
+    let along = |x: f64, y: f64| (x - at.x) * ch + (y - at.y) * sh;
+    let across = |x: f64, y: f64| sign * (-(x - at.x) * sh + (y - at.y) * ch);
 
     let c90 = first_crossing(hold, 0, hold.len(), FRAC_PI_2, turned);
     let c180 = first_crossing(hold, 0, hold.len(), PI, turned);
@@ -191,15 +196,15 @@ fn turn_from(rec: &Record, exec: usize) -> Option<TurningMeasures> {
     Some(TurningMeasures {
         side,
         rudder_deg: e.delta_c.to_degrees(),
-        execute_time_s: e.t,
+        execute_time_s: at.t,
         advance_m,
         advance_L: advance_m.and_then(|m| per_l(m, rec)),
         transfer_m,
         transfer_L: transfer_m.and_then(|m| per_l(m, rec)),
         tactical_diameter_m: tactical_m,
         tactical_diameter_L: tactical_m.and_then(|m| per_l(m, rec)),
-        time_90_s: c90.map(|c| c.t - e.t),
-        time_180_s: c180.map(|c| c.t - e.t),
+        time_90_s: c90.map(|c| c.t - at.t),
+        time_180_s: c180.map(|c| c.t - at.t),
         steady_diameter_m,
         steady_diameter_L: steady_diameter_m.and_then(|m| per_l(m, rec)),
         steady_speed_mps,

@@ -6,7 +6,7 @@
 //! measured from the record rather than assumed to be the nominal x°). The initial turning
 //! distance is the track run by the midship point from the first execute to 10° heading change.
 
-use super::{Side, execute_instant, first_crossing, order_sign, order_tolerance, per_l, psi_at};
+use super::{Crossing, Side, execute_instant, first_crossing, order_sign, order_tolerance, per_l, psi_at};
 use crate::sim::record::{Record, Sample};
 use serde::Serialize;
 
@@ -75,10 +75,13 @@ pub fn zigzag(rec: &Record) -> Option<ZigzagMeasures> {
     let s = rec.samples.as_slice();
     let ex = execute_indices(s);
     let first = *ex.first()?;
-    let e1 = &s[first];
     let tol = order_tolerance(s);
-    let first_side = Side::of(f64::from(order_sign(e1.delta_c, tol)))?;
-    let dev = |p: &Sample| p.psi - e1.psi;
+    let first_side = Side::of(f64::from(order_sign(s[first].delta_c, tol)))?;
+    // The first execute itself, between the samples around it when the order fell between them:
+    // the initial heading, and the start of the initial turning and of the times.
+    let e1 = execute_instant(rec, first);
+    let psi0 = psi_at(s, &e1);
+    let dev = |p: &Sample| p.psi - psi0;
 
     let mut check_angles = Vec::new();
     let mut overshoots = Vec::new();
@@ -88,7 +91,7 @@ pub fn zigzag(rec: &Record) -> Option<ZigzagMeasures> {
     for (k, &i) in ex.iter().enumerate().skip(1) {
         // The heading has been swinging to the side of the previous order.
         let toward = -f64::from(order_sign(s[i].delta_c, tol));
-        let check = toward * (psi_at(s, &execute_instant(rec, i)) - e1.psi);
+        let check = toward * (psi_at(s, &execute_instant(rec, i)) - psi0);
         check_angles.push(check.to_degrees());
         let end = ex.get(k + 1).copied().unwrap_or(s.len());
         match peak(&s[i..end], |p| toward * dev(p)) {
@@ -118,7 +121,7 @@ pub fn zigzag(rec: &Record) -> Option<ZigzagMeasures> {
         None => s.len(),
     };
     let c10 = first_crossing(s, first, first_swing_end, INITIAL_TURNING_HEADING_RAD, |p| side * dev(p));
-    let initial_turning_m = c10.map(|c| track_length(s, first, c.index, c.fraction));
+    let initial_turning_m = c10.map(|c| track_length(s, &e1, c.index, c.fraction));
     let time = |k: usize| ex.get(k).map(|&i| execute_instant(rec, i).t - e1.t);
 
     Some(ZigzagMeasures {
@@ -180,12 +183,21 @@ fn parabola_vertex(p0: (f64, f64), p1: (f64, f64), p2: (f64, f64)) -> Option<(f6
     (tau >= -d1 && tau <= d2).then(|| (p1.0 + tau, p1.1 - b * b / (4.0 * a)))
 }
 
-/// Track length of the midship point from sample `from` to the point `fraction` of the way
-/// from sample `to − 1` to `to` \[m\].
-fn track_length(s: &[Sample], from: usize, to: usize, fraction: f64) -> f64 {
+/// Track length of the midship point from the point `from` (a fraction of the way from the
+/// sample before `from.index` to it) to the point `fraction` of the way from sample `to − 1` to
+/// `to` \[m\].
+fn track_length(s: &[Sample], from: &Crossing, to: usize, fraction: f64) -> f64 {
     let chord = |i: usize| (s[i].x - s[i - 1].x).hypot(s[i].y - s[i - 1].y);
-    let whole: f64 = (from + 1..to).map(chord).sum();
-    if to > from { whole + fraction * chord(to) } else { 0.0 }
+    let i = from.index;
+    if to < i || (to == i && fraction <= from.fraction) {
+        return 0.0;
+    }
+    if to == i {
+        return (fraction - from.fraction) * chord(i);
+    }
+    let start = if i > 0 { (1.0 - from.fraction) * chord(i) } else { 0.0 };
+    let whole: f64 = (i + 1..to).map(chord).sum();
+    start + whole + fraction * chord(to)
 }
 
 #[cfg(test)]
