@@ -153,6 +153,40 @@ fn zigzag_written_and_read(ship_file: &str, dir: &std::path::Path) -> (Ship, hel
     (s, rec, m)
 }
 
+/// A zig-zag whose orders are recorded at 1 Hz: each counter order is known only to within the
+/// second before the sample that shows it, and is timed where the heading reached the check
+/// angle. Its overshoots are those of the full-rate record (at the sample times they came out
+/// 0.4° low: 4.89° against 5.32° on the 10°/10° zig-zag).
+#[test]
+fn orders_recorded_at_one_hertz_give_the_full_rate_overshoots() {
+    let scratch = temp_dir("orders-at-one-hertz");
+    let (s, _, full) = zigzag_written_and_read("ships/otello_ballast.toml", scratch.path());
+    let text = std::fs::read_to_string(scratch.path().join("zigzag.csv")).expect("read");
+    let mut rows = 0;
+    let coarse: String = text
+        .lines()
+        .filter(|l| {
+            let data = l.starts_with(|c: char| c.is_ascii_digit() || c == '-');
+            rows += usize::from(data);
+            !data || (rows - 1) % 10 == 0
+        })
+        .flat_map(|l| [l, "\n"])
+        .collect();
+    let path = scratch.path().join("zigzag_1hz.csv");
+    std::fs::write(&path, coarse).expect("write");
+    let format = Format::load(&crate_dir().join("formats/helmsman_record.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let sparse = import(&path, &format, &ShipLimits::of(&s)).unwrap_or_else(|e| panic!("{e}"));
+    assert!((sparse.dt_s - 1.0).abs() < 1e-9, "{}", sparse.dt_s);
+    let orders = sparse.orders();
+    assert!(orders.orders.iter().skip(1).all(|o| o.source == "recorded; timed at the check angle"), "{:?}", orders.orders);
+    assert!(orders.notes.iter().any(|n| n.contains("timed where the heading reached the 20° check angle")), "{:?}", orders.notes);
+    let (a, b) = (measures(&full).zigzag.expect("zig-zag"), measures(&sparse).zigzag.expect("zig-zag"));
+    assert!(a.overshoots_deg.len() >= 2 && a.overshoots_deg.len() == b.overshoots_deg.len(), "{a:?} {b:?}");
+    for (x, y) in a.overshoots_deg.iter().zip(&b.overshoots_deg) {
+        assert!((x - y).abs() < 0.02, "overshoots {:?} at full rate, {:?} at 1 Hz", a.overshoots_deg, b.overshoots_deg);
+    }
+}
+
 #[test]
 fn a_simulated_run_written_as_csv_replays_to_itself() {
     // Both formulations: the thesis form's body origin is G, the MMG form's midship, and the CSV

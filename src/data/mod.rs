@@ -266,7 +266,8 @@ pub struct RudderOrder {
     pub index: usize,
     /// Ordered rudder \[deg\], + starboard.
     pub rudder_deg: f64,
-    /// Where it came from: "recorded", "file start", "rudder movement", "zig-zag rule".
+    /// Where it came from: "recorded", "recorded; timed at the check angle", "file start",
+    /// "rudder movement", "zig-zag rule".
     pub source: String,
     /// For a zig-zag counter order: time from the order to the rudder's movement \[s\].
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -562,12 +563,62 @@ impl Measured {
                 });
             }
         }
-        RudderOrders {
-            initial_deg: 0.0,
-            orders,
-            manoeuvre: self.manoeuvre.clone(),
-            notes: vec!["rudder orders as recorded".into()],
-            delta_c: rec.to_vec(),
+        let mut notes = vec!["rudder orders as recorded".into()];
+        self.time_recorded_counter_orders(&mut orders, &mut notes);
+        RudderOrders { initial_deg: 0.0, orders, manoeuvre: self.manoeuvre.clone(), notes, delta_c: rec.to_vec() }
+    }
+
+    /// A recorded order is known only to lie between the sample before the one that shows it and
+    /// that one. In a zig-zag the counter orders are given when the heading reaches the check
+    /// angle, so where that crossing lies in the interval it is the order's instant (the source
+    /// says so). The overshoots are measured beyond the heading at the execute: an Otello
+    /// 10°/10° zig-zag whose orders were recorded at 1 Hz gave 4.89°, 7.33° and 6.72° at the
+    /// sample times, against 5.32°, 7.70° and 7.14°.
+    ///
+    /// The check angle is the manoeuvre's when the file or format names one, else that of an x/x
+    /// zig-zag when the orders alternate with one magnitude.
+    fn time_recorded_counter_orders(&self, orders: &mut [RudderOrder], notes: &mut Vec<String>) {
+        let tr = &self.traces;
+        let mut executes: Vec<usize> = Vec::new();
+        for (k, o) in orders.iter().enumerate() {
+            let last = executes.last().map(|&e| orders[e].rudder_deg.signum());
+            if o.rudder_deg != 0.0 && last != Some(o.rudder_deg.signum()) {
+                executes.push(k);
+            }
+        }
+        let (Some(&first), true) = (executes.first(), executes.len() >= 2) else { return };
+        let magnitude = orders[first].rudder_deg.abs();
+        let check_deg = match &self.manoeuvre {
+            Some(Manoeuvre::Zigzag { heading_deg, .. }) => *heading_deg,
+            Some(Manoeuvre::Turning { .. }) => return,
+            None if executes
+                .iter()
+                .all(|&k| (orders[k].rudder_deg.abs() - magnitude).abs() <= ZIGZAG_MAGNITUDE_SPREAD * magnitude) =>
+            {
+                magnitude
+            }
+            None => return,
+        };
+        let (check, psi_ref) = (check_deg.to_radians(), tr.psi[orders[first].index]);
+        let mut timed = 0;
+        for w in executes.windows(2) {
+            let (side, o) = (orders[w[0]].rudder_deg.signum(), &mut orders[w[1]]);
+            let i = o.index;
+            if i == 0 {
+                continue;
+            }
+            let (a, b) = (side * (tr.psi[i - 1] - psi_ref), side * (tr.psi[i] - psi_ref));
+            if a < check && check <= b {
+                o.t_s = tr.t[i - 1] + (check - a) / (b - a) * (tr.t[i] - tr.t[i - 1]);
+                o.source = "recorded; timed at the check angle".into();
+                timed += 1;
+            }
+        }
+        if timed > 0 {
+            notes.push(format!(
+                "zig-zag: {timed} of the {} recorded counter orders timed where the heading reached the {check_deg}° check angle, between the sample that records the order and the one before",
+                executes.len() - 1
+            ));
         }
     }
 
