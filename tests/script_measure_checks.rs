@@ -145,6 +145,26 @@ fn the_steady_turning_diameter_is_the_circle_through_the_water() {
     assert!((drifted.time_90_s.unwrap() - still.time_90_s.unwrap()).abs() < 1e-6);
 }
 
+/// zigzag.rhai and vszz.rhai with `pullout` end with the rudder at midship; "the residual rate of
+/// turn is the pull-out measure", so the summary gives it, as for a turn (it gave none).
+#[test]
+fn a_zigzag_ended_with_a_pullout_gives_its_residual_rate() {
+    let otello = ship("otello_ballast", &[]);
+    for script in ["zigzag.rhai", "vszz.rhai"] {
+        let rec = run_std(&otello, script, &[("pullout", "true")], 5000.0);
+        assert_eq!(rec.end.reason, EndReason::ScriptStop, "{script}: {:?}", rec.end);
+        let m = summary(&rec);
+        assert_eq!(m["manoeuvre"], "zigzag", "{script}");
+        let pulls = helmsman::measures::pullouts(&rec);
+        assert_eq!(pulls.len(), 1, "{script}: {pulls:?}");
+        assert_eq!(number(&m, "residual_rate_degps"), pulls[0].residual_rate_degps, "{script}");
+        assert_eq!(m["residual_rate_settled"], pulls[0].settled, "{script}");
+        // Without the pull-out there is none.
+        let plain = summary(&run_std(&otello, script, &[], 5000.0));
+        assert!(!plain.contains_key("residual_rate_degps"), "{script}: {plain:?}");
+    }
+}
+
 /// The pull-out test turns to both sides (pullout.rhai); the measures of each turn are there,
 /// in order, beside the first turn's (only the starboard turn's were). Each turn's side and
 /// rudder are the script's orders, its execute the script's mark, and its steady diameter the

@@ -218,7 +218,9 @@ pub fn summary(rec: &Record) -> Map<String, Value> {
         every_turn(rec, &mut out);
     }
     let pulls = pullouts(rec);
-    if k == Kind::Turning {
+    // A turning circle, or a zig-zag ended with a pull-out (zigzag.rhai and vszz.rhai with
+    // `pullout`): the order returns to midship only there.
+    if matches!(k, Kind::Turning | Kind::Zigzag) {
         if let Some(p) = pulls.first() {
             out.insert("residual_rate_degps".into(), p.residual_rate_degps.into());
             out.insert("residual_rate_settled".into(), p.settled.into());
