@@ -152,6 +152,27 @@ fn an_at_outside_the_last_and_next_control_step_is_an_error() {
     assert_eq!(rec.end.reason, EndReason::Duration, "{:?}", rec.end);
 }
 
+/// An order `at` an instant in the last control step re-integrates it; the step after that is
+/// the next order's last step again. A second such order in a row was refused ("`at: 5.15` lies
+/// outside … [5.2, 5.3] s").
+#[test]
+fn orders_in_the_last_step_can_follow_each_other() {
+    let src = "let n = 0;\nfn step(s) {\n  if s.t > 5.0 { n += 1; if n > 3 { stop(\"ok\"); }\n    return #{ rudder: 5.0 * n, at: s.t - 0.5 * s.control_dt }; }\n  0.0\n}";
+    let rec = run_src(src, &[], 10.0);
+    assert_eq!(rec.end.reason, EndReason::ScriptStop, "{:?}", rec.end);
+    let placed: Vec<(f64, f64)> =
+        rec.orders.iter().filter(|o| o.rudder_rad != 0.0).map(|o| (o.t_s, o.rudder_rad.to_degrees())).collect();
+    assert_eq!(placed.len(), 3, "{placed:?}");
+    let h = rec.control_dt_s;
+    for (k, (t, deg)) in placed.iter().enumerate() {
+        // Half a step before the control step it was given at, and one step after the last.
+        let steps = t / h + 0.5;
+        assert!(*t > 5.0 - h && (steps - steps.round()).abs() < 1e-6, "{placed:?} with steps of {h} s");
+        assert!(k == 0 || (t - placed[k - 1].0 - h).abs() < 1e-9, "{placed:?}");
+        assert!((deg - 5.0 * (k + 1) as f64).abs() < 1e-9, "{placed:?}");
+    }
+}
+
 #[test]
 fn string_returned_is_an_error() {
     let rec = run_src("fn step(s) { \"hard a-port\" }", &[], 10.0);

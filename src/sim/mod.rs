@@ -563,6 +563,9 @@ impl<'a> Simulation<'a> {
                     return false;
                 }
                 self.sample_if_due();
+                // The step about to be integrated is the next order's "last step", as in the
+                // other branches: without this an `at` in it was refused as outside the window.
+                self.last_start = Some((self.t, self.state, self.record.samples.len()));
             }
             Some(a) if a > t_now => {
                 self.last_start = Some((self.t, self.state, self.record.samples.len()));
