@@ -220,6 +220,33 @@ fn zigzag_measures_start_at_the_first_execute() {
     assert!((coarse.time_to_second_execute_s.unwrap() - (t[1] - t[0])).abs() < 1e-9);
 }
 
+/// MODEL.md §12 holds the orders over each step. A propeller without an engine takes an rpm order
+/// at once; the first RK4 stage of the step after the order used to see the old speed, which made
+/// that step first order: u 10 s after a step from 11.9 to 5 rps on the KVLCC2 model changed by
+/// 5.2e-5, 2.6e-5, 1.3e-5 m/s as the step halved. Held over the step, the order leaves only
+/// RK4's error, which on so slow a response is at rounding.
+#[test]
+fn an_rpm_step_keeps_the_integrator_fourth_order() {
+    struct RpmStep;
+    impl Helmsman for RpmStep {
+        fn step(&mut self, _c: &Context, o: &Observation, _e: &mut Events) -> Result<Orders, HelmError> {
+            Ok(Orders { n_rps: (o.now.t >= 20.0 - 1e-9).then_some(5.0), ..Default::default() })
+        }
+    }
+    let s = ship("ships/kvlcc2_model.toml", &[]);
+    let u_at_30 = |dt: f64| {
+        let cfg =
+            RunConfig { duration_s: 30.0, dt_s: Some(dt), control_dt_s: Some(0.06), ..Default::default() };
+        let rec = run(&s, &mut RpmStep, &cfg).unwrap();
+        assert_eq!(rec.end.reason, EndReason::Duration, "{:?}", rec.end);
+        let last = rec.samples.last().unwrap();
+        assert!((last.t - 30.0).abs() < 1e-9 && (last.n - 5.0).abs() < 1e-12, "{last:?}");
+        last.u
+    };
+    let (a, b, c) = (u_at_30(0.06), u_at_30(0.03), u_at_30(0.015));
+    assert!((a - b).abs() < 1e-9 && (b - c).abs() < 1e-9, "u(30 s) {a}, {b}, {c} m/s at steps of 0.06, 0.03, 0.015 s");
+}
+
 /// With the propeller ordered to stop, the governor runs n down and the ship slows: the thrust
 /// never exceeds the approach thrust and the speed never grows (the B-series cubic beyond its
 /// zero-thrust advance ratio had pushed the Otello to 97 kn).

@@ -6,12 +6,17 @@ use crate::model::math;
 
 /// x(t) of a rate-limited first-order lag started at `x0` towards `target`, `t` ≥ 0 after start.
 /// `time_constant` T ≥ 0, `max_rate` > 0 (infinite: a step to the target).
+///
+/// A step (T = 0, no rate limit) is at its target from its start, t = 0 included: the order is
+/// in force from the instant it is given, so an RK4 step that starts there evaluates its first
+/// stage with it, as the other three. At the old value that stage made the step first order in
+/// time (MODEL.md §12 holds the orders over the step). Every other actuator is continuous.
 #[inline]
 pub fn rate_limited_lag(x0: f64, target: f64, time_constant: f64, max_rate: f64, t: f64) -> f64 {
     let e0 = target - x0;
     let a = e0.abs();
-    if a == 0.0 || t <= 0.0 {
-        return if t <= 0.0 { x0 } else { target };
+    if a == 0.0 || t < 0.0 {
+        return x0;
     }
     if !max_rate.is_finite() {
         return if time_constant > 0.0 { target - e0 * math::exp(-t / time_constant) } else { target };

@@ -623,8 +623,13 @@ impl<'a> Simulation<'a> {
                 }
                 _ => n,
             };
-            if self.ship.engine.is_none() {
+            if self.ship.engine.is_none() && self.rpm.target() != self.n_c {
+                // The propeller takes the order at once, from t: the forces cached at t for the
+                // next step's first RK4 stage had the old speed.
+                debug_assert_eq!(t, self.t, "orders are applied at the current time");
                 self.rpm.order(t, self.n_c);
+                self.last_instant = Instant::NONE;
+                self.current = evaluate(self.ship, &self.mass, &self.state, &self.now().inputs);
             }
         }
         let change = OrderChange { t_s: t, rudder_rad: self.rudder.target(), n_rps: self.n_c };
