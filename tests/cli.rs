@@ -91,6 +91,10 @@ fn imo_does_not_pass_a_ship_whose_turns_run_away() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
     assert_eq!(v["pass"], true);
     assert_eq!(v["criteria"].as_array().map(Vec::len), Some(12));
+    // The stopping criterion is not simulated, so the verdict says what "all" covers.
+    assert!(v["not_simulated"].to_string().contains("stopping"), "{}", v["not_simulated"]);
+    let text = String::from_utf8(helmsman(&["imo", "--ship", OTELLO]).stdout).expect("utf-8");
+    assert!(text.contains("all criteria simulated are met (stopping is not simulated, see below)"), "{text}");
 }
 
 #[test]

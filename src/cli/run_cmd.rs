@@ -428,7 +428,15 @@ pub fn imo_main(a: ImoArgs) -> Result<ExitCode> {
             let limit = format!("{:.2}", c.limit);
             outln!("{m:<22} {:<28} {value:>7} {:<3} {limit:>7} {:<3} {verdict}", c.name, c.unit, c.unit)?;
         }
-        outln!("{}", if all_pass { "all criteria met" } else { "some criteria are NOT met" })?;
+        // The stopping criterion is not among them (see the last line), so "all" says of what.
+        outln!(
+            "{}",
+            if all_pass {
+                "all criteria simulated are met (stopping is not simulated, see below)"
+            } else {
+                "some criteria are NOT met"
+            }
+        )?;
         outln!("pull-outs (MSC/Circ.1053, not a criterion): residual rate of turn with the rudder back at midship")?;
         for (name, rec) in results.iter().filter(|(n, _)| n.starts_with("turning")) {
             if let Ok(rec) = rec {
