@@ -276,6 +276,21 @@ fn a_propeller_ordered_to_stop_slows_the_ship() {
     }
 }
 
+/// MODEL.md §6 clamps the thesis rudder's slip ratio to [0, 0.95] "and reports" it. While the
+/// governor runs the Otello's propeller down at speed the slip goes negative; the report must not
+/// depend on whether a sample falls then (it was collected at the samples only).
+#[test]
+fn the_slip_clamp_is_reported_between_samples_too() {
+    let s = ship("ships/otello_ballast.toml", &[]);
+    let clamped = |rps: Option<f64>, sample_every: usize| {
+        let cfg = RunConfig { duration_s: 300.0, rps, sample_every: Some(sample_every), ..Default::default() };
+        run(&s, &mut FixedRudder(0.0), &cfg).expect("approach").slip_clamped
+    };
+    assert!(!clamped(None, 1), "the approach condition is inside the clamp");
+    assert!(clamped(Some(0.0), 1));
+    assert!(clamped(Some(0.0), 1_000_000), "with the first sample only");
+}
+
 /// At 0.2 kn the Otello's 0.005 L/U0 is 9.3 s, past RK4's stability on its 17.5 s roll period:
 /// a 10° turn "capsized" at 75° of heel after 162 s. The default step now resolves the roll too,
 /// and the heel of so slow a turn is nothing.

@@ -727,6 +727,8 @@ impl<'a> Simulation<'a> {
         self.state = State::from_array(next);
         self.t = t + h;
         self.current = evaluate(self.ship, &self.mass, &self.state, c_end);
+        // Every step's end, not only the sampled ones (MODEL.md §6: clamp and report).
+        self.record.slip_clamped |= self.current.0.slip_clamped;
         self.last_instant = end;
     }
 
