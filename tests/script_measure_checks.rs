@@ -145,6 +145,20 @@ fn the_steady_turning_diameter_is_the_circle_through_the_water() {
     assert!((drifted.time_90_s.unwrap() - still.time_90_s.unwrap()).abs() < 1e-6);
 }
 
+/// pullout.rhai returns the rudder at the interpolated instant of 360° (`at:`); the pull-out's
+/// return time is that instant, not the sample after it.
+#[test]
+fn a_pullout_returns_at_the_ordered_instant() {
+    let rec = run_std(&ship("otello_ballast", &[]), "pullout.rhai", &[("sides", "starboard")], 5000.0);
+    let back = rec.orders.iter().find(|o| o.rudder_rad == 0.0 && o.t_s > 0.0).expect("the return order").t_s;
+    let pull = &helmsman::measures::pullouts(&rec)[0];
+    assert_eq!(pull.return_time_s, back);
+    let after = rec.samples.iter().find(|p| p.t >= back).expect("a sample after the return");
+    assert!(after.t > back, "the return falls between samples ({back} s), so the test can fail");
+    let end = rec.samples.last().unwrap().t;
+    assert!((pull.duration_s - (end - back)).abs() < 1e-9, "{pull:?}");
+}
+
 /// zigzag.rhai and vszz.rhai with `pullout` end with the rudder at midship; "the residual rate of
 /// turn is the pull-out measure", so the summary gives it, as for a turn (it gave none).
 #[test]

@@ -413,13 +413,17 @@ pub fn pullouts(rec: &Record) -> Vec<PulloutMeasures> {
                 let previous = (t_last - gap >= seg[0].t)
                     .then(|| mean(seg.iter().filter(|q| q.t >= t_last - gap && q.t <= t_end - gap).map(|q| q.r)))
                     .flatten();
-                let settled = res.abs() <= NEAR_ZERO_FRACTION * seg[0].r.abs()
+                // The return itself, between the samples around it when the order fell between
+                // them (as a turn's execute).
+                let back = execute_instant(rec, i);
+                let rate_at_return = s[i - 1].r + back.fraction * (s[i].r - s[i - 1].r);
+                let settled = res.abs() <= NEAR_ZERO_FRACTION * rate_at_return.abs()
                     || previous.is_some_and(|p| (res - p).abs() <= SETTLED_FRACTION * res.abs());
                 out.push(PulloutMeasures {
                     side,
-                    return_time_s: seg[0].t,
-                    duration_s: seg[seg.len() - 1].t - seg[0].t,
-                    rate_at_return_degps: seg[0].r.to_degrees(),
+                    return_time_s: back.t,
+                    duration_s: seg[seg.len() - 1].t - back.t,
+                    rate_at_return_degps: rate_at_return.to_degrees(),
                     residual_rate_degps: res.to_degrees(),
                     residual_rate_in_turn_sense_degps: (side.sign() * res).to_degrees(),
                     settled,
