@@ -556,6 +556,41 @@ fn noisy_positions_give_a_sane_initial_state_and_smooth_velocities() {
     assert!(rms(Quantity::Drift) < 1.5, "drift RMS {}°", rms(Quantity::Drift));
 }
 
+/// The rudder orders rebuilt from a noisy rudder are the zig-zag's, at every noise level the
+/// protocol uses: the KVLCC2 model's rudder (33 samples a second) at nominal noise used to be
+/// rebuilt as "port first" at 0 s in half the seeds, and the Otello's at high noise as ramps of
+/// 6°, 10° and 0°, which no measure could read. (The counter orders are timed where the raw
+/// heading reaches the check angle: at high noise, 0.75° on the heading, that is up to 3.5 s
+/// early.)
+#[test]
+fn noisy_rudders_give_the_zigzags_orders() {
+    use helmsman::cli::run_cmd::{RunSettings, read_script, run_script};
+    use helmsman::discover::synth::{self, NoiseLevel};
+    let (name, src) = read_script(std::path::Path::new("zigzag.rhai")).expect("standard script");
+    for (file, noise, within_s) in
+        [("ships/kvlcc2_model.toml", NoiseLevel::Nominal, 1.0), ("ships/otello_ballast.toml", NoiseLevel::High, 5.0)]
+    {
+        let s = ship(file);
+        let rec = run_script(&s, &name, &src, &RunSettings::default(), &[]).expect("run");
+        let truth = helmsman::measures::zigzag(&rec).expect("a zig-zag");
+        for seed in 1..=6 {
+            let data = synth::synthesize(&rec, noise, seed);
+            let text = synth::to_csv(&[synth::ship_comment(&s.name, s.l)], &data.noisy);
+            let m = helmsman::data::import_text("noisy.csv", &text, &Format::builtin("csv").unwrap(), &ShipLimits::of(&s))
+                .unwrap_or_else(|e| panic!("{e}"));
+            let orders = m.orders();
+            let z = measures(&m).zigzag.unwrap_or_else(|| panic!("{file} seed {seed}: no zig-zag in {:?}", orders.orders));
+            let what = format!("{file} {noise:?} seed {seed}: {:?}", orders.orders);
+            assert_eq!(z.first_side, truth.first_side, "{what}");
+            assert_eq!(z.rudder_deg.round(), 10.0, "{what}");
+            assert_eq!(z.execute_times_s.len(), truth.execute_times_s.len(), "{what}");
+            for (a, b) in z.execute_times_s.iter().zip(&truth.execute_times_s) {
+                assert!((a - b).abs() < within_s, "executes {:?} against {:?}: {what}", z.execute_times_s, truth.execute_times_s);
+            }
+        }
+    }
+}
+
 #[test]
 fn a_record_that_starts_with_the_rudder_moving_has_no_held_rudder_before_the_order() {
     // A noise-free synthetic zig-zag starts at the execute: the rudder ramps from 0° at t = 0.

@@ -2063,7 +2063,7 @@ fn step_noise(v: &[f64]) -> f64 {
 }
 
 /// Robust standard deviation of the sample noise of `v` (white noise: steps are √2 of it).
-fn sample_noise(v: &[f64]) -> f64 {
+pub(crate) fn sample_noise(v: &[f64]) -> f64 {
     step_noise(v) / 2f64.sqrt()
 }
 

@@ -331,6 +331,11 @@ const MOVE_FRACTION: f64 = 0.05;
 const MIN_MOVE_DEG: f64 = 0.5;
 /// The rudder holds when it stays within a quarter of the move threshold…
 const SETTLE_FRACTION: f64 = 0.25;
+/// …or within this many standard deviations of the running mean's scatter, when that is more
+/// (a choice; see [`Measured::rudder_moves`])…
+const SETTLE_NOISE_SIGMAS: f64 = 5.0;
+/// …and a move is at least this many times the hold's scatter.
+const MOVE_OVER_SETTLE: f64 = 2.0;
 /// …for this long \[s\] (a steering gear at 2.3 °/s moves 2.3° in it).
 const HOLD_S: f64 = 1.0;
 /// In a file that starts at the first order, the rudder must begin to move within this time \[s\]
@@ -352,20 +357,43 @@ impl Measured {
     }
 
     /// The holds of the measured rudder and the moves between them.
+    ///
+    /// A noisy rudder is looked at through its running mean over [`HOLD_S`], and the thresholds
+    /// allow for that mean's scatter; the held values are medians of the raw samples. At 0.2° of noise a KVLCC2 model zig-zag (33
+    /// samples a second) never held within the plain thresholds, and came out as "port first" at
+    /// 0 s where it was to starboard at 10.6 s; at 0.6° the Otello's ramps read as holds. A
+    /// record without sample noise (simulated, or quantised) is read as it is.
     fn rudder_moves(&self) -> (f64, f64, Vec<Move>) {
-        let (t, d) = (&self.traces.t, &self.traces.delta);
-        let n = d.len();
-        let (lo, hi) = d.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
-        let tol = (MOVE_FRACTION * (hi - lo)).max(MIN_MOVE_DEG.to_radians());
-        let settle = SETTLE_FRACTION * tol;
+        let (t, raw) = (&self.traces.t, &self.traces.delta);
+        let n = raw.len();
+        let (lo, hi) = raw.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        let noise = import::sample_noise(raw);
+        let smoothed;
+        let (d, scatter): (&[f64], f64) = if noise > 0.0 {
+            smoothed = running_mean(t, raw, HOLD_S);
+            // The running mean's own scatter at the scale of a hold, from its second differences
+            // a hold apart: what slow (correlated) noise leaves, which the mean does not average
+            // down. Holds dominate a record, so a ramp's few do not raise the median.
+            let k = ((HOLD_S / self.dt_s.max(1e-9)).round() as usize).max(1);
+            let d2: Vec<f64> =
+                (k..n.saturating_sub(k)).map(|i| (smoothed[i + k] - 2.0 * smoothed[i] + smoothed[i - k]).abs()).collect();
+            let scatter = if d2.is_empty() { 0.0 } else { 1.4826 * median(&d2) / 6f64.sqrt() };
+            (&smoothed, scatter)
+        } else {
+            (raw, 0.0)
+        };
+        let base = (MOVE_FRACTION * (hi - lo)).max(MIN_MOVE_DEG.to_radians());
+        let settle = (SETTLE_FRACTION * base).max(SETTLE_NOISE_SIGMAS * scatter);
+        let tol = base.max(MOVE_OVER_SETTLE * settle);
         let first_window = window_end(t, 0);
         // The rudder before the first order: the first window's median when it holds there; the
         // first sample when it is already moving (a record that starts at the execute: the median
         // of a ramp from 0° reads as a rudder held at 1°).
-        let held = median(&d[..=first_window]);
-        let mut reference = if d[..=first_window].iter().all(|&x| (x - held).abs() <= settle) { held } else { d[0] };
+        let held = median(&raw[..=first_window]);
+        let mut reference = if d[..=first_window].iter().all(|&x| (x - held).abs() <= settle) { held } else { raw[0] };
         let initial = reference;
         let mut moves = Vec::new();
+        let mut held_from = Vec::new();
         let mut cur = 0;
         while let Some(dep) = (cur..n).find(|&i| (d[i] - reference).abs() > tol) {
             let mut start = dep;
@@ -379,15 +407,29 @@ impl Measured {
             });
             match arrival {
                 Some((a, e)) => {
-                    let target = d[a..=e].iter().sum::<f64>() / (e - a + 1) as f64;
+                    let target = if noise > 0.0 {
+                        median(&raw[a..=e])
+                    } else {
+                        raw[a..=e].iter().sum::<f64>() / (e - a + 1) as f64
+                    };
                     moves.push(Move { start, target });
+                    held_from.push(a);
                     reference = target;
                     cur = a.max(dep);
                 }
                 None => {
-                    moves.push(Move { start, target: d[n - 1] });
+                    moves.push(Move { start, target: raw[n - 1] });
+                    held_from.push(n - 1);
                     break;
                 }
+            }
+        }
+        // A noisy rudder's held value is the median over the whole hold, up to the next move:
+        // over its first second alone slow noise moved a 10° hold to 9.4°, an order of 9°.
+        if noise > 0.0 {
+            for k in 0..moves.len() {
+                let end = moves.get(k + 1).map_or(n, |m| m.start + 1).max(held_from[k] + 1);
+                moves[k].target = median(&raw[held_from[k]..end]);
             }
         }
         (initial, tol, moves)
@@ -436,10 +478,21 @@ impl Measured {
             }
             zz += 1;
         }
+        // A zig-zag's orders are of one magnitude: the median held angle, rounded, for all of them
+        // (held angles rounded one by one gave a noisy zig-zag orders of 9°, 10° and 11°, which
+        // the measures do not read as one zig-zag).
+        let zz_magnitude = (nominal.is_none() && zz >= 2).then(|| {
+            let held: Vec<f64> = moves[..zz].iter().map(|m| m.target.abs()).collect();
+            median(&held).to_degrees().round().to_radians()
+        });
+        let zz_value = |target: f64| match zz_magnitude {
+            Some(x) if value(target) != 0.0 => x.copysign(target),
+            _ => value(target),
+        };
         let manoeuvre = match &self.manoeuvre {
             Some(m) => Some(m.clone()),
             None if zz >= 2 => {
-                let x = value(moves[0].target).abs().to_degrees();
+                let x = zz_value(moves[0].target).abs().to_degrees();
                 Some(Manoeuvre::Zigzag { rudder_deg: x, heading_deg: x })
             }
             None => moves
@@ -451,7 +504,7 @@ impl Measured {
         let mut rest = 0;
         match &manoeuvre {
             Some(Manoeuvre::Zigzag { heading_deg, .. }) if zz >= 2 => {
-                orders = self.zigzag_rule_orders(&moves[..zz], *heading_deg, &value, &mut notes);
+                orders = self.zigzag_rule_orders(&moves[..zz], *heading_deg, &zz_value, &mut notes);
                 rest = zz;
             }
             _ => {
@@ -675,6 +728,22 @@ fn window_end(t: &[f64], a: usize) -> usize {
     let n = t.len();
     let e = t.partition_point(|&s| s < t[a] + HOLD_S - 1e-9).min(n - 1);
     e.max((a + 1).min(n - 1))
+}
+
+/// The mean of `v` over the samples within ±`width`/2 of each sample (running sums).
+fn running_mean(t: &[f64], v: &[f64], width: f64) -> Vec<f64> {
+    let mut sums = Vec::with_capacity(v.len() + 1);
+    sums.push(0.0);
+    for &x in v {
+        sums.push(sums.last().copied().unwrap_or(0.0) + x);
+    }
+    (0..v.len())
+        .map(|i| {
+            let a = t.partition_point(|&s| s < t[i] - 0.5 * width - 1e-9);
+            let b = t.partition_point(|&s| s <= t[i] + 0.5 * width + 1e-9);
+            (sums[b] - sums[a]) / (b - a) as f64
+        })
+        .collect()
 }
 
 fn median(v: &[f64]) -> f64 {
