@@ -147,3 +147,53 @@ fn a_forced_sweep_into_an_old_directory_leaves_only_its_own_points() {
     assert!(dir.join("notes.txt").exists(), "only the sweep's own point files are removed");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A script in a fresh directory, removed when the returned guard drops.
+fn script_file(name: &str, src: &str) -> (tempfile::TempDir, String) {
+    let dir = tempfile::Builder::new().prefix("helmsman-cli-").tempdir().expect("temp dir");
+    let path = dir.path().join(name);
+    std::fs::write(&path, src).expect("write script");
+    let p = path.to_string_lossy().into_owned();
+    (dir, p)
+}
+
+/// MODEL.md §12: the same inputs give the same output. rhai names closures by a hash whose seed
+/// was random per process, so an error in a closure read differently in two runs (and a script
+/// could steer by a closure's name).
+#[test]
+fn two_runs_of_a_script_with_a_closure_print_the_same() {
+    let (_dir, script) =
+        script_file("closure.rhai", "fn step(s) {\n  let f = |x| x / 0;\n  if s.t > 1.0 { f.call(1) } else { 0.0 }\n}\n");
+    let once = || helmsman(&["run", "--ship", OTELLO, "--script", &script, "--duration", "2", "--json"]).stdout;
+    let first = once();
+    assert!(String::from_utf8_lossy(&first).contains("in fn anon$"), "{}", String::from_utf8_lossy(&first));
+    assert_eq!(first, once());
+}
+
+/// rhai compares and copies nested arrays recursively on the native stack, and the size limits
+/// count items, not depth: 5 000 levels overflowed the main thread's stack and aborted the
+/// process, record lost. Scripts run on threads with a stack for the deepest nesting the limits
+/// allow.
+#[test]
+fn deeply_nested_arrays_do_not_overflow_the_stack() {
+    let src = "fn step(s) {\n  if s.t < 0.05 {\n    let a = [];\n    for i in 0..6000 { a = [a]; }\n    let b = a == a;\n  }\n  0.0\n}\n";
+    let (dir, script) = script_file("deep.rhai", src);
+    let out = dir.path().join("deep.csv");
+    let o = helmsman(&["run", "--ship", OTELLO, "--script", &script, "--duration", "0.3", "--out", &out.to_string_lossy()]);
+    assert!(o.status.success(), "exit {:?}: {}", o.status, stderr(&o));
+    assert!(out.exists(), "the record is written");
+}
+
+/// A string limit hit printing a deeply nested array is a script error, reported at the `fn`,
+/// in about a second: the re-run under rhai's debugger that looked for its statement copied the
+/// array at every level of the recursion and grew to 24 GB.
+#[test]
+fn a_size_limit_hit_deep_in_nested_data_is_a_quick_script_error() {
+    let src = "fn step(s) {\n  if s.t > 0.05 {\n    let a = [];\n    for i in 0..5010 { a = [a]; }\n    let x = a.to_string();\n  }\n  0.0\n}\n";
+    let (_dir, script) = script_file("deep_string.rhai", src);
+    let o = helmsman(&["run", "--ship", OTELLO, "--script", &script, "--duration", "0.3", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", stderr(&o)));
+    assert_eq!(v["end"]["reason"], "script_error", "{v}");
+    let m = v["end"]["message"].as_str().unwrap_or_default();
+    assert!(m.contains("deep_string.rhai:1:1:") && m.contains("Length of string exceeds the sandbox limit"), "{m}");
+}

@@ -83,6 +83,8 @@ pub enum Command {
 
 /// Entry point of the binary: errors are printed to stderr with exit code 2.
 pub fn main() -> ExitCode {
+    // `imo`, `calibrate` and `discover` run scripts on rayon's workers.
+    let _ = rayon::ThreadPoolBuilder::new().stack_size(crate::script::limits::SCRIPT_STACK_BYTES).build_global();
     let cli = Cli::parse();
     let workbench = match &cli.command {
         Some(Command::Tui(_)) => true,

@@ -578,7 +578,10 @@ pub fn sweep_main(a: SweepArgs) -> Result<ExitCode> {
         Some(j) => j.min(cores),
         None => cores,
     };
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs.min(values.len()).max(1)).build()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.min(values.len()).max(1))
+        .stack_size(crate::script::limits::SCRIPT_STACK_BYTES)
+        .build()?;
     let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) && !a.json {
         indicatif::ProgressBar::new(values.len() as u64)
     } else {

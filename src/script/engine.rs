@@ -156,8 +156,23 @@ fn packages() -> Vec<Shared<rhai::Module>> {
     PACKAGES.with(|p| p.clone())
 }
 
+/// rhai hashes with ahash, whose seed is random per process by default (its `runtime-rng`
+/// feature). Closures are named `anon$<hash>`, so an error in one read differently in two runs of
+/// the same script, and a script reading a closure's name steered differently. A fixed seed,
+/// set before anything is hashed, makes every run the same (MODEL.md §12: deterministic).
+const HASHING_SEED: [u64; 4] = [0x6865_6c6d, 0x736d_616e, 0x4d4d_4721, 0x4b54_4821];
+
+fn fix_hashing_seed() {
+    static SEED: std::sync::Once = std::sync::Once::new();
+    SEED.call_once(|| {
+        // An error means the seed was already set, which only this function does.
+        let _ = rhai::config::hashing::set_hashing_seed(Some(HASHING_SEED));
+    });
+}
+
 /// A sandboxed engine whose host functions act on `host`.
 pub(crate) fn build(host: &SharedHost) -> Engine {
+    fix_hashing_seed();
     let mut engine = Engine::new_raw();
     for p in packages() {
         engine.register_global_module(p);

@@ -227,12 +227,14 @@ impl ScriptHelmsman {
     /// and the top-level variables as the failed call left them, with events going nowhere; so
     /// only a failed call pays for the debugger. A loop that ran away once runs away again; if
     /// the re-run does not fail the same way, `None` (the error is then shown at the `fn`).
+    ///
+    /// A size limit (`ErrorDataTooLarge`) is not traced: rhai's debugger keeps a copy of every
+    /// call's arguments, and a string limit hit printing an array nested 5 000 deep made the
+    /// re-run copy the array at every level of its recursion, 24 GB before the system killed
+    /// the process. Its message names the limit; it is shown at the `fn`.
     fn trace(&self, f: &str, err: &EvalAltResult) -> Option<(Position, Vec<String>)> {
         use EvalAltResult::*;
-        if !matches!(
-            err,
-            ErrorTooManyOperations(_) | ErrorStackOverflow(_) | ErrorDataTooLarge(..) | ErrorTooManyVariables(_)
-        ) {
+        if !matches!(err, ErrorTooManyOperations(_) | ErrorStackOverflow(_) | ErrorTooManyVariables(_)) {
             return None;
         }
         let host: SharedHost = Rc::new(RefCell::new(self.host.borrow().scratch()));

@@ -126,6 +126,12 @@ pub mod limits {
     /// Characters in one log line or mark label (a line is a message to read, not a data dump;
     /// `MAX_STRING_SIZE` alone would let 10 000 lines take 100 MB and more).
     pub const MAX_LABEL_CHARS: usize = 1_000;
+    /// Stack of every thread that runs scripts \[bytes\] (reserved, touched only as used). rhai
+    /// compares, prints and copies nested arrays and maps recursively on the native stack, and
+    /// the size limits count items, not depth: 5 000 levels of `a = [a]` and `a == a` overflowed
+    /// the 8 MB main thread and aborted the process, record and terminal state lost. Arrays and
+    /// maps nest at most `MAX_ARRAY_SIZE + MAX_MAP_SIZE` deep, which this holds with room.
+    pub const SCRIPT_STACK_BYTES: usize = 256 << 20;
 }
 
 /// Recorded input channels a script reads with `input(channel)`, e.g. a measured rudder history.

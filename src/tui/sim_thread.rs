@@ -785,7 +785,10 @@ impl Drop for SimHandle {
 /// has gone, the worker stops).
 pub fn spawn(deliver: impl FnMut(SimMsg) -> bool + Send + 'static) -> std::io::Result<SimHandle> {
     let (tx, rx) = mpsc::channel();
-    let join = std::thread::Builder::new().name("helmsman-sim".into()).spawn(move || {
+    let join = std::thread::Builder::new()
+        .name("helmsman-sim".into())
+        .stack_size(crate::script::limits::SCRIPT_STACK_BYTES)
+        .spawn(move || {
         let mut link = ThreadLink { rx, deliver, t0: Instant::now() };
         worker(&mut link);
     })?;
