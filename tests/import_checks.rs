@@ -209,6 +209,17 @@ fn the_propeller_speed_is_bounded_by_the_ships_approach_rpm_when_it_has_one() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A ship file that solves n for its approach (the Otello's) bounds the record's propeller speed
+/// by the solved n: an rpm column named as rev/s (60×) passed and was replayed at 4 925 rpm.
+#[test]
+fn the_propeller_speed_is_bounded_by_a_solved_approach_rpm_too() {
+    let s = ship("ships/otello_ballast.toml");
+    assert!(s.approach.rps.is_none(), "the Otello's file solves its approach rpm");
+    let text = zigzag().replacen(",rpm,", ",n_rps,", 1);
+    let msg = refused("z10.csv", &text, &csv(), &ShipLimits::of(&s));
+    contains_all(&msg, &["`n_rps` (propeller)", "the approach propeller speed of M/V Otello", "rev/s read as rpm"]);
+}
+
 #[test]
 fn rate_columns_must_agree_with_their_angles_in_sign_and_unit() {
     let text = zigzag();

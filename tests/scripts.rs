@@ -173,6 +173,18 @@ fn orders_in_the_last_step_can_follow_each_other() {
     }
 }
 
+/// After an order `at` an instant in the last step, the step is re-integrated, and the next
+/// call's previous observation is the re-integrated one: `crossing` used to see the rudder order
+/// cross 10° half a step after the order it had itself placed before that step's end.
+#[test]
+fn crossing_after_a_reintegrated_step_sees_the_order_in_force() {
+    let src = "let done = false;\nfn step(s) {\n  let c = crossing(\"rudder_order\", 10.0);\n  if c != () { log(`crossing at ${c}`); }\n  if !done && s.t > 1.0 { done = true; return #{ rudder: 20.0, at: s.t - 0.5 * s.control_dt }; }\n  #{}\n}";
+    let rec = run_src(src, &[], 3.0);
+    assert_eq!(rec.end.reason, EndReason::Duration, "{:?}", rec.end);
+    assert!(rec.orders.iter().any(|o| (o.rudder_rad.to_degrees() - 20.0).abs() < 1e-9), "{:?}", rec.orders);
+    assert!(rec.logs.is_empty(), "{:?}", rec.logs);
+}
+
 #[test]
 fn string_returned_is_an_error() {
     let rec = run_src("fn step(s) { \"hard a-port\" }", &[], 10.0);

@@ -821,8 +821,8 @@ pub struct ShipLimits {
     pub name: Option<String>,
     pub lpp_m: Option<f64>,
     pub max_rudder_rad: Option<f64>,
-    /// The ship file's approach propeller speed [rev/s], when it gives one: the record's
-    /// propeller speed must stay within a multiple of it.
+    /// The ship's approach propeller speed [rev/s], the file's or, when the file solves it, the
+    /// solved one: the record's propeller speed must stay within a multiple of it.
     pub approach_rps: Option<f64>,
     /// The ship file's approach speed [m/s]: a record whose median speed is far from it is of
     /// another scale (or ship), and is not held to the ship's rpm and length (`compare` names the
@@ -839,7 +839,11 @@ impl ShipLimits {
             name: Some(ship.name.clone()),
             lpp_m: Some(ship.l),
             max_rudder_rad: Some(ship.rudder.max_rad),
-            approach_rps: ship.approach.rps,
+            // Most ship files solve n for the approach speed (MODEL.md §8); without the solved
+            // value a record in rpm read as rev/s (60×) passed and was replayed at 4 925 rpm.
+            approach_rps: ship.approach.rps.or_else(|| {
+                crate::model::approach::solve_approach(ship, None).ok().map(|a| a.n_rps)
+            }),
             approach_mps: Some(ship.approach.speed_mps),
             roll_model: Some(ship.roll.is_some()),
         }

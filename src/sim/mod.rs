@@ -563,6 +563,9 @@ impl<'a> Simulation<'a> {
                     return false;
                 }
                 self.sample_if_due();
+                // What the script sees next as its previous observation is now as re-integrated
+                // (`crossing` interpolates from it): it still showed the order before `at`.
+                self.obs.prev = Some(self.snapshot());
                 // The step about to be integrated is the next order's "last step", as in the
                 // other branches: without this an `at` in it was refused as outside the window.
                 self.last_start = Some((self.t, self.state, self.record.samples.len()));
