@@ -162,8 +162,10 @@ fn script_file(name: &str, src: &str) -> (tempfile::TempDir, String) {
 /// could steer by a closure's name).
 #[test]
 fn two_runs_of_a_script_with_a_closure_print_the_same() {
-    let (_dir, script) =
-        script_file("closure.rhai", "fn step(s) {\n  let f = |x| x / 0;\n  if s.t > 1.0 { f.call(1) } else { 0.0 }\n}\n");
+    let (_dir, script) = script_file(
+        "closure.rhai",
+        "fn step(s) {\n  let f = |x| x / 0;\n  if s.t > 1.0 { f.call(1) } else { 0.0 }\n}\n",
+    );
     let once = || helmsman(&["run", "--ship", OTELLO, "--script", &script, "--duration", "2", "--json"]).stdout;
     let first = once();
     assert!(String::from_utf8_lossy(&first).contains("in fn anon$"), "{}", String::from_utf8_lossy(&first));
@@ -179,7 +181,8 @@ fn deeply_nested_arrays_do_not_overflow_the_stack() {
     let src = "fn step(s) {\n  if s.t < 0.05 {\n    let a = [];\n    for i in 0..6000 { a = [a]; }\n    let b = a == a;\n  }\n  0.0\n}\n";
     let (dir, script) = script_file("deep.rhai", src);
     let out = dir.path().join("deep.csv");
-    let o = helmsman(&["run", "--ship", OTELLO, "--script", &script, "--duration", "0.3", "--out", &out.to_string_lossy()]);
+    let o =
+        helmsman(&["run", "--ship", OTELLO, "--script", &script, "--duration", "0.3", "--out", &out.to_string_lossy()]);
     assert!(o.status.success(), "exit {:?}: {}", o.status, stderr(&o));
     assert!(out.exists(), "the record is written");
 }

@@ -235,8 +235,7 @@ fn an_rpm_step_keeps_the_integrator_fourth_order() {
     }
     let s = ship("ships/kvlcc2_model.toml", &[]);
     let u_at_30 = |dt: f64| {
-        let cfg =
-            RunConfig { duration_s: 30.0, dt_s: Some(dt), control_dt_s: Some(0.06), ..Default::default() };
+        let cfg = RunConfig { duration_s: 30.0, dt_s: Some(dt), control_dt_s: Some(0.06), ..Default::default() };
         let rec = run(&s, &mut RpmStep, &cfg).unwrap();
         assert_eq!(rec.end.reason, EndReason::Duration, "{:?}", rec.end);
         let last = rec.samples.last().unwrap();

@@ -399,7 +399,11 @@ fn a_synth_file_gives_its_own_length() {
     let text = zigzag();
     let own = read("own_length.csv", text, &csv(), &ShipLimits::default());
     assert_eq!(own.lpp_m, Some(190.5));
-    assert!(own.notes.iter().any(|n| n.contains("L = 190.5 m from the file's `helmsman synth` comment line")), "{:?}", own.notes);
+    assert!(
+        own.notes.iter().any(|n| n.contains("L = 190.5 m from the file's `helmsman synth` comment line")),
+        "{:?}",
+        own.notes
+    );
     assert!(!own.notes.iter().any(|n| n.contains("central differences")), "{:?}", own.notes);
     let with_ship = read("with_ship.csv", text, &csv(), &ShipLimits::of(&ship("ships/otello_ballast.toml")));
     assert_eq!(own.traces.u, with_ship.traces.u);

@@ -178,8 +178,16 @@ fn orders_recorded_at_one_hertz_give_the_full_rate_overshoots() {
     let sparse = import(&path, &format, &ShipLimits::of(&s)).unwrap_or_else(|e| panic!("{e}"));
     assert!((sparse.dt_s - 1.0).abs() < 1e-9, "{}", sparse.dt_s);
     let orders = sparse.orders();
-    assert!(orders.orders.iter().skip(1).all(|o| o.source == "recorded; timed at the check angle"), "{:?}", orders.orders);
-    assert!(orders.notes.iter().any(|n| n.contains("timed where the heading reached the 20° check angle")), "{:?}", orders.notes);
+    assert!(
+        orders.orders.iter().skip(1).all(|o| o.source == "recorded; timed at the check angle"),
+        "{:?}",
+        orders.orders
+    );
+    assert!(
+        orders.notes.iter().any(|n| n.contains("timed where the heading reached the 20° check angle")),
+        "{:?}",
+        orders.notes
+    );
     let (a, b) = (measures(&full).zigzag.expect("zig-zag"), measures(&sparse).zigzag.expect("zig-zag"));
     assert!(a.overshoots_deg.len() >= 2 && a.overshoots_deg.len() == b.overshoots_deg.len(), "{a:?} {b:?}");
     for (x, y) in a.overshoots_deg.iter().zip(&b.overshoots_deg) {
@@ -576,16 +584,23 @@ fn noisy_rudders_give_the_zigzags_orders() {
         for seed in 1..=6 {
             let data = synth::synthesize(&rec, noise, seed);
             let text = synth::to_csv(&[synth::ship_comment(&s.name, s.l)], &data.noisy);
-            let m = helmsman::data::import_text("noisy.csv", &text, &Format::builtin("csv").unwrap(), &ShipLimits::of(&s))
-                .unwrap_or_else(|e| panic!("{e}"));
+            let m =
+                helmsman::data::import_text("noisy.csv", &text, &Format::builtin("csv").unwrap(), &ShipLimits::of(&s))
+                    .unwrap_or_else(|e| panic!("{e}"));
             let orders = m.orders();
-            let z = measures(&m).zigzag.unwrap_or_else(|| panic!("{file} seed {seed}: no zig-zag in {:?}", orders.orders));
+            let z =
+                measures(&m).zigzag.unwrap_or_else(|| panic!("{file} seed {seed}: no zig-zag in {:?}", orders.orders));
             let what = format!("{file} {noise:?} seed {seed}: {:?}", orders.orders);
             assert_eq!(z.first_side, truth.first_side, "{what}");
             assert_eq!(z.rudder_deg.round(), 10.0, "{what}");
             assert_eq!(z.execute_times_s.len(), truth.execute_times_s.len(), "{what}");
             for (a, b) in z.execute_times_s.iter().zip(&truth.execute_times_s) {
-                assert!((a - b).abs() < within_s, "executes {:?} against {:?}: {what}", z.execute_times_s, truth.execute_times_s);
+                assert!(
+                    (a - b).abs() < within_s,
+                    "executes {:?} against {:?}: {what}",
+                    z.execute_times_s,
+                    truth.execute_times_s
+                );
             }
         }
     }

@@ -841,9 +841,10 @@ impl ShipLimits {
             max_rudder_rad: Some(ship.rudder.max_rad),
             // Most ship files solve n for the approach speed (MODEL.md §8); without the solved
             // value a record in rpm read as rev/s (60×) passed and was replayed at 4 925 rpm.
-            approach_rps: ship.approach.rps.or_else(|| {
-                crate::model::approach::solve_approach(ship, None).ok().map(|a| a.n_rps)
-            }),
+            approach_rps: ship
+                .approach
+                .rps
+                .or_else(|| crate::model::approach::solve_approach(ship, None).ok().map(|a| a.n_rps)),
             approach_mps: Some(ship.approach.speed_mps),
             roll_model: Some(ship.roll.is_some()),
         }

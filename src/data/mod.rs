@@ -359,10 +359,11 @@ impl Measured {
     /// The holds of the measured rudder and the moves between them.
     ///
     /// A noisy rudder is looked at through its running mean over [`HOLD_S`], and the thresholds
-    /// allow for that mean's scatter; the held values are medians of the raw samples. At 0.2° of noise a KVLCC2 model zig-zag (33
-    /// samples a second) never held within the plain thresholds, and came out as "port first" at
-    /// 0 s where it was to starboard at 10.6 s; at 0.6° the Otello's ramps read as holds. A
-    /// record without sample noise (simulated, or quantised) is read as it is.
+    /// allow for that mean's scatter; the held values are medians of the raw samples. At 0.2° of
+    /// noise a KVLCC2 model zig-zag (33 samples a second) never held within the plain thresholds,
+    /// and came out as "port first" at 0 s where it was to starboard at 10.6 s; at 0.6° the
+    /// Otello's ramps read as holds. A record without sample noise (simulated, or quantised) is
+    /// read as it is.
     fn rudder_moves(&self) -> (f64, f64, Vec<Move>) {
         let (t, raw) = (&self.traces.t, &self.traces.delta);
         let n = raw.len();
@@ -375,8 +376,9 @@ impl Measured {
             // a hold apart: what slow (correlated) noise leaves, which the mean does not average
             // down. Holds dominate a record, so a ramp's few do not raise the median.
             let k = ((HOLD_S / self.dt_s.max(1e-9)).round() as usize).max(1);
-            let d2: Vec<f64> =
-                (k..n.saturating_sub(k)).map(|i| (smoothed[i + k] - 2.0 * smoothed[i] + smoothed[i - k]).abs()).collect();
+            let d2: Vec<f64> = (k..n.saturating_sub(k))
+                .map(|i| (smoothed[i + k] - 2.0 * smoothed[i] + smoothed[i - k]).abs())
+                .collect();
             let scatter = if d2.is_empty() { 0.0 } else { 1.4826 * median(&d2) / 6f64.sqrt() };
             (&smoothed, scatter)
         } else {
@@ -479,8 +481,8 @@ impl Measured {
             zz += 1;
         }
         // A zig-zag's orders are of one magnitude: the median held angle, rounded, for all of them
-        // (held angles rounded one by one gave a noisy zig-zag orders of 9°, 10° and 11°, which
-        // the measures do not read as one zig-zag).
+        // (rounded one by one, a noisy zig-zag's held angles gave orders of 9°, 10° and 11°,
+        // which the measures do not read as one zig-zag).
         let zz_magnitude = (nominal.is_none() && zz >= 2).then(|| {
             let held: Vec<f64> = moves[..zz].iter().map(|m| m.target.abs()).collect();
             median(&held).to_degrees().round().to_radians()

@@ -9,9 +9,9 @@
 //! the sample interval as 0.9^(Δt/0.1 s). The rates r and p are not in DISCOVERY.md's list; they
 //! get white noise of 0.02 °/s (assumption: a fibre-optic rate gyro's short-term noise).
 
+use super::rng::Rng;
 /// The first comment line of a synthetic file (its format is the data module's, which reads it).
 pub use crate::data::synth_header::ship_comment;
-use super::rng::Rng;
 use crate::sim::Record;
 
 /// The noise settings of `synth --noise`.

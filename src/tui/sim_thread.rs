@@ -789,9 +789,9 @@ pub fn spawn(deliver: impl FnMut(SimMsg) -> bool + Send + 'static) -> std::io::R
         .name("helmsman-sim".into())
         .stack_size(crate::script::limits::SCRIPT_STACK_BYTES)
         .spawn(move || {
-        let mut link = ThreadLink { rx, deliver, t0: Instant::now() };
-        worker(&mut link);
-    })?;
+            let mut link = ThreadLink { rx, deliver, t0: Instant::now() };
+            worker(&mut link);
+        })?;
     Ok(SimHandle { tx, join: Some(join) })
 }
 
