@@ -278,6 +278,14 @@ fn parse_override(name: &str, text: &str, default: &Dynamic) -> Fallible<Dynamic
     {
         return Ok(Dynamic::from_int(i));
     }
+    // An integer default given a whole number written as a float ("4.0", "1e3") reads it as that
+    // integer: `--param executes=4.0` was refused as "not a whole number".
+    const EXACT_INT: FLOAT = 9_007_199_254_740_992.0; // 2⁵³
+    if default.is_int()
+        && let Some(f) = t.parse::<FLOAT>().ok().filter(|f| f.fract() == 0.0 && f.abs() < EXACT_INT)
+    {
+        return Ok(Dynamic::from_int(f as INT));
+    }
     // An integer default given a fractional value reads it as a float, like a float default.
     if default.is_int() || default.is_float() {
         return t
@@ -502,6 +510,9 @@ mod tests {
         assert_eq!(p("12.5", Dynamic::from_float(10.0)).unwrap().as_float().unwrap(), 12.5);
         assert_eq!(p("12", Dynamic::from_int(4)).unwrap().as_int().unwrap(), 12);
         assert_eq!(p("12.5", Dynamic::from_int(4)).unwrap().as_float().unwrap(), 12.5);
+        assert_eq!(p("4.0", Dynamic::from_int(2)).unwrap().as_int().unwrap(), 4);
+        assert_eq!(p("1e3", Dynamic::from_int(2)).unwrap().as_int().unwrap(), 1000);
+        assert!(p("1e300", Dynamic::from_int(2)).unwrap().is_float(), "beyond exact integers: a float");
         assert!(p("yes", Dynamic::from_bool(false)).unwrap().as_bool().unwrap());
         assert_eq!(p("port", "starboard".into()).unwrap().to_string(), "port");
         assert!(p("abc", Dynamic::from_float(1.0)).is_err());
