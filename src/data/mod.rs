@@ -334,7 +334,7 @@ const SETTLE_FRACTION: f64 = 0.25;
 /// …or within this many standard deviations of the running mean's scatter, when that is more
 /// (a choice; see [`Measured::rudder_moves`])…
 const SETTLE_NOISE_SIGMAS: f64 = 5.0;
-/// …and a move is at least this many times the hold's scatter.
+/// …and a move is at least this many times the hold's scatter (a choice).
 const MOVE_OVER_SETTLE: f64 = 2.0;
 /// …for this long \[s\] (a steering gear at 2.3 °/s moves 2.3° in it).
 const HOLD_S: f64 = 1.0;
@@ -572,11 +572,9 @@ impl Measured {
         for mv in &moves[1..] {
             // The first sample at or beyond the check angle, and the interpolated instant.
             let dev = |i: usize| side * (tr.psi[i] - psi_ref);
-            let rule = (from + 1..n).find(|&i| dev(i) >= check).map(|i| {
-                let (a, b) = (dev(i - 1), dev(i));
-                let f = if b > a && a < check { (check - a) / (b - a) } else { 1.0 };
-                (i, tr.t[i - 1] + f * (tr.t[i] - tr.t[i - 1]))
-            });
+            let rule = (from + 1..n)
+                .find(|&i| dev(i) >= check)
+                .map(|i| (i, self.check_angle_crossing(i, side, psi_ref, check).unwrap_or(tr.t[i])));
             let t_move = tr.t[mv.start];
             match rule {
                 Some((i, t_cross)) if t_cross >= t_move - MAX_ORDER_LAG_S && t_cross <= t_move + MAX_ORDER_LEAD_S => {
@@ -623,6 +621,16 @@ impl Measured {
         RudderOrders { initial_deg: 0.0, orders, manoeuvre: self.manoeuvre.clone(), notes, delta_c: rec.to_vec() }
     }
 
+    /// The instant, interpolated, at which the heading deviation from `psi_ref` toward `side`
+    /// reaches `check` \[rad\] between sample `i − 1` and sample `i`; `None` if it does not
+    /// cross there.
+    fn check_angle_crossing(&self, i: usize, side: f64, psi_ref: f64, check: f64) -> Option<f64> {
+        let tr = &self.traces;
+        let dev = |k: usize| side * (tr.psi[k] - psi_ref);
+        let (a, b) = (dev(i.checked_sub(1)?), dev(i));
+        (a < check && check <= b).then(|| tr.t[i - 1] + (check - a) / (b - a) * (tr.t[i] - tr.t[i - 1]))
+    }
+
     /// A recorded order is known only to lie between the sample before the one that shows it and
     /// that one. In a zig-zag the counter orders are given when the heading reaches the check
     /// angle, so where that crossing lies in the interval it is the order's instant (the source
@@ -658,13 +666,8 @@ impl Measured {
         let mut timed = 0;
         for w in executes.windows(2) {
             let (side, o) = (orders[w[0]].rudder_deg.signum(), &mut orders[w[1]]);
-            let i = o.index;
-            if i == 0 {
-                continue;
-            }
-            let (a, b) = (side * (tr.psi[i - 1] - psi_ref), side * (tr.psi[i] - psi_ref));
-            if a < check && check <= b {
-                o.t_s = tr.t[i - 1] + (check - a) / (b - a) * (tr.t[i] - tr.t[i - 1]);
+            if let Some(t) = self.check_angle_crossing(o.index, side, psi_ref, check) {
+                o.t_s = t;
                 o.source = "recorded; timed at the check angle".into();
                 timed += 1;
             }

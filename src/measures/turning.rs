@@ -13,7 +13,9 @@
 //! at 0.5 m/s fitted 4.31 L against its 3.50 L in still water at the same speed and rate), so the
 //! current's drift is taken out of the track before the fit ([`through_water`]).
 
-use super::{Side, execute_instant, first_crossing, has_roll, mean, order_sign, order_tolerance, per_l, psi_at, tail};
+use super::{
+    Side, execute_instant, first_crossing, has_roll, lerp, mean, order_sign, order_tolerance, per_l, psi_at, tail,
+};
 use crate::sim::record::{Record, Sample};
 use serde::Serialize;
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
@@ -416,7 +418,7 @@ pub fn pullouts(rec: &Record) -> Vec<PulloutMeasures> {
                 // The return itself, between the samples around it when the order fell between
                 // them (as a turn's execute).
                 let back = execute_instant(rec, i);
-                let rate_at_return = s[i - 1].r + back.fraction * (s[i].r - s[i - 1].r);
+                let rate_at_return = lerp(s[i - 1].r, s[i].r, back.fraction);
                 let settled = res.abs() <= NEAR_ZERO_FRACTION * rate_at_return.abs()
                     || previous.is_some_and(|p| (res - p).abs() <= SETTLED_FRACTION * res.abs());
                 out.push(PulloutMeasures {

@@ -551,9 +551,8 @@ impl<'a> Simulation<'a> {
                 self.record.samples.truncate(len);
                 self.rudder.truncate_after(t0);
                 self.rpm.truncate_after(t0);
-                self.last_instant = Instant::NONE;
                 // The actuators up to t0 are as they were, so these are the forces it had there.
-                self.current = evaluate(self.ship, &self.mass, &s0, &self.now().inputs);
+                self.refresh_current();
                 self.record.orders.retain(|o| o.t_s <= t0);
                 if !self.integrate_to(a) {
                     return false;
@@ -631,8 +630,7 @@ impl<'a> Simulation<'a> {
                 // next step's first RK4 stage had the old speed.
                 debug_assert_eq!(t, self.t, "orders are applied at the current time");
                 self.rpm.order(t, self.n_c);
-                self.last_instant = Instant::NONE;
-                self.current = evaluate(self.ship, &self.mass, &self.state, &self.now().inputs);
+                self.refresh_current();
             }
         }
         let change = OrderChange { t_s: t, rudder_rad: self.rudder.target(), n_rps: self.n_c };
@@ -760,6 +758,13 @@ impl<'a> Simulation<'a> {
     #[inline]
     fn now(&self) -> Instant {
         if self.last_instant.t == self.t { self.last_instant } else { self.instant_at(self.t, &self.last_instant) }
+    }
+
+    /// Forgets the cached actuators and evaluates the forces at the current time and state anew
+    /// (after the state or an actuator's history changed at this instant).
+    fn refresh_current(&mut self) {
+        self.last_instant = Instant::NONE;
+        self.current = evaluate(self.ship, &self.mass, &self.state, &self.now().inputs);
     }
 
     /// State derivative of an RK4 stage: the force breakdown is not kept.
